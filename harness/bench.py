@@ -15,10 +15,10 @@ import mujoco
 import numpy as np
 
 import models
-from harness.kinematic import run_kinematic
-from harness.mujoco_engine import run_mujoco
-from harness.navigation import Navigator
-from harness.problem import initial_state, lbcs_params
+from harness.engines.kinematic import run_kinematic
+from harness.engines.mujoco import run_mujoco
+from harness.engines.navigation import Navigator
+from harness.engines.problem import initial_state, lbcs_params
 from harness.scenario import load, override
 from lbcs.control import evaluate
 

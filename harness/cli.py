@@ -59,7 +59,7 @@ class Progress:
 
 
 def _engines(value: str) -> tuple[str, ...]:
-    from harness.run import ENGINES
+    from harness.engines import ENGINES
 
     names = ENGINES if value == "both" else tuple(value.split(","))
     bad = [n for n in names if n not in ENGINES]
@@ -93,8 +93,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from harness.compare.validation import junit_xml, table
     from harness.run import run_scenario
-    from harness.validation import junit_xml, table
 
     scenarios = [load(ref) for ref in args.scenario]  # every file checked before anything runs
     results, times, ok = {}, {}, True

@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import metrics, report, runfolder, validation
-from harness.results import EngineRun
+from harness import runfolder
+from harness.compare import metrics, report, validation
+from harness.engines import run_engine
+from harness.engines.results import EngineRun
 from harness.scenario import Scenario
-
-ENGINES = ("kinematic", "mujoco")
 
 
 @dataclass
@@ -24,18 +24,6 @@ class RunResult:
     @property
     def passed(self) -> bool:
         return all(c.passed for c in self.criteria)
-
-
-def run_engine(s: Scenario, engine: str, progress=None) -> EngineRun:
-    if engine == "kinematic":
-        from harness.kinematic import run_kinematic
-
-        return run_kinematic(s, progress=progress)
-    if engine == "mujoco":
-        from harness.mujoco_engine import run_mujoco
-
-        return run_mujoco(s, progress=progress)
-    raise ValueError(f"unknown engine {engine!r}, expected one of {ENGINES}")
 
 
 def summary(s: Scenario, runs: dict[str, EngineRun], comparison, criteria) -> dict:
@@ -70,7 +58,7 @@ def run_scenario(
         out = Path(out)
         runfolder.write_run_folder(out, summary(s, runs, comparison, criteria), runs)
         (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria))
-        from harness.navigation import Navigator
+        from harness.engines.navigation import Navigator
 
         report.plot_paths(s, runs, out / "paths.png", routes=Navigator(s).routes)
     if record and (out is not None or connect is not None or spawn):

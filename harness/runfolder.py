@@ -15,7 +15,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from harness.results import EngineRun
+from harness.engines.results import EngineRun
 from lbcs.model import OMEGA, THETA, V, X, Y
 
 STATE_COLUMNS = {"x": X, "y": Y, "theta": THETA, "v": V, "omega": OMEGA}

@@ -214,11 +214,12 @@ def test_min_above_max_semi_axes():
 
 def test_impossible_landmarks():
     big = (Obstacle(center=(20, 20), semi_axes=(30, 30)),)
-    t0 = time.perf_counter()
+    # bounded, not timed: the generator gives up after its stated number of draws
     with pytest.raises(ScenarioError) as info:
-        generate_landmarks(LandmarkGenerator(count=3), (40, 40), big, 1.4, 0)
-    assert time.perf_counter() - t0 < 5.0
-    assert info.value.problems[0].startswith("landmarks.generate.count: found 3, expected")
+        generate_landmarks(LandmarkGenerator(count=3), (40, 40), big, 1.4, 0, max_tries=500)
+    (msg,) = info.value.problems
+    assert msg.startswith("landmarks.generate.count: found 3, expected")
+    assert "(placed 0 in 500 tries)" in msg
     with pytest.raises(ScenarioError, match="landmarks.generate.count"):
         generate_landmarks(LandmarkGenerator(count=1), (2, 2), (), 1.4, 0)
 

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.kinematic import run_kinematic
-from harness.mujoco_engine import run_mujoco
+from harness.engines.kinematic import run_kinematic
+from harness.engines.mujoco import run_mujoco
 from harness.scenario import parse
 
 

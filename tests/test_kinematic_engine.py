@@ -1,4 +1,4 @@
-"""The kinematic engine (harness.kinematic): outcomes of the paper presets, determinism,
+"""The kinematic engine (harness.engines.kinematic): outcomes of the paper presets, determinism,
 the end condition, and the error of its adaptive integrator."""
 
 from __future__ import annotations
@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness import kinematic
-from harness.kinematic import run_kinematic
-from harness.problem import lbcs_params
+from harness.engines import integrators
+from harness.engines.kinematic import run_kinematic
+from harness.engines.problem import lbcs_params
 from harness.scenario import load, override
 from lbcs import OMEGA, V, dissipation, kinematic_rhs
 
@@ -92,7 +92,7 @@ def test_rhs_is_the_printed_model():
 
 def test_dense_output_ends_at_the_step():
     # the interpolant at s = 1 is the 5th-order solution (its weights are b)
-    np.testing.assert_allclose(np.ones(4) @ kinematic._P.T, np.append(kinematic._A[6], 0.0), atol=1e-15)
+    np.testing.assert_allclose(np.ones(4) @ integrators._P.T, np.append(integrators._A[6], 0.0), atol=1e-15)
 
 
 def _identity_defect(rtol: float) -> float:

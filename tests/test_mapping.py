@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import models
-from harness.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
+from harness.engines.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
 from harness.scenario import parse
 
 L, PHI_MAX = 1.6, 1.0472

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from harness.metrics import LyapunovRises, overlap_events
+from harness.engines.rows import LyapunovRises, overlap_events
 
 
 def test_rises_counted_per_run_and_robot_and_skipped_across_switches():

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness import metrics
-from harness.kinematic import run_kinematic
-from harness.mujoco_engine import run_batch, run_mujoco
+from harness.compare import metrics
+from harness.engines.kinematic import run_kinematic
+from harness.engines.mujoco import run_batch, run_mujoco
 from harness.scenario import load, override, parse
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from harness.navigation import TARGET, Navigator
+from harness.engines.navigation import TARGET, Navigator
 from harness.scenario import parse
 
 

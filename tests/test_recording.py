@@ -13,9 +13,9 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from harness import recording
-from harness.kinematic import run_kinematic
-from harness.navigation import Navigator
-from harness.results import Event
+from harness.engines.kinematic import run_kinematic
+from harness.engines.navigation import Navigator
+from harness.engines.results import Event
 from harness.scenario import parse
 from lbcs.model import THETA, X, Y
 

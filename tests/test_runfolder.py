@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from harness.kinematic import run_kinematic
+from harness.engines.kinematic import run_kinematic
 from harness.runfolder import STATE_COLUMNS, read_engine_table, write_json, write_run_folder
 from harness.scenario import parse
 

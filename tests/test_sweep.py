@@ -4,7 +4,7 @@ Most tests run the sweep machinery on fake engines defined in this module (named
 ``Engines`` so that they also load in spawned processes and Ray workers): a straight
 path whose MuJoCo twin is offset by 0.1 / friction, failing below friction 0.3, raising
 for max_torque 13 and blowing up for a time step above 0.05.  The tests marked
-``real`` use harness.kinematic and harness.mujoco_engine on a one-robot scenario.
+``real`` use harness.engines.kinematic and harness.engines.mujoco on a one-robot scenario.
 """
 
 from __future__ import annotations
@@ -21,13 +21,13 @@ import pyarrow.parquet as pq
 import pytest
 
 from harness import sweep as sw
-from harness.results import EngineRun, RobotOutcome
+from harness.engines.results import EngineRun, RobotOutcome
 from harness.scenario import ScenarioError
-from harness.sweep_report import groups, stats, wilson
+from harness.sweep.report import groups, stats, wilson
 
 ME = __name__
 FAKE = sw.Engines(mujoco=ME, kinematic=f"{ME}:fake_kinematic")
-HAS_MUJOCO_ENGINE = importlib.util.find_spec("harness.mujoco_engine") is not None
+HAS_MUJOCO_ENGINE = importlib.util.find_spec("harness.engines.mujoco") is not None
 
 TINY = {
     "name": "tiny", "seed": 3, "workspace": [30, 30],
@@ -278,14 +278,14 @@ def test_ray_matches_local(tmp_path):
 # ------------------------------------------------------------------ real engines
 
 
-real = pytest.mark.skipif(not HAS_MUJOCO_ENGINE, reason="harness.mujoco_engine not written yet")
+real = pytest.mark.skipif(not HAS_MUJOCO_ENGINE, reason="harness.engines.mujoco not written yet")
 
 
 @real
 def test_real_batched_equals_one_at_a_time():
     # The engine steps each variant in its own MjData with the same operations whether
     # alone or in a batch (run_mujoco is a batch of one), so equality is bitwise.
-    from harness import mujoco_engine
+    from harness.engines import mujoco as mujoco_engine
 
     p = sw.plan({**TINY, "simulation": {"duration": 1.0, "dt": 0.02}},
                 [("physics.friction[0]", "0.2,1"), ("physics.max_torque", "20,150")])

@@ -14,9 +14,9 @@ in one C call):
    omega) to the estimate. ``Batch.step(stage=mjSTAGE_VEL)`` makes the position and
    velocity sensors current at the new state at no extra cost (checked against
    ``mj_forward``: equal), so there is no measurement latency beyond the noise;
-2. switch waypoints on the measured positions (``harness.navigation``);
+2. switch waypoints on the measured positions (``harness.engines.navigation``);
 3. evaluate sigma_1, sigma_2 with ``lbcs`` at (measured pose, reference velocities)
-   and map them onto torques and steering (``harness.mapping``), clamps recorded;
+   and map them onto torques and steering (``harness.engines.mapping``), clamps recorded;
 4. apply the command ``physics.actuation_delay`` later (whole control periods).
 
 A variant ends when its robots all rest in their targets (checked at the logged
@@ -37,11 +37,11 @@ import numpy as np
 from mujoco.batch import Batch, SimulationError
 
 import models
-from harness import metrics
-from harness.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
-from harness.navigation import Navigator
-from harness.problem import lbcs_params, targets
-from harness.results import EngineRun, Event
+from harness.engines.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
+from harness.engines.navigation import Navigator
+from harness.engines.problem import lbcs_params, targets
+from harness.engines.results import EngineRun, Event
+from harness.engines.rows import LyapunovRises, RowLog
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
@@ -130,9 +130,9 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
     cs = reader.read(sensordata)
     mapping = MappingState.start(cs.v, cs.omega)
     pending = [deque([None] * v.physics.delay_periods) for v in variants]
-    logs = [metrics.RowLog() for _ in range(B)]
+    logs = [RowLog() for _ in range(B)]
     body_rows: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(B)]
-    rises = metrics.LyapunovRises(n, B)
+    rises = LyapunovRises(n, B)
     events: list[list[Event]] = [[] for _ in range(B)]
     failure: list[str | None] = [None] * B
     collisions = np.zeros((B, n), dtype=int)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.results import Visit
+from harness.engines.results import Visit
 from harness.scenario import Scenario
 from lbcs.route import Route
 

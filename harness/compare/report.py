@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.results import EngineRun
+from harness.compare.validation import Criterion, table
+from harness.engines.results import EngineRun
 from harness.scenario import Scenario
-from harness.validation import Criterion, table
 
 ROBOT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
-from harness.results import EngineRun
+from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
 

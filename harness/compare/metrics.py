@@ -1,0 +1,103 @@
+"""How far two engines' runs of one scenario differ: path and time-aligned deviations,
+arrivals, landmarks, infeasible commands, slip and limits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.engines.mapping import turnable_yaw_rate
+from harness.engines.results import EngineRun
+from harness.scenario import Scenario
+from lbcs.model import OMEGA, V
+
+
+def resample_path(xy: np.ndarray, spacing: float = 0.05, max_points: int = 4000) -> np.ndarray:
+    """Points every ``spacing`` metres of arc length along a polyline (the ends kept)."""
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=-1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0.0:
+        return xy[:1]
+    count = int(min(max_points, max(2, np.ceil(s[-1] / spacing) + 1)))
+    grid = np.linspace(0.0, s[-1], count)
+    return np.stack([np.interp(grid, s, xy[:, 0]), np.interp(grid, s, xy[:, 1])], axis=-1)
+
+
+def path_deviation(a: np.ndarray, b: np.ndarray, spacing: float = 0.05) -> tuple[float, float]:
+    """(mean, max) geometric distance between two paths, time-free: both are resampled
+    by arc length and every point of each is matched to the nearest point of the other
+    (the max is the Hausdorff distance; resampling adds at most ``spacing``/2)."""
+    pa, pb = resample_path(a, spacing), resample_path(b, spacing)
+    d_ab = _nearest(pa, pb)
+    d_ba = _nearest(pb, pa)
+    both = np.concatenate([d_ab, d_ba])
+    return float(both.mean()), float(both.max())
+
+
+def _nearest(p: np.ndarray, q: np.ndarray, chunk: int = 1024) -> np.ndarray:
+    out = np.empty(len(p))
+    for k in range(0, len(p), chunk):
+        d = np.linalg.norm(p[k : k + chunk, None, :] - q[None, :, :], axis=-1)
+        out[k : k + chunk] = d.min(axis=1)
+    return out
+
+
+def time_aligned_deviation(ta, xa, tb, xb) -> tuple[float, float]:
+    """(mean, max) distance at equal times on ``ta``; a run that ended holds its last
+    position (robots at rest stay where they are)."""
+    xb_at = np.stack([np.interp(ta, tb, xb[:, 0]), np.interp(ta, tb, xb[:, 1])], axis=-1)
+    d = np.linalg.norm(xa - xb_at, axis=-1)
+    return float(d.mean()), float(d.max())
+
+
+def infeasible_fraction(run: EngineRun, s: Scenario) -> np.ndarray:
+    """(n,) fraction of logged instants where the commanded yaw rate exceeded what a
+    front-steer car can turn at its speed, |v| tan(phi_max) / L."""
+    veh = [r.vehicle for r in s.robots]
+    limit = turnable_yaw_rate(run.state[:, :, V], np.array([v.wheelbase for v in veh]),
+                              np.array([v.max_steer for v in veh]))
+    omega = run.columns.get("omega_cmd", run.state[:, :, OMEGA])
+    return np.mean(np.abs(omega) > limit + 1e-9, axis=0)
+
+
+def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> dict:
+    """Per-robot differences of the ``phys`` run from the ``kin`` run."""
+    robots = []
+    inf_kin, inf_phys = infeasible_fraction(kin, s), infeasible_fraction(phys, s)
+    for i in range(s.n_robots):
+        a, b = kin.robots[i], phys.robots[i]
+        mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
+        mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
+        entry = {
+            "mean_path_deviation": mean_dev,
+            "max_path_deviation": max_dev,
+            "mean_time_aligned_deviation": mean_t,
+            "max_time_aligned_deviation": max_t,
+            "arrival_time_difference": (
+                b.arrival_time - a.arrival_time
+                if a.arrival_time is not None and b.arrival_time is not None else None
+            ),
+            "final_distance_difference": b.final_distance - a.final_distance,
+            "same_landmarks": [v.landmark for v in a.visited] == [v.landmark for v in b.visited],
+            "infeasible_omega_fraction_kinematic": float(inf_kin[i]),
+            "infeasible_omega_fraction_mujoco": float(inf_phys[i]),
+        }
+        for name in ("lateral_slip", "slip_ratio"):
+            if name in phys.columns:
+                entry[f"max_{name}"] = float(np.nanmax(np.abs(phys.columns[name][:, i])))
+        for name, values in phys.columns.items():
+            if name.startswith("at_"):  # at_torque_limit, at_steer_limit, at_rate_limit
+                entry[f"fraction_{name}"] = float(np.mean(values[:, i] > 0.5))
+        for key in ("lyapunov_rises_robot", "lyapunov_largest_rise_robot"):
+            if key in phys.info:
+                entry[key.removesuffix("_robot")] = phys.info[key][i]
+        robots.append(entry)
+    out = {
+        "alignment": "path deviation: arc-length resampled paths (0.05 m), nearest-point "
+        "distances both ways (max = Hausdorff); time-aligned: mujoco rows against the "
+        "kinematic path interpolated at the same t, a finished run holding its last position",
+        "robots": robots,
+    }
+    for key in ("lyapunov_rises", "lyapunov_largest_rise"):
+        if key in phys.info:
+            out[key] = phys.info[key]
+    return out

@@ -1,0 +1,22 @@
+"""The engines that run a scenario, and what they share.
+
+``kinematic`` (the paper's model (1) under the controllers (10), ``integrators``) and
+``mujoco`` (rigid-body cars through ``mapping``); both use ``problem`` (the scenario as
+arrays), ``navigation`` (waypoints and visits), ``rows`` (logged rows, Lyapunov rises)
+and return ``results.EngineRun``.
+"""
+
+ENGINES = ("kinematic", "mujoco")
+
+
+def run_engine(s, engine: str, progress=None):
+    """Run scenario ``s`` on ``engine`` (one of ``ENGINES``); returns its ``EngineRun``."""
+    if engine == "kinematic":
+        from harness.engines.kinematic import run_kinematic
+
+        return run_kinematic(s, progress=progress)
+    if engine == "mujoco":
+        from harness.engines.mujoco import run_mujoco
+
+        return run_mujoco(s, progress=progress)
+    raise ValueError(f"unknown engine {engine!r}, expected one of {ENGINES}")

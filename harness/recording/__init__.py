@@ -1,0 +1,65 @@
+"""Rerun recordings of engine runs: ``run.rrd``, or a live stream to a viewer.
+
+One recording holds every engine's run of one scenario side by side:
+
+- static, logged once: the workspace walls, the obstacles (ellipses from the scenario's
+  numbers), the landmarks coloured per robot as selected / rejected (point obstacle) /
+  ignored, the targets with their radius, each robot's field-of-view wedge at the start,
+  the same scene in 3D (walls, obstacle prisms) and the resolved scenario as text;
+- on the ``sim_time`` timeline (a duration), per engine and robot under parallel paths
+  ``world/<engine>/robot<i>/...``: pose, heading, protective rectangle, the line to the
+  current waypoint, a trail, and the whole path once as a faint static line; in 3D under
+  ``scene/<engine>/robot<i>``: the kinematic car as a semi-transparent ghost and, when
+  the MuJoCo engine passes its model and body poses, its chassis and wheels;
+- time series under ``plots/<group>/<channel>/<engine>/robot<i>`` (and the total
+  ``plots/lyapunov/total/<engine>``), events as ``TextLog`` under ``events/<engine>``,
+  the comparison and the outcomes as recording properties;
+- a default blueprint stored with the data.
+
+Modules: ``paths`` (entity paths), ``style`` (colours), ``scene`` (the static scene),
+``runs`` (the time-varying part), ``blueprint`` (the layout), ``stream`` (files, viewers
+and ``record_run``).
+
+Everything time-varying is sent with ``send_columns`` (no per-row ``log``). Entity paths
+are built only by the functions of ``recording.paths``.
+
+``RERUN=off`` in the environment makes the SDK write nothing: ``record_run`` then raises
+``RecordingDisabled`` instead of returning as if a file had been written.
+"""
+
+from harness.recording.blueprint import build_blueprint
+from harness.recording.paths import (
+    APPLICATION_ID,
+    PLAN_PARTS,
+    ROBOT_PARTS,
+    STATIC_PATHS,
+    TIMELINE,
+    channel_group,
+    events_path,
+    plan_path,
+    plot_path,
+    robot_path,
+    scene_body_path,
+    scene_robot_path,
+)
+from harness.recording.runs import log_run
+from harness.recording.scene import ELLIPSE_POINTS
+from harness.recording.stream import (
+    DEFAULT_PORT,
+    RecordingDisabled,
+    RecordingError,
+    RecordingResult,
+    close_stream,
+    open_stream,
+    record_run,
+    viewer_url,
+)
+from harness.recording.style import robot_color
+
+__all__ = [
+    "APPLICATION_ID", "DEFAULT_PORT", "ELLIPSE_POINTS", "PLAN_PARTS", "ROBOT_PARTS", "STATIC_PATHS",
+    "TIMELINE", "RecordingDisabled", "RecordingError", "RecordingResult", "build_blueprint",
+    "channel_group", "close_stream", "events_path", "log_run", "open_stream", "plan_path",
+    "plot_path", "record_run", "robot_color", "robot_path", "scene_body_path", "scene_robot_path",
+    "viewer_url",
+]

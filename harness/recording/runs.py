@@ -1,0 +1,295 @@
+"""The time-varying part: each engine's cars in 2D and 3D, the plots, the events and the
+recording's properties, all sent with ``send_columns``."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from harness.engines.navigation import TARGET, Navigator
+from harness.engines.results import EngineRun
+from harness.recording.paths import (
+    STATIC_PATHS,
+    channel_group,
+    events_path,
+    plot_path,
+    robot_path,
+    safe_name,
+    scene_body_path,
+    scene_robot_path,
+)
+from harness.recording.scene import Logger, log_scene_static, log_static, yaw_quat_xyzw
+from harness.recording.style import EVENT_LEVELS, PALETTE, robot_color
+from harness.scenario import Scenario
+from lbcs.model import OMEGA, THETA, V, X, Y
+
+
+def log_run(
+    rec: rr.RecordingStream,
+    scenario: Scenario,
+    runs: Mapping[str, EngineRun],
+    comparison: dict | None = None,
+    *,
+    navigator: Navigator | None = None,
+    bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    model: Any = None,
+) -> int:
+    """Send everything to ``rec`` (no open, no close): the part the bench times.
+    Returns the number of entity paths sent."""
+    log = Logger(rec)
+    bodies, model = bodies_and_model(scenario, runs, bodies, model)
+    if navigator is None or any(navigator.visits):
+        navigator = Navigator(scenario)  # the plan as it was at t = 0
+    log_static(log, scenario, navigator)
+    log_scene_static(log, scenario)
+    for engine, run in runs.items():
+        _log_engine_2d(log, scenario, engine, run)
+        _log_kinematic_car_3d(log, scenario, engine, run, model)
+        _log_plots(log, scenario, engine, run)
+        _log_events(log, engine, run)
+    if bodies:
+        engine = "mujoco" if "mujoco" in runs else next(iter(runs))
+        _log_bodies(log, engine, runs[engine].t, bodies, model)
+    _log_properties(rec, scenario, runs, comparison)
+    return len(log.paths)
+
+
+def bodies_and_model(scenario: Scenario, runs: Mapping[str, EngineRun], bodies, model):
+    """Defaults: the mujoco run's own ``bodies`` and the scenario's compiled model."""
+    if bodies is None and "mujoco" in runs:
+        bodies = getattr(runs["mujoco"], "bodies", None)
+    if bodies and model is None:
+        from models.build import build_model  # the same builder the engine uses
+
+        model = build_model(scenario)
+    return bodies, model
+
+
+def _outline(xy: np.ndarray, theta: np.ndarray, half_len: float, half_width: float) -> np.ndarray:
+    """(T, 5, 2) closed rectangles centred on xy, rotated by theta."""
+    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]], dtype=float) * [half_len, half_width]
+    c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    x = corners[None, :, 0] * c - corners[None, :, 1] * sn
+    y = corners[None, :, 0] * sn + corners[None, :, 1] * c
+    return np.stack([x, y], axis=-1) + xy[:, None, :]
+
+
+def _waypoint_xy(s: Scenario, run: EngineRun, i: int) -> np.ndarray:
+    lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
+    idx = np.asarray(run.waypoint[:, i], dtype=int)
+    out = np.broadcast_to(np.asarray(s.robots[i].target, dtype=float), (len(idx), 2)).copy()
+    on_lm = idx != TARGET
+    if on_lm.any():
+        out[on_lm] = lm[idx[on_lm]]
+    return out
+
+
+def _log_engine_2d(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
+    t = np.asarray(run.t, dtype=float)
+    for i, robot in enumerate(s.robots):
+        veh = robot.vehicle
+        color, faint = robot_color(i, engine), robot_color(i, alpha=70)
+        xy = np.ascontiguousarray(run.state[:, i, [X, Y]], dtype=float)
+        theta = run.state[:, i, THETA]
+        log.static(robot_path(engine, i, "path"), rr.LineStrips2D([xy], colors=[faint], radii=[0.04]))
+        log.static(robot_path(engine, i, "pose"), rr.Points2D.from_fields(
+            colors=[color], radii=[0.3], labels=[f"{engine} {i}"], show_labels=False))
+        log.columns(robot_path(engine, i, "pose"), t, rr.Points2D.columns(positions=xy))
+        log.static(robot_path(engine, i, "trail"), rr.Points2D.from_fields(colors=[color], radii=[0.08]))
+        log.columns(robot_path(engine, i, "trail"), t, rr.Points2D.columns(positions=xy))
+        heading = 1.2 * veh.wheelbase * np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+        log.static(robot_path(engine, i, "heading"), rr.Arrows2D.from_fields(colors=[color], radii=[0.08]))
+        log.columns(robot_path(engine, i, "heading"), t, rr.Arrows2D.columns(origins=xy, vectors=heading))
+        half_len = 0.5 * veh.wheelbase + veh.clearance[0]
+        half_width = 0.5 * veh.track + veh.clearance[1]
+        log.static(robot_path(engine, i, "outline"), rr.LineStrips2D.from_fields(colors=[color], radii=[0.06]))
+        log.columns(robot_path(engine, i, "outline"), t,
+                    rr.LineStrips2D.columns(strips=_outline(xy, theta, half_len, half_width)))
+        wp = np.stack([xy, _waypoint_xy(s, run, i)], axis=1)  # (T, 2, 2)
+        log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=[faint], radii=[0.04]))
+        log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=wp))
+
+
+def _car_dims(s: Scenario, i: int, model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chassis centre and half sizes, wheel half sizes (of the model's car when given)."""
+    veh, ph = s.robots[i].vehicle, s.physics
+    r, w = ph.wheel_radius, ph.wheel_width
+    center = np.array([0.0, 0.0, 0.5 * ph.chassis_height])
+    half = np.array([0.5 * veh.wheelbase + r, max(0.5 * veh.track - 0.5 * w - 0.02, 0.1), 0.5 * ph.chassis_height])
+    if model is not None:
+        from models import names  # the MJCF names; only needed with a model
+
+        try:
+            g = model.geom(names.chassis_geom(i))
+            half, center = np.array(g.size, dtype=float), np.array(g.pos, dtype=float)
+        except (KeyError, ValueError):
+            pass
+    return center, half, np.array([r, 0.5 * w, r])
+
+
+def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun, model: Any) -> None:
+    """The run's (x, y, theta) as a car in 3D; the ghost of the physics car for kinematic.
+
+    For the mujoco engine this is drawn only as a faint marker: its bodies, when given,
+    draw the real car."""
+    t = np.asarray(run.t, dtype=float)
+    z = s.physics.wheel_radius
+    for i, robot in enumerate(s.robots):
+        base = scene_robot_path(engine, i)
+        alpha = 90 if engine != "mujoco" else 160
+        color = robot_color(i, alpha=alpha)
+        xyz = np.column_stack([run.state[:, i, X], run.state[:, i, Y], np.full(len(t), z)])
+        log.columns(base, t, rr.Transform3D.columns(translation=xyz, quaternion=yaw_quat_xyzw(run.state[:, i, THETA])))
+        center, half, wheel = _car_dims(s, i, model)
+        L, l = robot.vehicle.wheelbase, robot.vehicle.track
+        log.static(f"{base}/chassis", rr.Boxes3D(centers=[center], half_sizes=[half], colors=[color], fill_mode="solid"))
+        wheels = [[sx * 0.5 * L, sy * 0.5 * l, 0.0] for sx in (1, -1) for sy in (1, -1)]
+        log.static(f"{base}/wheels", rr.Ellipsoids3D(centers=wheels, half_sizes=[wheel] * 4, colors=[color],
+                                                    fill_mode="solid"))
+
+
+def _robot_of_body(name: str) -> int | None:
+    m = re.match(r"^car(\d+)(?:_|$)", name)  # models.names: car{i} and car{i}_...
+    return int(m.group(1)) if m else None
+
+
+def _geoms_by_body(model: Any) -> dict[str, list[int]]:
+    out: dict[str, list[int]] = {}
+    for g in range(model.ngeom):
+        out.setdefault(model.body(int(model.geom_bodyid[g])).name, []).append(g)
+    return out
+
+
+def _geom_archetype(model: Any, g: int, color) -> Any:
+    import mujoco
+
+    kind = int(model.geom_type[g])
+    size = np.array(model.geom_size[g], dtype=float)
+    T = mujoco.mjtGeom
+    if kind == T.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
+    if kind == T.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size], colors=[color], fill_mode="solid")
+    if kind == T.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[color], fill_mode="solid")
+    if kind == T.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color], fill_mode="solid")
+    if kind == T.mjGEOM_CAPSULE:
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=[color])
+    if kind == T.mjGEOM_MESH:
+        m = int(model.geom_dataid[g])
+        va, vn = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
+        fa, fn = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
+        return rr.Mesh3D(vertex_positions=np.array(model.mesh_vert[va:va + vn]),
+                         triangle_indices=np.array(model.mesh_face[fa:fa + fn], dtype=np.uint32),
+                         albedo_factor=color)
+    return None  # planes, height fields, SDFs: not drawn
+
+
+def _log_bodies(log: Logger, engine: str, t: np.ndarray, bodies, model: Any) -> None:
+    t = np.asarray(t, dtype=float)
+    geoms = _geoms_by_body(model) if model is not None else {}
+    for name, (xpos, xquat) in bodies.items():
+        xpos, xquat = np.asarray(xpos, dtype=float), np.asarray(xquat, dtype=float)
+        if xpos.shape != (len(t), 3) or xquat.shape != (len(t), 4):
+            raise ValueError(
+                f"bodies[{name!r}]: found xpos {xpos.shape} and xquat {xquat.shape}, expected ({len(t)}, 3) "
+                f"and ({len(t)}, 4) at the rows of the {engine} run"
+            )
+        path = scene_body_path(engine, _robot_of_body(name), name)
+        log.columns(path, t, rr.Transform3D.columns(translation=xpos, quaternion=xquat[:, [1, 2, 3, 0]]))
+        drawn = 0
+        for g in geoms.get(name, []):
+            rgba = np.clip(np.array(model.geom_rgba[g]) * 255, 0, 255).astype(int).tolist()
+            shape = _geom_archetype(model, g, rgba)
+            if shape is None:
+                continue
+            quat = np.array(model.geom_quat[g], dtype=float)[[1, 2, 3, 0]]
+            gname = model.geom(g).name or f"geom{g}"
+            log.static(f"{path}/{safe_name(gname)}",
+                       rr.Transform3D(translation=np.array(model.geom_pos[g], dtype=float), quaternion=quat), shape)
+            drawn += 1
+        if not drawn:
+            log.static(f"{path}/frame", rr.TransformAxes3D(0.5))
+
+
+def _series(log: Logger, path: str, t: np.ndarray, values: np.ndarray, color, name: str, width: float) -> None:
+    log.static(path, rr.SeriesLines(colors=[color], names=[name], widths=[width]))
+    log.columns(path, t, rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+
+def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
+    t = np.asarray(run.t, dtype=float)
+    width = 1.0 if engine == "kinematic" else 2.0
+    total = np.sum(run.lyapunov, axis=1)
+    _series(log, plot_path("lyapunov", "total", engine), t, total, robot_color(len(PALETTE) - 3, engine),
+            f"L(x) {engine}", width + 0.5)
+    channels: dict[str, np.ndarray] = {
+        "lyapunov": run.lyapunov, "v": run.state[:, :, V], "omega": run.state[:, :, OMEGA], **run.columns
+    }
+    for name, values in channels.items():
+        values = np.asarray(values)
+        if values.ndim != 2 or values.shape[0] != len(t):
+            continue  # not a (T, n) channel
+        group = channel_group(name)
+        for i in range(values.shape[1]):
+            _series(log, plot_path(group, name, engine, i), t, values[:, i], robot_color(i, engine),
+                    f"{name} robot{i} {engine}", width)
+
+
+def _log_events(log: Logger, engine: str, run: EngineRun) -> None:
+    if not run.events:
+        return
+    events = sorted(run.events, key=lambda e: e.t)
+    t = np.array([e.t for e in events], dtype=float)
+    text = [f"[{e.kind}] " + (f"robot {e.robot}: " if e.robot is not None else "") + e.message for e in events]
+    levels = [EVENT_LEVELS.get(e.kind, "INFO") for e in events]
+    log.columns(events_path(engine), t, rr.TextLog.columns(text=text, level=levels))
+
+
+def flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested dicts/lists of plain values -> {"a.b.0.c": value}; None dropped."""
+    out: dict[str, Any] = {}
+    if isinstance(data, Mapping):
+        for k, v in data.items():
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+    elif isinstance(data, (list, tuple)) and any(isinstance(v, (Mapping, list, tuple)) for v in data):
+        for k, v in enumerate(data):
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+    elif data is not None:
+        if isinstance(data, np.generic):
+            data = data.item()
+        if isinstance(data, (list, tuple)) and not data:
+            return out
+        out[prefix] = list(data) if isinstance(data, tuple) else data
+    return out
+
+
+def _any_values(data: dict) -> rr.AnyValues | None:
+    flat = flatten(data)
+    return rr.AnyValues(**flat) if flat else None
+
+
+def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, EngineRun], comparison) -> None:
+    """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``
+    (``__properties/<name>`` in the store); the comparison also as JSON text."""
+    import json
+
+    rec.send_property("scenario", rr.AnyValues(name=s.name, seed=s.seed, robots=s.n_robots,
+                                               landmarks=len(s.landmarks), obstacles=len(s.obstacles)))
+    for engine, run in runs.items():
+        summary = run.summary()
+        summary = {k: v for k, v in summary.items() if isinstance(v, (int, float, str, bool, list, dict))}
+        values = _any_values({"engine": engine, **summary})
+        if values is not None:
+            rec.send_property(f"outcome_{engine}", values)
+    if comparison:
+        values = _any_values(comparison)
+        if values is not None:
+            rec.send_property("comparison", values)
+        text = json.dumps(comparison, indent=2, default=lambda o: o.item() if isinstance(o, np.generic) else str(o))
+        rec.log(STATIC_PATHS["comparison"], rr.TextDocument(text, media_type="text/plain"), static=True)

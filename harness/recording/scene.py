@@ -1,0 +1,149 @@
+"""The static scene, logged once: workspace, obstacles, landmarks, targets, fields of
+view, and the 3D walls and prisms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rerun as rr
+
+from harness.compare.report import ellipse_polyline
+from harness.engines.navigation import Navigator
+from harness.recording.paths import STATIC_PATHS, TIMELINE, plan_path
+from harness.recording.style import (
+    GREY,
+    IGNORED_COLOR,
+    OBSTACLE_COLOR,
+    REJECTED_COLOR,
+    WALL_COLOR,
+    robot_color,
+)
+from harness.scenario import Scenario
+
+ELLIPSE_POINTS = 64
+
+
+class Logger:
+    def __init__(self, rec: rr.RecordingStream):
+        self.rec = rec
+        self.paths: set[str] = set()
+
+    def static(self, path: str, *archetypes) -> None:
+        self.paths.add(path)
+        for a in archetypes:
+            self.rec.log(path, a, static=True)
+
+    def columns(self, path: str, t: np.ndarray, columns) -> None:
+        self.paths.add(path)
+        self.rec.send_columns(path, indexes=[time_column(t)], columns=columns)
+
+
+def time_column(t: np.ndarray) -> rr.TimeColumn:
+    """``sim_time`` of rows at ``t`` seconds, rounded to whole nanoseconds (rerun would
+    truncate 2.05 s to 2049999999 ns)."""
+    ns = np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+    return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
+
+
+def fov_wedge(start, target, half_angle: float, n: int = 24) -> np.ndarray:
+    """Closed polyline: start, the arc at the target's distance over bearing +- half_angle."""
+    start, target = np.asarray(start, float), np.asarray(target, float)
+    d = target - start
+    r, bearing = float(np.hypot(*d)), math.atan2(d[1], d[0])
+    a = np.linspace(bearing - half_angle, bearing + half_angle, n)
+    arc = start + r * np.stack([np.cos(a), np.sin(a)], axis=-1)
+    return np.vstack([start, arc, start])
+
+
+def log_static(log: Logger, s: Scenario, nav: Navigator) -> None:
+    eta1, eta2 = s.workspace
+    walls = np.array([[0, 0], [eta1, 0], [eta1, eta2], [0, eta2], [0, 0]], dtype=float)
+    log.static(STATIC_PATHS["walls"], rr.LineStrips2D([walls], colors=[WALL_COLOR], radii=[0.15]))
+    if s.obstacles:
+        strips = [ellipse_polyline(o.center, o.semi_axes, o.angle, ELLIPSE_POINTS) for o in s.obstacles]
+        log.static(
+            STATIC_PATHS["obstacles"],
+            rr.LineStrips2D(strips, colors=[OBSTACLE_COLOR], radii=[0.1], labels=[f"O{q}" for q in range(len(strips))]),
+        )
+    landmarks = nav.landmarks
+    if len(landmarks):
+        log.static(
+            STATIC_PATHS["landmarks"],
+            rr.Points2D(landmarks, colors=[GREY], radii=[0.25], labels=[f"L{k}" for k in range(len(landmarks))]),
+        )
+    for i, robot in enumerate(s.robots):
+        color = robot_color(i, alpha=255)
+        faint = robot_color(i, alpha=90)
+        route = list(nav.routes[i])
+        rejected = np.flatnonzero(nav.point_mask[i])
+        ignored = [k for k in range(len(landmarks)) if k not in route and k not in set(rejected.tolist())]
+        log.static(plan_path(i, "start"), rr.Points2D([robot.start], colors=[color], radii=[0.4], labels=[f"start {i}"]))
+        log.static(
+            plan_path(i, "target"),
+            rr.LineStrips2D([ellipse_polyline(robot.target, (robot.target_radius,) * 2, 0.0, ELLIPSE_POINTS)], colors=[color], radii=[0.08]),
+            rr.Points2D([robot.target], colors=[color], radii=[0.2], labels=[f"target {i}"]),
+        )
+        legs = np.vstack([np.asarray(robot.start, float), landmarks[route].reshape(-1, 2), np.asarray(robot.target, float)])
+        log.static(plan_path(i, "route"), rr.LineStrips2D([legs], colors=[faint], radii=[0.05]))
+        log.static(
+            plan_path(i, "field_of_view"),
+            rr.LineStrips2D([fov_wedge(robot.start, robot.target, s.lbcs.field_of_view)], colors=[faint], radii=[0.05]),
+        )
+        for part, idx, col, radius, labels in (
+            ("selected", route, color, 0.6, [f"robot{i} #{n + 1}: L{k}" for n, k in enumerate(route)]),
+            ("rejected", rejected.tolist(), REJECTED_COLOR, 0.5, [f"robot{i} rejects L{k}" for k in rejected]),
+            ("ignored", ignored, IGNORED_COLOR, 0.35, [f"robot{i} ignores L{k}" for k in ignored]),
+        ):
+            pts = landmarks[idx].reshape(-1, 2)
+            log.static(plan_path(i, part), rr.Points2D(pts, colors=[col], radii=[radius], labels=labels, show_labels=False))
+    log.static(STATIC_PATHS["scenario"], rr.TextDocument(s.to_yaml(), media_type="text/plain"))
+
+
+def yaw_quat_xyzw(theta: np.ndarray) -> np.ndarray:
+    h = 0.5 * np.asarray(theta, dtype=float)
+    z = np.zeros_like(h)
+    return np.stack([z, z, np.sin(h), np.cos(h)], axis=-1)
+
+
+def _prism(polygon: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a vertical prism over a closed convex polygon."""
+    ring = polygon[:-1]
+    n = len(ring)
+    bottom = np.column_stack([ring, np.zeros(n)])
+    top = np.column_stack([ring, np.full(n, height)])
+    centers = np.array([[*ring.mean(axis=0), 0.0], [*ring.mean(axis=0), height]])
+    verts = np.vstack([bottom, top, centers])
+    k = np.arange(n)
+    k1 = (k + 1) % n
+    sides = np.concatenate([np.stack([k, k1, n + k1], -1), np.stack([k, n + k1, n + k], -1)])
+    caps = np.concatenate([np.stack([np.full(n, 2 * n), k1, k], -1), np.stack([np.full(n, 2 * n + 1), n + k, n + k1], -1)])
+    return verts, np.concatenate([sides, caps]).astype(np.uint32)
+
+
+def log_scene_static(log: Logger, s: Scenario) -> None:
+    eta1, eta2 = s.workspace
+    h, th = 1.0, 0.3
+    centers = [[0.5 * eta1, -0.5 * th, 0.5 * h], [eta1 + 0.5 * th, 0.5 * eta2, 0.5 * h],
+               [0.5 * eta1, eta2 + 0.5 * th, 0.5 * h], [-0.5 * th, 0.5 * eta2, 0.5 * h]]
+    half = [[0.5 * eta1 + th, 0.5 * th, 0.5 * h], [0.5 * th, 0.5 * eta2 + th, 0.5 * h]] * 2
+    log.static(STATIC_PATHS["scene_walls"], rr.Boxes3D(centers=centers, half_sizes=half, colors=[WALL_COLOR],
+                                                       fill_mode="solid"))
+    if s.obstacles:
+        verts, tris, offset = [], [], 0
+        for o in s.obstacles:
+            v, f = _prism(ellipse_polyline(o.center, o.semi_axes, o.angle, ELLIPSE_POINTS), h)
+            verts.append(v)
+            tris.append(f + offset)
+            offset += len(v)
+        log.static(STATIC_PATHS["scene_obstacles"], rr.Mesh3D(
+            vertex_positions=np.vstack(verts), triangle_indices=np.vstack(tris), albedo_factor=OBSTACLE_COLOR))
+    if s.landmarks:
+        lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
+        log.static(STATIC_PATHS["scene_landmarks"], rr.Points3D(
+            np.column_stack([lm, np.full(len(lm), 0.05)]), colors=[GREY], radii=[0.25]))
+    rings = [np.column_stack([ellipse_polyline(r.target, (r.target_radius,) * 2, 0.0, ELLIPSE_POINTS), np.full(ELLIPSE_POINTS + 1, 0.02)])
+             for r in s.robots]
+    if rings:
+        log.static(STATIC_PATHS["scene_targets"], rr.LineStrips3D(
+            rings, colors=[robot_color(i, alpha=255) for i in range(len(rings))], radii=[0.05]))

@@ -1,0 +1,144 @@
+"""Recording streams: a file, a live viewer (spawned or connected), and ``record_run``."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from harness.engines.navigation import Navigator
+from harness.engines.results import EngineRun
+from harness.recording.blueprint import build_blueprint
+from harness.recording.paths import APPLICATION_ID
+from harness.recording.runs import bodies_and_model, log_run
+from harness.scenario import Scenario
+
+DEFAULT_PORT = 9876
+
+
+class RecordingDisabled(RuntimeError):
+    """The rerun SDK is switched off (``RERUN=off``): nothing was recorded."""
+
+
+class RecordingError(RuntimeError):
+    """A recording was asked for but its file is missing or empty after closing."""
+
+
+@dataclass
+class RecordingResult:
+    """What ``record_run`` wrote: the file (if any), the live sinks, cost and size."""
+
+    path: Path | None
+    sinks: list[str] = field(default_factory=list)
+    seconds: float = 0.0  # wall time of logging + closing
+    bytes: int = 0
+    entities: int = 0  # entity paths sent (static and temporal)
+
+
+def viewer_url(port: int = DEFAULT_PORT) -> str:
+    return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
+def open_stream(
+    path: str | Path | None = None,
+    *,
+    connect: str | bool | None = None,
+    spawn: bool = False,
+    blueprint: rrb.BlueprintLike | None = None,
+    name: str | None = None,
+) -> rr.RecordingStream:
+    """A new (non-global) stream to a file and/or a viewer.
+
+    ``connect``: a gRPC URL of a running viewer (``rr.connect_grpc`` semantics; ``True``
+    or ``""`` = rerun's default URL). ``spawn``: start a viewer and stream to it. A file
+    and a viewer may be combined. Raises ``RecordingDisabled`` under ``RERUN=off`` and
+    ``ValueError`` when no sink is named.
+    """
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), default_enabled=True)
+    if not rec.is_enabled():
+        raise RecordingDisabled("rerun is disabled (RERUN=off in the environment): no recording written")
+    sinks: list[Any] = []
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(path)))
+    if spawn:
+        rr.spawn(port=DEFAULT_PORT, connect=False, recording=rec)
+        sinks.append(rr.GrpcSink(viewer_url(DEFAULT_PORT)))
+    if connect is not None and connect is not False:
+        url = None if connect is True or connect == "" else str(connect)
+        if not (spawn and (url is None or url == viewer_url(DEFAULT_PORT))):
+            sinks.append(rr.GrpcSink(url))
+    if not sinks:
+        raise ValueError("no recording sink: give a path, connect or spawn")
+    rec.set_sinks(*sinks, default_blueprint=blueprint)
+    if name:
+        rec.send_recording_name(name)
+    return rec
+
+
+def close_stream(rec: rr.RecordingStream) -> None:
+    """Flush and disconnect, so that a file's footer is written."""
+    rec.flush()
+    rec.disconnect()
+
+
+def record_run(
+    target: str | Path | rr.RecordingStream | None,
+    scenario: Scenario,
+    runs: Mapping[str, EngineRun],
+    comparison: dict | None = None,
+    *,
+    navigator: Navigator | None = None,
+    bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    model: Any = None,
+    connect: str | bool | None = None,
+    spawn: bool = False,
+) -> RecordingResult:
+    """Record ``runs`` (engine name -> EngineRun) of ``scenario``.
+
+    ``target``: an ``.rrd`` path, an open ``RecordingStream`` (logged into, flushed, left
+    open for its owner) or None with ``connect``/``spawn`` for a live viewer only.
+    ``bodies``: MuJoCo body name -> (xpos (T, 3), xquat w-x-y-z (T, 4)) at the rows of
+    ``runs["mujoco"]`` (default: that run's ``bodies``); ``model``: the compiled
+    ``mujoco.MjModel`` whose geoms draw them (default: ``models.build.build_model``).
+    A new stream is closed (flush + disconnect) before returning; a file that is then
+    missing or empty raises ``RecordingError``; ``RERUN=off`` raises ``RecordingDisabled``.
+    """
+    started = time.perf_counter()
+    bodies, model = bodies_and_model(scenario, runs, bodies, model)
+    blueprint = build_blueprint(scenario, runs, has_bodies=bool(bodies))
+    if isinstance(target, rr.RecordingStream):
+        rec, path, own = target, None, False
+        if not rec.is_enabled():
+            raise RecordingDisabled("the recording stream is disabled: nothing recorded")
+        rec.send_blueprint(blueprint)
+    else:
+        path = Path(target) if target is not None else None
+        rec = open_stream(path, connect=connect, spawn=spawn, blueprint=blueprint, name=scenario.name)
+        own = True
+    sinks = [str(path)] if path is not None else []
+    if spawn:
+        sinks.append(f"spawned viewer {viewer_url(DEFAULT_PORT)}")
+    if connect is not None and connect is not False:
+        sinks.append(f"viewer {connect if isinstance(connect, str) and connect else 'default URL'}")
+    try:
+        entities = log_run(rec, scenario, runs, comparison, navigator=navigator, bodies=bodies, model=model)
+    finally:
+        if own:
+            close_stream(rec)
+        else:
+            rec.flush()
+    size = 0
+    if path is not None:
+        if not path.exists() or path.stat().st_size == 0:
+            raise RecordingError(f"{path}: the recording file is missing or empty after closing")
+        size = path.stat().st_size
+    return RecordingResult(path, sinks, time.perf_counter() - started, size, entities)

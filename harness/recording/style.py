@@ -1,0 +1,41 @@
+"""Colours and levels of a recording."""
+
+from __future__ import annotations
+
+import numpy as np
+
+PALETTE = np.array(
+    [
+        [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+        [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207],
+    ],
+    dtype=np.uint8,
+)
+
+
+#: alpha per engine: the kinematic car is a ghost over the physics car
+ENGINE_ALPHA = {"kinematic": 110, "mujoco": 255}
+
+
+GREY = [120, 120, 120, 255]
+
+
+WALL_COLOR = [60, 60, 60, 255]
+
+
+OBSTACLE_COLOR = [190, 75, 60, 255]
+
+
+REJECTED_COLOR = [220, 30, 30, 255]
+
+
+IGNORED_COLOR = [170, 170, 170, 160]
+
+
+EVENT_LEVELS = {"failure": "ERROR", "collision": "ERROR", "domain": "ERROR", "clamp": "WARN"}
+
+
+def robot_color(i: int, engine: str | None = None, alpha: int | None = None) -> list[int]:
+    if alpha is None:
+        alpha = ENGINE_ALPHA.get(engine or "", 200)
+    return [*(int(c) for c in PALETTE[i % len(PALETTE)]), int(alpha)]

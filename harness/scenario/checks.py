@@ -1,0 +1,82 @@
+"""Geometric checks of a resolved scenario: starts and targets inside the domain of (9),
+discs apart, landmarks and obstacles inside the workspace."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from harness.scenario.schema import Scenario
+from harness.scenario.walk import describe
+from lbcs import potentials
+
+
+def inside_obstacles(p, obstacles, grow: float = 0.0) -> np.ndarray:
+    """Bool per obstacle: ``p`` lies in the ellipse with semi-axes grown by ``grow``, that
+    is where eq. (5)'s avoidance function with r_V = ``grow`` is not positive."""
+    if not obstacles:
+        return np.zeros(0, dtype=bool)
+    fo = potentials.obstacles(
+        np.array([p], dtype=float), np.array([grow], dtype=float), np.array([o.center for o in obstacles]),
+        np.array([o.semi_axes for o in obstacles]), np.array([o.angle for o in obstacles]),
+    )
+    return fo[0] <= 0.0
+
+
+def geometry_problems(s: Scenario) -> list[str]:
+    """Starts and targets inside the shrunk workspace and outside obstacles; start
+    discs apart; obstacle centres and landmarks inside the workspace, landmarks outside
+    obstacles; the name usable in file names. Field ranges are checked by the schema walk."""
+    errors = []
+    eta = s.workspace
+    if any(c in s.name for c in '/\\\0') or s.name.strip(".") == "":
+        errors.append(f"name: found {describe(s.name)}, expected a name usable in file names "
+                      "(no '/', '\\' or NUL, not only dots)")
+    for k, r in enumerate(s.robots):
+        r_v = r.vehicle.protective_radius
+        for key in ("start", "target"):
+            p = getattr(r, key)
+            if not (r_v < p[0] < eta[0] - r_v and r_v < p[1] < eta[1] - r_v):
+                errors.append(
+                    f"robots[{k}].{key}: found {list(p)}, expected a point inside the workspace "
+                    f"shrunk by r_V = {r_v:.3f} ({r_v:.3f} < x < {eta[0] - r_v:.3f}, "
+                    f"{r_v:.3f} < y < {eta[1] - r_v:.3f})"
+                )
+            # outside each ellipse grown by r_V: inside the domain D of (9), where (5) is positive
+            for q in np.flatnonzero(inside_obstacles(p, s.obstacles, r_v)):
+                ob = s.obstacles[q]
+                errors.append(
+                    f"robots[{k}].{key}: found {list(p)}, expected a point outside obstacles[{q}] "
+                    f"(centre {list(ob.center)}, semi-axes {list(ob.semi_axes)}) grown by r_V = {r_v:.3f}"
+                )
+        if abs(r.speed) >= r.vehicle.max_speed:
+            errors.append(
+                f"robots[{k}].speed: found {r.speed}, expected |speed| < max_speed "
+                f"= {r.vehicle.max_speed}"
+            )
+    for i, a in enumerate(s.robots):
+        for j in range(i + 1, len(s.robots)):
+            b = s.robots[j]
+            gap = math.dist(a.start, b.start)
+            need = a.vehicle.protective_radius + b.vehicle.protective_radius
+            if gap <= need:
+                errors.append(
+                    f"robots[{j}].start: found {list(b.start)}, {gap:.3f} m from robots[{i}].start, "
+                    f"expected more than {need:.3f} m (the two protective discs overlap)"
+                )
+    for q, ob in enumerate(s.obstacles):
+        if not all(0 <= c <= e for c, e in zip(ob.center, eta, strict=True)):
+            errors.append(f"obstacles[{q}].center: found {list(ob.center)}, expected inside the workspace")
+    for q, p in enumerate(s.landmarks):
+        if not all(0 <= c <= e for c, e in zip(p, eta, strict=True)):
+            errors.append(f"landmarks[{q}]: found {list(p)}, expected inside the workspace")
+        for o in np.flatnonzero(inside_obstacles(p, s.obstacles)):
+            errors.append(f"landmarks[{q}]: found {list(p)}, expected a point outside obstacles[{o}]")
+    engines = set(s.simulation.engines)
+    if not engines or not engines <= {"kinematic", "mujoco"}:
+        errors.append(
+            f"simulation.engines: found {list(s.simulation.engines)}, expected a non-empty "
+            "subset of ['kinematic', 'mujoco']"
+        )
+    return errors

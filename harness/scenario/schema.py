@@ -1,0 +1,238 @@
+"""The scenario schema: frozen dataclasses, one field per key, with defaults, ranges and
+why. This is where a new key is added; loading and checks read these definitions.
+
+Derived quantities (r_V, omega_max, substep counts) are properties, never stored."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import yaml
+
+from lbcs.model import max_yaw_rate, protective_radius
+
+Pair = tuple[float, float]
+
+
+def _num(lo=None, hi=None, lo_open=False, hi_open=False, doc=""):
+    """Range metadata for a numeric field (checked on every element of a tuple)."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc}
+
+
+def _f(default, **rng):
+    if isinstance(default, (list, dict)):
+        raise TypeError("mutable default")
+    return field(default=default, metadata=_num(**rng))
+
+
+def _sub(cls):
+    return field(default_factory=cls)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    wheelbase: float = _f(1.6, lo=0, lo_open=True)  # L
+    track: float = _f(1.2, lo=0, lo_open=True)  # l
+    # eps1 covers the wheels' overhang past the axles (wheel radius 0.3 m), eps2 half a
+    # tyre width: the rigid-body car then fits inside the paper's protective disc.
+    clearance: Pair = _f((0.35, 0.2), lo=0)
+    max_speed: float = _f(10.0, lo=0, lo_open=True)  # v_max
+    max_steer: float = _f(1.0472, lo=0, hi=math.pi / 2, lo_open=True, hi_open=True)
+
+    @property
+    def protective_radius(self) -> float:
+        return float(protective_radius(self.wheelbase, self.track, *self.clearance))
+
+    @property
+    def max_yaw_rate(self) -> float:
+        return float(max_yaw_rate(self.max_speed, self.max_steer, self.wheelbase))
+
+
+@dataclass(frozen=True)
+class Robot:
+    start: Pair
+    target: Pair
+    heading: float | None = None  # None = facing the target
+    speed: float = _f(0.0)
+    target_radius: float = _f(1.0, lo=0, lo_open=True)
+    vehicle: Vehicle = _sub(Vehicle)  # resolved: the scenario default merged with overrides
+
+    @property
+    def initial_heading(self) -> float:
+        if self.heading is not None:
+            return self.heading
+        return math.atan2(self.target[1] - self.start[1], self.target[0] - self.start[0])
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    center: Pair
+    semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
+    angle: float = _f(0.0)
+
+
+@dataclass(frozen=True)
+class ObstacleGenerator:
+    count: int = _f(0, lo=0)
+    max_semi_axes: Pair = _f((3.0, 3.0), lo=0, lo_open=True)
+    min_semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
+    # Documented margins: the bounding circle of an obstacle stays this far beyond r_V
+    # from every start and target, and two obstacles' bounding circles this far apart
+    # (room for a protective disc to pass between them).
+    start_margin: float = _f(2.0, lo=0)
+    gap: float = _f(3.0, lo=0)
+
+
+@dataclass(frozen=True)
+class LandmarkGenerator:
+    count: int = _f(0, lo=0)
+    # a landmark stays this far (beyond r_V) outside every obstacle, so it can be reached
+    obstacle_margin: float = _f(1.0, lo=0)
+
+
+@dataclass(frozen=True)
+class Gains:
+    walls: float = _f(0.05, lo=0, lo_open=True)  # alpha
+    robots: float = _f(0.5, lo=0, lo_open=True)  # beta
+    obstacles: float = _f(0.5, lo=0, lo_open=True)  # gamma
+    landmarks: float = _f(0.5, lo=0, lo_open=True)  # xi
+    limits: float = _f(0.05, lo=0, lo_open=True)  # kappa
+    convergence: Pair = _f((15.0, 15.0), lo=0, lo_open=True)  # delta1, delta2
+
+
+@dataclass(frozen=True)
+class Lbcs:
+    field_of_view: float = _f(math.pi / 10, lo=0, hi=math.pi, lo_open=True, hi_open=True)
+    min_separation: float = _f(10.0, lo=0, lo_open=True)  # D*
+    arrival_radius: float = _f(1.0, lo=0, lo_open=True)
+    gains: Gains = _sub(Gains)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    duration: float = _f(300.0, lo=0, lo_open=True)
+    # Kinematic engine (harness.engines.kinematic): "dopri5", adaptive Dormand-Prince 5(4) with the
+    # tolerances below, or "rk4", fixed-step classical RK4 with step dt (a reference).
+    integrator: Literal["dopri5", "rk4"] = "dopri5"
+    # dopri5: per step, RMS over the state of |error| / (atol + rtol |x|) <= 1.
+    rtol: float = _f(1e-5, lo=0, lo_open=True)
+    atol: float = _f(1e-5, lo=0, lo_open=True)
+    # The instants k dt at which rest in the targets is checked; the step of "rk4".
+    dt: float = _f(0.01, lo=0, lo_open=True)
+    # Rows of <engine>.parquet and recordings are written every log_interval seconds.
+    log_interval: float = _f(0.05, lo=0, lo_open=True)
+    # A robot rests in its target when within target_radius and slower than rest_speed.
+    rest_speed: float = _f(0.05, lo=0, lo_open=True)
+    engines: tuple[str, ...] = ("kinematic", "mujoco")
+
+    @property
+    def log_every(self) -> int:
+        """Multiples of dt between logged rows."""
+        return max(1, round(self.log_interval / self.dt))
+
+
+@dataclass(frozen=True)
+class Physics:
+    """MuJoCo parameters. Defaults chosen so that a paper preset drives well."""
+
+    timestep: float = _f(0.002, lo=0, lo_open=True)
+    integrator: Literal["implicitfast", "euler", "implicit", "rk4"] = "implicitfast"
+    wheel_radius: float = _f(0.3, lo=0, lo_open=True)
+    wheel_width: float = _f(0.2, lo=0, lo_open=True)
+    chassis_height: float = _f(0.3, lo=0, lo_open=True)
+    chassis_density: float = _f(300.0, lo=0, lo_open=True)  # kg/m^3 of the chassis box
+    wheel_density: float = _f(500.0, lo=0, lo_open=True)  # kg/m^3 of the wheel volume
+    friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0)  # slide, spin, roll
+    solref: Pair = (0.02, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    # N m per rear wheel; the traction limit at friction 1 is about mu m g r / 4 = 212 N m
+    max_torque: float = _f(200.0, lo=0, lo_open=True)
+    drive_damping: float = _f(1.0, lo=0)  # N m s/rad back-EMF style bias on drive joints
+    steer_kp: float = _f(1000.0, lo=0, lo_open=True)  # N m/rad steering position servo
+    steer_rate_limit: float = _f(2.0, lo=0, lo_open=True)  # rad/s
+    speculative: bool = True  # MuJoCo 4 speculative contacts: no tunnelling into walls
+    sensor_noise: tuple[float, float, float, float, float] = _f((0.0,) * 5, lo=0)
+    actuation_delay: float = _f(0.0, lo=0)  # s, commands applied this much later
+    # s; 20 ms: paper-fig4/5 give the same outcomes at 10, 20 and 40 ms (deviations within
+    # 0.1 m, arrivals within 0.4 s) and the controller's cost per physics step halves
+    control_period: float = _f(0.02, lo=0, lo_open=True)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return max(1, round(self.control_period / self.timestep))
+
+    @property
+    def delay_periods(self) -> int:
+        return round(self.actuation_delay / self.control_period)
+
+
+@dataclass(frozen=True)
+class Control:
+    """How the LbCS accelerations become torque and steering (harness.engines.mapping)."""
+
+    speed_kp: float = _f(4.0, lo=0)  # 1/s, speed-loop bandwidth
+    speed_ki: float = _f(2.0, lo=0)  # 1/s^2
+    turn_speed_cap: float = _f(1.0, lo=0, lo_open=True)  # m/s, cap of the turn-speed floor
+    turn_floor: bool = True
+    # m/s: the reference speed v* stays within this of the measured speed, so that a car
+    # that cannot follow (torque or traction limited) does not let v* run away from it
+    reference_leash: float = _f(1.0, lo=0, lo_open=True)
+    yaw_rate_leash: float = _f(1.0, lo=0, lo_open=True)  # rad/s, the same for omega*
+
+
+@dataclass(frozen=True)
+class Validation:
+    require_reached: bool = True
+    max_collisions: int = _f(0, lo=0)
+    min_clearance: float = _f(-0.05)  # m, smallest allowed disc gap on MuJoCo
+    # Bounds on the twin comparison. On default physics paper-fig4 deviates by at most
+    # 2.35 m (mean 0.23 m; the car brakes from the paper's 5 m/s at ~4 m/s^2 where the
+    # kinematic robot stops in 0.3 s) and arrives within 5.2 s; paper-fig5 by 0.39 m, 1.6 s.
+    max_path_deviation: float = _f(3.0, lo=0)  # m, max over robots of the max deviation
+    max_mean_path_deviation: float = _f(0.5, lo=0)  # m, max over robots of the mean deviation
+    max_arrival_time_difference: float = _f(10.0, lo=0)  # s
+    require_same_landmarks: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    seed: int = _f(0, lo=0)  # numpy's SeedSequence takes non-negative integers
+    workspace: Pair = _f((80.0, 80.0), lo=0, lo_open=True)
+    vehicle: Vehicle = _sub(Vehicle)
+    robots: tuple[Robot, ...] = ()
+    landmarks: tuple[Pair, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    lbcs: Lbcs = _sub(Lbcs)
+    simulation: Simulation = _sub(Simulation)
+    physics: Physics = _sub(Physics)
+    control: Control = _sub(Control)
+    validation: Validation = _sub(Validation)
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as plain data (explicit lists, every default)."""
+        return to_plain(self)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
+
+    def replace(self, **changes) -> Scenario:
+        return dataclasses.replace(self, **changes)
+
+
+def to_plain(obj):
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_plain(x) for x in obj]
+    if isinstance(obj, float):
+        return float(obj)
+    return obj

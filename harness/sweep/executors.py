@@ -1,0 +1,205 @@
+"""Running chunks: in this process, in a process pool (spawn), or as Ray tasks."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from harness.engines.results import EngineRun
+from harness.scenario import ScenarioError
+from harness.sweep.config import Engines, error_text
+from harness.sweep.plan import Plan, Variant, kinematic_key
+from harness.sweep.rows import result_row
+from harness.sweep.tasks import chunk_task, kinematic_task
+
+# Variants per batch per core: a batch shares one controller call per control period
+# across its variants (8 on 2 cores ran 1.9x faster than one at a time, 4 ran 1.4x); a
+# chunk is also what a crash can lose before its rows are written.
+CHUNK_PER_CORE = 4
+
+
+@dataclass
+class _Chunk:
+    items: list  # (vid, seed, params, Scenario)
+    kin_keys: list[str]
+    single: bool = False  # run one at a time (no run_batch)
+    isolate: bool = False  # run while nothing else is in the pool (a suspect of a crash)
+
+
+def plan_chunks(plan_: Plan, todo: list[Variant], chunk_size: int, layout_key) -> tuple[list[_Chunk], list[dict]]:
+    groups: dict[str, list] = {}
+    invalid_rows = []
+    for v in todo:
+        s = plan_.scenarios[v.variant_id]
+        if isinstance(s, str):
+            invalid_rows.append(result_row(v.variant_id, v.seed, v.params, None, {}, s, Engines()))
+            continue
+        try:
+            key = layout_key(s) if "mujoco" in s.simulation.engines else "kinematic-only"
+        except Exception as err:  # layout_key cannot build this variant's model
+            key = f"unbatchable:{v.variant_id}:{error_text(err)}"
+        groups.setdefault(key, []).append((v.variant_id, v.seed, v.params, s))
+    chunks = []
+    for items in groups.values():
+        items.sort(key=lambda it: kinematic_key(it[3]))
+        for k in range(0, len(items), chunk_size):
+            part = items[k:k + chunk_size]
+            keys = sorted({kinematic_key(it[3]) for it in part if "kinematic" in it[3].simulation.engines})
+            chunks.append(_Chunk(part, keys))
+    return chunks, invalid_rows
+
+
+class _SyncExecutor:
+    """``submit`` runs at once: the serial path shares the pool's scheduling loop."""
+
+    def submit(self, fn, *args):
+        f: cf.Future = cf.Future()
+        try:
+            f.set_result(fn(*args))
+        except BaseException as err:  # delivered through the future
+            f.set_exception(err)
+        return f
+
+    def shutdown(self, wait=True, cancel_futures=False):
+        pass
+
+
+def _make_pool(jobs: int):
+    if jobs <= 1:
+        return _SyncExecutor()
+    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        pool.submit(os.getpid).result()  # workers that cannot start are not a variant's fault
+    except BrokenProcessPool:
+        pool.shutdown(wait=False)
+        raise RuntimeError("sweep: worker processes could not start; a script that calls sweep with "
+                           "jobs > 1 needs `if __name__ == '__main__':` (spawn start method)") from None
+    return pool
+
+
+def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs: int, nthread: int,
+               on_rows: Callable[[list[dict], _Chunk], None]) -> None:
+    """Windowed scheduling: a chunk is submitted once its kinematic runs are known;
+    kinematic runs are submitted in the order the chunks need them."""
+    pool = _make_pool(jobs)
+    queue = deque(chunks)
+    kin: dict[str, EngineRun | str] = {}
+    kin_pending: set[str] = set()
+    kin_tries: dict[str, int] = {}
+    in_flight: dict[cf.Future, tuple[str, Any]] = {}
+    window = max(2, 2 * jobs)
+    try:
+        while queue or in_flight:
+            while len(in_flight) < window and queue:
+                if any(kind == "chunk" and c.isolate for kind, c in in_flight.values()):
+                    break  # a suspect runs alone
+                ready = next((c for c in queue if all(k in kin for k in c.kin_keys)), None)
+                if ready is not None and ready.isolate and in_flight:
+                    break  # wait until the pool is idle
+                if ready is not None:
+                    queue.remove(ready)
+                    need = {k: kin[k] for k in ready.kin_keys}
+                    fut = pool.submit(chunk_task, ready.items, need, engines, nthread, ready.single)
+                    in_flight[fut] = ("chunk", ready)
+                    continue
+                key = next((k for c in queue for k in c.kin_keys if k not in kin and k not in kin_pending), None)
+                if key is None:
+                    break
+                kin_pending.add(key)
+                fut = pool.submit(kinematic_task, first_scenario[key], engines)
+                in_flight[fut] = ("kin", key)
+            done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED)
+            broken = False
+            for fut in done:
+                kind, what = in_flight.pop(fut)
+                err = fut.exception()
+                if isinstance(err, BrokenProcessPool):
+                    broken = True
+                if kind == "kin":
+                    kin_pending.discard(what)
+                    if err is None:
+                        kin[what] = fut.result()
+                    elif not isinstance(err, BrokenProcessPool) or kin_tries.get(what, 0) >= 1:
+                        kin[what] = "kinematic run failed: " + error_text(err)
+                    kin_tries[what] = kin_tries.get(what, 0) + 1  # a lost run is tried once more
+                elif err is None:
+                    on_rows(fut.result(), what)
+                elif isinstance(err, BrokenProcessPool) and not what.single:
+                    queue.extendleft(_split(what))  # find the variant that kills its process
+                elif isinstance(err, BrokenProcessPool) and not what.isolate:
+                    queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
+                else:
+                    reason = ("worker process died" if isinstance(err, BrokenProcessPool)
+                              else "chunk raised " + error_text(err))
+                    on_rows([result_row(vid, seed, params, s, {}, reason, engines)
+                             for vid, seed, params, s in what.items], what)
+            if broken:
+                for fut, (kind, what) in list(in_flight.items()):  # the pool lost them all
+                    in_flight.pop(fut)
+                    if kind == "kin":
+                        kin_pending.discard(what)
+                    elif not what.single:
+                        queue.extendleft(_split(what))
+                    else:  # it may have been the victim of another task's crash: try it alone
+                        queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = _make_pool(jobs)
+    finally:
+        # on an exception (a progress callback that raised, Ctrl-C) the running chunks
+        # finish and are dropped; they were not recorded, so a resume runs them
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _split(chunk: _Chunk) -> list[_Chunk]:
+    return [_Chunk([it], [k for k in chunk.kin_keys if k == kinematic_key(it[3])], single=True)
+            for it in chunk.items]
+
+
+def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, address: str, nthread: int,
+             on_rows: Callable[[list[dict], _Chunk], None]) -> None:
+    """The same chunk work as Ray tasks: kinematic runs as tasks whose results feed the
+    chunk tasks (Ray resolves the references)."""
+    try:
+        import ray
+    except ImportError:
+        raise ScenarioError(["--ray: ray is not installed; pip install 'lbcs-harness[ray]'"], "sweep") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=None if address == "local" else address, include_dashboard=False,
+                 log_to_driver=False)
+    kin_remote = ray.remote(num_cpus=1)(kinematic_task)
+    chunk_remote = ray.remote(num_cpus=nthread)(_ray_chunk)
+    try:
+        kin_refs = {}
+        for c in chunks:
+            for k in c.kin_keys:
+                if k not in kin_refs:
+                    kin_refs[k] = kin_remote.remote(first_scenario[k], engines)
+        pending = {}
+        for c in chunks:
+            ref = chunk_remote.remote(c.items, c.kin_keys, engines, nthread, c.single,
+                                      *[kin_refs[k] for k in c.kin_keys])
+            pending[ref] = c
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                c = pending.pop(ref)
+                try:
+                    rows = ray.get(ref)
+                except Exception as err:  # a task that died: its variants fail
+                    rows = [result_row(vid, seed, params, s, {}, "ray task failed: " + error_text(err), engines)
+                            for vid, seed, params, s in c.items]
+                on_rows(rows, c)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _ray_chunk(items, kin_keys, engines, nthread, single, *kin_values):
+    return chunk_task(items, dict(zip(kin_keys, kin_values, strict=True)), engines, nthread, single)

@@ -1,0 +1,93 @@
+"""One row of ``results.parquet`` per variant: status, verdict and per-robot metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from harness.engines.results import EngineRun
+from harness.scenario import Scenario
+from harness.sweep.config import Engines, error_text, resolve
+
+ROBOT_METRICS = ("reached", "arrival_time", "final_distance", "min_clearance", "collisions")
+
+
+def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict[str, EngineRun],
+               reason: str | None, engines: Engines, wall_time: float = 0.0, note: str | None = None) -> dict:
+    """One row of results.parquet (columns: ``row_columns``)."""
+    row: dict[str, Any] = {"variant_id": vid, "seed": seed}
+    row.update(params)
+    row.update(status="error", passed=False, failure=reason, criteria_failed="", criteria="[]",
+               wall_time=float(wall_time), note=note)
+    if s is None or (reason is not None and not runs):
+        if s is None:
+            row["status"] = "invalid"
+        return row
+    comparison = None
+    try:
+        if "kinematic" in runs and "mujoco" in runs:
+            comparison = resolve(engines.compare)(s, runs["kinematic"], runs["mujoco"])
+        criteria = resolve(engines.judge)(s, runs, comparison)
+    except Exception as err:  # a comparison or judge fault is this variant's
+        row["failure"] = reason or "judging raised " + error_text(err)
+        _metrics(row, s, runs, None)
+        return row
+    failed = [c.name for c in criteria if not c.passed]
+    row["criteria_failed"] = "; ".join(failed)
+    row["criteria"] = json.dumps([
+        {"name": c.name, "actual": _plain(c.actual), "limit": _plain(c.limit), "passed": bool(c.passed)}
+        for c in criteria
+    ])
+    run_failure = next((f"{name}: {r.failure}" for name, r in runs.items() if r.failure), None)
+    row["failure"] = reason or run_failure
+    if row["failure"] is None:
+        row["passed"] = not failed and len(runs) == len(s.simulation.engines)
+        row["status"] = "passed" if row["passed"] else "failed"
+    _metrics(row, s, runs, comparison)
+    return row
+
+
+def _plain(x):
+    if isinstance(x, (np.generic,)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x if isinstance(x, (int, float, str, bool, type(None))) else str(x)
+
+
+def _f(x) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: dict | None) -> None:
+    main = runs.get("mujoco") or runs.get("kinematic")
+    for i in range(s.n_robots):
+        p = f"robot{i}_"
+        if main is not None and i < len(main.robots):
+            r = main.robots[i]
+            row[p + "reached"] = bool(r.reached_target)
+            row[p + "arrival_time"] = _f(r.arrival_time)
+            row[p + "final_distance"] = _f(r.final_distance)
+            row[p + "min_clearance"] = _f(r.min_clearance)
+            row[p + "collisions"] = int(r.collisions)
+        kin = runs.get("kinematic")
+        if kin is not None and main is not kin and i < len(kin.robots):
+            row[p + "kin_reached"] = bool(kin.robots[i].reached_target)
+            row[p + "kin_arrival_time"] = _f(kin.robots[i].arrival_time)
+        if comparison:
+            c = comparison["robots"][i]
+            row[p + "mean_path_deviation"] = _f(c.get("mean_path_deviation"))
+            row[p + "max_path_deviation"] = _f(c.get("max_path_deviation"))
+            row[p + "arrival_diff"] = _f(c.get("arrival_time_difference"))
+            row[p + "same_landmarks"] = bool(c.get("same_landmarks"))
+            for name, value in c.items():
+                if name.startswith(("max_lateral_slip", "max_slip_ratio", "fraction_at_")):
+                    row[p + name] = _f(value)
+    if "mujoco" in runs:
+        row["simulated_time"] = _f(runs["mujoco"].t[-1]) if len(runs["mujoco"].t) else None

@@ -1,0 +1,187 @@
+"""``--vary KEY=SPEC`` axes: lists, ``lin:``/``log:`` grids and distributions."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import yaml
+
+from harness.scenario import Scenario, ScenarioError, override, split_key
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One ``--vary KEY=SPEC``: discrete ``values``, or a distribution ``dist``."""
+
+    key: str
+    spec: str
+    values: tuple = ()
+    dist: tuple[str, float, float] | None = None  # ("uniform", a, b) or ("normal", mu, sigma)
+
+    @property
+    def arg(self) -> str:
+        return f"--vary {self.key}={self.spec}"
+
+    def draw(self, rng: np.random.Generator):
+        if self.dist is None:
+            return self.values[int(rng.integers(len(self.values)))]
+        name, a, b = self.dist
+        return float(rng.uniform(a, b) if name == "uniform" else rng.normal(a, b))
+
+
+def parse_vary(text: str) -> tuple[str, str]:
+    """``"KEY=SPEC"`` (the CLI's ``--vary`` argument) -> ``(KEY, SPEC)``."""
+    key, sep, spec = text.partition("=")
+    if not sep or not key.strip() or not spec.strip():
+        raise ScenarioError([f"--vary {text}: expected KEY=SPEC, e.g. physics.friction[0]=0.2,0.5,1"], "sweep")
+    return key.strip(), spec.strip()
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{what}: found {text!r}, expected a number") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{what}: found {text!r}, expected a finite number")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise ValueError(f"count: found {text!r}, expected an integer >= 1") from None
+    if n < 1:
+        raise ValueError(f"count: found {n}, expected an integer >= 1")
+    return n
+
+
+def parse_spec(key: str, spec: str) -> Axis:
+    """``a,b,c`` | ``lin:a:b:n`` | ``log:a:b:n`` | ``uniform:a:b`` | ``normal:mu:sigma``.
+    Raises ``ValueError`` with the reason (``parse_axes`` adds the argument)."""
+    head, _, rest = spec.partition(":")
+    parts = rest.split(":") if rest else []
+    if head in ("lin", "log"):
+        if len(parts) != 3:
+            raise ValueError(f"{head}: expected {head}:START:STOP:COUNT")
+        a, b = _number(parts[0], "start"), _number(parts[1], "stop")
+        n = _count(parts[2])
+        if head == "log":
+            if a <= 0 or b <= 0:
+                raise ValueError("log: expected START and STOP > 0")
+            values = np.geomspace(a, b, n)
+        else:
+            values = np.linspace(a, b, n)
+        return Axis(key, spec, values=tuple(float(v) for v in values))
+    if head in ("uniform", "normal"):
+        if len(parts) != 2:
+            raise ValueError(f"{head}: expected {'uniform:LOW:HIGH' if head == 'uniform' else 'normal:MU:SIGMA'}")
+        a, b = _number(parts[0], "first"), _number(parts[1], "second")
+        if head == "uniform" and not a < b:
+            raise ValueError(f"uniform: found LOW {a} >= HIGH {b}, expected LOW < HIGH")
+        if head == "normal" and not b > 0:
+            raise ValueError(f"normal: found SIGMA {b}, expected SIGMA > 0")
+        return Axis(key, spec, dist=(head, a, b))
+    if ":" in spec and not spec.startswith(("[", "{")):
+        raise ValueError(f"found {head!r}, expected a list a,b,c or one of lin:, log:, uniform:, normal:")
+    items = [item.strip() for item in spec.split(",")]
+    if any(not item for item in items):
+        raise ValueError("found an empty item, expected a list a,b,c")
+    values = []
+    for item in items:
+        try:
+            value = yaml.safe_load(item)
+        except yaml.YAMLError:
+            raise ValueError(f"found {item!r}, expected a number, true/false or a word") from None
+        if isinstance(value, str):
+            try:
+                value = float(value)  # YAML 1.1 reads 1e-3 as a string
+            except ValueError:
+                pass
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"found {item!r}, expected a finite number")
+        if not isinstance(value, (int, float, bool, str)):
+            raise ValueError(f"found {item!r}, expected a number, true/false or a word")
+        values.append(value)
+    if len(set(map(repr, values))) != len(values):
+        raise ValueError("found a repeated value, expected distinct values")
+    return Axis(key, spec, values=tuple(values))
+
+
+def current_value(s: Scenario, key: str):
+    target: Any = s.to_dict()
+    for part in split_key(key):
+        target = target[part]
+    return target
+
+
+def coerce(value, current):
+    """A spec value in the type of the field it sets (so that one column has one type)."""
+    if isinstance(current, bool):
+        return value
+    if isinstance(current, int) and isinstance(value, float) and not isinstance(value, bool):
+        return int(round(value))
+    if isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, samples: int | None) -> list[Axis]:
+    """Check every ``--vary`` against ``base``: syntax, key, and (discrete values) the
+    schema; every problem is collected in one ``ScenarioError``."""
+    problems: list[str] = []
+    axes: list[Axis] = []
+    seen: set[str] = set()
+    if mode not in ("grid", "random"):
+        problems.append(f"--mode: found {mode!r}, expected grid or random")
+    if samples is not None and samples < 1:
+        problems.append(f"--samples: found {samples}, expected an integer >= 1")
+    if mode == "random" and samples is None:
+        problems.append("--samples: missing, expected N (random mode draws N parameter points)")
+    for key, spec in vary:
+        arg = f"--vary {key}={spec}"
+        if key in seen:
+            problems.append(f"{arg}: {key} is varied twice, expected each key once")
+            continue
+        seen.add(key)
+        if key in ("seed", "name"):
+            problems.append(f"{arg}: {key} cannot be varied, use --seeds N for layouts")
+            continue
+        try:
+            axis = parse_spec(key, spec)
+        except ValueError as err:
+            problems.append(f"{arg}: {err}")
+            continue
+        try:
+            current = current_value(base, key)
+        except (KeyError, IndexError, TypeError, ValueError):
+            problems.append(f"{arg}: found no such key, expected a key path of the resolved scenario "
+                            "such as physics.friction[0] or robots[1].speed")
+            continue
+        if isinstance(current, (dict, list)):
+            problems.append(f"{arg}: {key} is a section or a list, expected a single value such as {key}[0]")
+            continue
+        if axis.dist is not None:
+            if samples is None:
+                problems.append(f"{arg}: a distribution needs --samples N")
+                continue
+            if isinstance(current, (bool, str)):
+                problems.append(f"{arg}: {key} is not numeric, expected a list of values")
+                continue
+        else:
+            values = tuple(coerce(v, current) for v in axis.values)
+            axis = Axis(key, spec, values=values)
+            for v in values:
+                try:
+                    override(base, key, v)
+                except ScenarioError as err:
+                    problems.extend(f"{arg}: value {v!r}: {p}" for p in err.problems)
+        axes.append(axis)
+    if problems:
+        raise ScenarioError(problems, "sweep")
+    return axes

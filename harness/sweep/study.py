@@ -1,0 +1,159 @@
+"""``sweep``: plan a study, run what is not yet recorded, write rows and the report."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from harness.runfolder import atomic_write
+from harness.scenario import Scenario, ScenarioError
+from harness.sweep.config import Engines, resolve
+from harness.sweep.executors import CHUNK_PER_CORE, plan_chunks, run_local, run_ray
+from harness.sweep.plan import Plan, kinematic_key, plan
+from harness.sweep.store import Store
+
+SCHEMA_VERSION = 1
+
+
+@dataclass
+class SweepResult:
+    out: Path
+    total: int  # variants in the plan
+    ran: int  # run by this call (the rest were already recorded)
+    passed: int
+    failed: int  # criteria failed
+    errors: int  # raised, blew up
+    invalid: int  # parameters refused by the schema
+    wall_time: float
+    results: Path
+    report: Path | None
+    batched_fallbacks: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def pass_rate(self) -> float:
+        n = self.passed + self.failed + self.errors
+        return self.passed / n if n else float("nan")
+
+
+def sweep(
+    scenario: Scenario | str | Path | dict,
+    vary: Sequence[tuple[str, str]] = (),
+    seeds: int = 1,
+    samples: int | None = None,
+    out: Path | str = "sweep",
+    mode: Literal["grid", "random"] = "grid",
+    sample_seed: int = 0,
+    resume: bool = False,
+    jobs: int = 0,
+    ray_address: str | None = None,
+    progress: Callable[[int, int, int, float], None] | None = None,
+    chunk_size: int | None = None,
+    report: bool = True,
+    engines: Engines | None = None,
+) -> SweepResult:
+    """Run a robustness study and write ``out`` (see the module text).
+
+    ``scenario``: a preset name or YAML path (generators kept: each seed is its own
+    layout), raw data, or a resolved ``Scenario`` (only with ``seeds == 1``).
+    ``vary``: ``(KEY, SPEC)`` pairs (``parse_vary`` splits ``KEY=SPEC``).  ``jobs``: worker
+    processes (0: one per core; 1: in this process).  ``progress(done, total, failures,
+    eta_s)`` is called at the start and after each chunk.  Bad arguments raise
+    ``ScenarioError`` naming the argument."""
+    t0 = time.perf_counter()
+    engines = engines or Engines()
+    out = Path(out)
+    p = plan(scenario, vary, seeds, samples, mode, sample_seed)
+    keys = [a.key for a in p.axes]
+    meta = {
+        "schema": SCHEMA_VERSION, "source": p.source, "scenario": p.raw, "scenario_hash": p.base_hash,
+        "vary": [[a.key, a.spec] for a in p.axes], "seeds": seeds, "samples": samples, "mode": mode,
+        "sample_seed": sample_seed,
+    }
+    store = Store(out, keys)
+    study_file = out / "study.json"
+    has_parts = (out / "parts").is_dir() and any((out / "parts").glob("part-*.parquet"))
+    if has_parts and not resume:
+        raise ScenarioError([f"--out {out}: holds a study already; pass --resume to continue it, "
+                             "or choose another folder"], "sweep")
+    if resume and study_file.exists():
+        old = json.loads(study_file.read_text())
+        if old.get("scenario_hash") != p.base_hash:
+            raise ScenarioError([f"--resume: {out} holds a study of another scenario "
+                                 f"({old.get('source')}); resume it with the same scenario"], "sweep")
+    out.mkdir(parents=True, exist_ok=True)
+    if resume:
+        store.load()
+    atomic_write(study_file, lambda f: f.write_text(json.dumps(meta, indent=2, default=str) + "\n"))
+
+    todo = [v for v in p.variants if v.variant_id not in store.rows]
+    wanted = {v.variant_id for v in p.variants}
+    total = len(p.variants)
+    cores = os.cpu_count() or 1
+    jobs = jobs or cores
+    size = chunk_size or CHUNK_PER_CORE * cores
+    layout_key = _layout_key_fn(engines, p)
+    chunks, invalid_rows = plan_chunks(p, todo, size, layout_key)
+    n_chunks = max(1, len(chunks))
+    workers = 1 if ray_address else min(jobs, n_chunks)
+    nthread = max(1, cores // workers) if not ray_address else 1
+    first_scenario = {}
+    for c in chunks:
+        for it in c.items:
+            first_scenario.setdefault(kinematic_key(it[3]), it[3])
+
+    counts = {"done": sum(1 for v in wanted if v in store.rows), "failures": 0, "ran": 0, "fallbacks": 0}
+    counts["failures"] = sum(1 for vid in wanted if vid in store.rows and not store.rows[vid]["passed"])
+    run_started = time.perf_counter()
+
+    def report_progress():
+        if progress is None:
+            return
+        ran = counts["ran"]
+        left = total - counts["done"]
+        eta = (time.perf_counter() - run_started) / ran * left if ran else float("nan")
+        progress(counts["done"], total, counts["failures"], 0.0 if left == 0 else eta)
+
+    def on_rows(rows: list[dict], _chunk) -> None:
+        store.add(rows)
+        counts["done"] += len(rows)
+        counts["ran"] += len(rows)
+        counts["failures"] += sum(1 for r in rows if not r["passed"])
+        counts["fallbacks"] += int(any(r.get("note") for r in rows))
+        report_progress()
+
+    report_progress()
+    if invalid_rows:
+        on_rows(invalid_rows, None)
+    if chunks:
+        if ray_address:
+            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows)
+        else:
+            run_local(chunks, first_scenario, engines, workers, nthread, on_rows)
+    store.write_results()
+
+    rows = [store.rows[v.variant_id] for v in p.variants if v.variant_id in store.rows]
+    status = [r["status"] for r in rows]
+    report_path = None
+    notes: list[str] = []
+    if report:
+        from harness.sweep import report as sweep_report
+
+        report_path, notes = sweep_report.write_report(out, p, rows, meta)
+    return SweepResult(
+        out=out, total=total, ran=counts["ran"], passed=status.count("passed"), failed=status.count("failed"),
+        errors=status.count("error"), invalid=status.count("invalid"), wall_time=time.perf_counter() - t0,
+        results=out / "results.parquet", report=report_path, batched_fallbacks=counts["fallbacks"], notes=notes,
+    )
+
+
+def _layout_key_fn(engines: Engines, p: Plan):
+    needs_mujoco = any(isinstance(s, Scenario) and "mujoco" in s.simulation.engines for s in p.scenarios.values())
+    if not needs_mujoco:
+        return lambda s: "kinematic-only"
+    return resolve(engines.mujoco).layout_key

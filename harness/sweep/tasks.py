@@ -1,0 +1,72 @@
+"""The work of one chunk of a study: its kinematic and MuJoCo runs and their rows, never
+raising for one variant's fault. ``Engines`` names the functions by import path so that
+they travel to spawned processes and Ray workers."""
+
+from __future__ import annotations
+
+import time
+
+from harness.engines.results import EngineRun
+from harness.scenario import Scenario
+from harness.sweep.config import Engines, error_text, resolve
+from harness.sweep.plan import kinematic_key
+from harness.sweep.rows import result_row
+
+
+def kinematic_task(s: Scenario, engines: Engines) -> EngineRun | str:
+    """The kinematic run of ``s``, or why it raised (recorded on every variant that needs it)."""
+    try:
+        return resolve(engines.kinematic)(s)
+    except Exception as err:  # recorded per variant
+        return "kinematic raised " + error_text(err)
+
+
+def _mujoco_runs(items, engines: Engines, nthread: int, single: bool) -> tuple[dict, str | None]:
+    """variant id -> EngineRun or an error text; and why a batch fell back, if it did."""
+    todo = [(vid, s) for vid, s in items if "mujoco" in s.simulation.engines]
+    out: dict[str, EngineRun | str] = {}
+    if not todo:
+        return out, None
+    eng = resolve(engines.mujoco)
+    fallback = None
+    if not single and len(todo) > 1:
+        try:
+            runs = eng.run_batch([s for _, s in todo], nthread=nthread)
+            if len(runs) != len(todo):
+                raise RuntimeError(f"run_batch returned {len(runs)} runs for {len(todo)} variants")
+            return {vid: run for (vid, _), run in zip(todo, runs, strict=True)}, None
+        except Exception as err:  # any batch fault: one at a time instead
+            fallback = "batch raised " + error_text(err) + "; ran one at a time"
+    for vid, s in todo:
+        try:
+            out[vid] = eng.run_mujoco(s)
+        except Exception as err:  # recorded per variant
+            out[vid] = "mujoco raised " + error_text(err)
+    return out, fallback
+
+
+def chunk_task(items: list[tuple[str, int, dict, Scenario]], kin_runs: dict, engines: Engines,
+               nthread: int = 1, single: bool = False) -> list[dict]:
+    """Run one chunk (variants of one layout) and return its result rows; never raises
+    for a variant's fault.  ``kin_runs``: kinematic key -> EngineRun or an error text."""
+    started = time.perf_counter()
+    phys, fallback = _mujoco_runs([(vid, s) for vid, _, _, s in items], engines, nthread, single)
+    share = (time.perf_counter() - started) / max(1, len(items))
+    rows = []
+    for vid, seed, params, s in items:
+        runs: dict[str, EngineRun] = {}
+        reason = None
+        if "kinematic" in s.simulation.engines:
+            kin = kin_runs.get(kinematic_key(s), "kinematic run missing")
+            if isinstance(kin, str):
+                reason = kin
+            else:
+                runs["kinematic"] = kin
+        if "mujoco" in s.simulation.engines:
+            run = phys.get(vid, "mujoco run missing")
+            if isinstance(run, str):
+                reason = reason or run
+            else:
+                runs["mujoco"] = run
+        rows.append(result_row(vid, seed, params, s, runs, reason, engines, share, fallback))
+    return rows
