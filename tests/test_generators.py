@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -178,19 +177,17 @@ def test_impossible_obstacles_fail_fast_with_key():
         "robots": [{"start": [5, 5], "target": [35, 35]}],
         "obstacles": {"generate": {"count": 300}},
     })
-    t0 = time.perf_counter()
+    # bounded by the generator's draw cap (20,000), which the message states; not timed
     with pytest.raises(ScenarioError) as info:
         loads(text)
-    assert time.perf_counter() - t0 < 5.0
     (msg,) = info.value.problems
     assert msg.startswith("obstacles.generate.count: found 300, expected")
+    assert "in 20000 tries" in msg
 
 
 def test_impossible_obstacles_bounded_by_max_tries():
-    t0 = time.perf_counter()
-    with pytest.raises(ScenarioError, match="obstacles.generate.count"):
+    with pytest.raises(ScenarioError, match=r"obstacles\.generate\.count.*in 5 tries"):
         generate_obstacles(ObstacleGenerator(count=10), (80, 80), [], 0, max_tries=5)
-    assert time.perf_counter() - t0 < 1.0
 
 
 def test_obstacles_too_big_for_workspace():
