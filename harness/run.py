@@ -7,6 +7,7 @@ from pathlib import Path
 
 from harness import runfolder
 from harness.compare import metrics, report, validation
+from harness.compare.comparison import Comparison
 from harness.engines import run_engine
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
@@ -16,7 +17,7 @@ from harness.scenario import Scenario
 class RunResult:
     scenario: Scenario
     runs: dict[str, EngineRun]
-    comparison: dict | None
+    comparison: Comparison | None
     criteria: list[validation.Criterion]
     out: Path | None
     recording: object | None = None  # harness.recording.RecordingResult
@@ -30,7 +31,7 @@ def summary(s: Scenario, runs: dict[str, EngineRun], comparison, criteria) -> di
     return {
         "resolved_scenario": s.to_dict(),
         "engines": {name: run.summary() for name, run in runs.items()},
-        "comparison": comparison,
+        "comparison": comparison.to_dict() if comparison is not None else None,
         "validation": {
             "passed": all(c.passed for c in criteria),
             "criteria": [

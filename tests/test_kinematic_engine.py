@@ -35,7 +35,7 @@ def test_preset_outcomes(runs, name):
     assert run.failure is None
     params = lbcs_params(s)
     for i, robot in enumerate(run.robots):
-        assert [v.landmark for v in robot.visited] == robot.selected_landmarks  # every one, in order
+        assert tuple(v.landmark for v in robot.visited) == robot.selected_landmarks  # every one, in order
         times = [v.time for v in robot.visited]
         assert times == sorted(times)
         assert robot.reached_target and robot.arrival_time is not None

@@ -36,29 +36,29 @@ def test_paper_presets_reach_targets_on_mujoco(preset):
     for i, r in enumerate(run.robots):
         assert r.reached_target, f"robot {i} stopped {r.final_distance:.2f} m from its target"
         assert r.collisions == 0
-        assert [v.landmark for v in r.visited] == r.selected_landmarks
+        assert tuple(v.landmark for v in r.visited) == r.selected_landmarks
         assert r.min_clearance > 0
 
 
 def test_straight_run_agrees_with_kinematic(straight_runs):
     s, kin, phys = straight_runs
     assert kin.robots[0].reached_target and phys.robots[0].reached_target
-    cmp = metrics.compare(s, kin, phys)["robots"][0]
+    cmp = metrics.compare(s, kin, phys).robots[0]
     # a straight drive: no steering needed, the car follows the line to the tyre's lateral
     # settling (< 1 cm measured); 5 cm bound on the max deviation
-    assert cmp["max_path_deviation"] < 0.05
+    assert cmp.max_path_deviation < 0.05
     # arrival: the car accelerates at most ~4 m/s^2 where the kinematic robot needs more
     # at the start; measured 0.3 s; 2 s bound
-    assert abs(cmp["arrival_time_difference"]) < 2.0
-    assert cmp["same_landmarks"]
+    assert abs(cmp.arrival_time_difference) < 2.0
+    assert cmp.same_landmarks
 
 
 def test_comparison_of_a_run_with_itself_is_zero(straight_runs):
     s, kin, _ = straight_runs
-    cmp = metrics.compare(s, kin, kin)["robots"][0]
-    assert cmp["mean_path_deviation"] == 0.0 and cmp["max_path_deviation"] == 0.0
-    assert cmp["mean_time_aligned_deviation"] == 0.0
-    assert cmp["arrival_time_difference"] == 0.0 and cmp["final_distance_difference"] == 0.0
+    cmp = metrics.compare(s, kin, kin).robots[0]
+    assert cmp.mean_path_deviation == 0.0 and cmp.max_path_deviation == 0.0
+    assert cmp.mean_time_aligned_deviation == 0.0
+    assert cmp.arrival_time_difference == 0.0 and cmp.final_distance_difference == 0.0
 
 
 def test_path_deviation_of_offset_lines():
@@ -94,10 +94,10 @@ def test_low_friction_slips_more_and_deviates_more():
     runs = {}
     for mu in (0.05, 1.0):
         s = slip_case(mu)
-        runs[mu] = (run_mujoco(s), metrics.compare(s, run_kinematic(s), run_mujoco(s))["robots"][0])
+        runs[mu] = (run_mujoco(s), metrics.compare(s, run_kinematic(s), run_mujoco(s)).robots[0])
     low, high = runs[0.05], runs[1.0]
     assert np.abs(low[0].columns["lateral_slip"]).max() > 2 * np.abs(high[0].columns["lateral_slip"]).max()
-    assert low[1]["max_path_deviation"] > high[1]["max_path_deviation"]
+    assert low[1].max_path_deviation > high[1].max_path_deviation
 
 
 def test_blow_up_is_a_failure_not_a_crash():

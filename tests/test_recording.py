@@ -13,6 +13,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from harness import recording
+from harness.compare.comparison import Comparison, RobotComparison
 from harness.engines.kinematic import run_kinematic
 from harness.engines.navigation import Navigator
 from harness.engines.results import Event
@@ -113,10 +114,12 @@ def bodies(scenario, fake_mujoco):
 
 @pytest.fixture(scope="module")
 def comparison():
-    return {
-        "alignment": "test",
-        "robots": [{"max_path_deviation": 0.25, "arrival_time_difference": None, "same_landmarks": True}] * 2,
-    }
+    robot = RobotComparison(
+        mean_path_deviation=0.1, max_path_deviation=0.25, mean_time_aligned_deviation=0.1,
+        max_time_aligned_deviation=0.3, arrival_time_difference=None, final_distance_difference=0.0,
+        same_landmarks=True, infeasible_omega_fraction_kinematic=0.0, infeasible_omega_fraction_mujoco=0.0,
+    )
+    return Comparison(robots=(robot, robot), alignment="test")
 
 
 @pytest.fixture(scope="module")

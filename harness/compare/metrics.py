@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.compare.comparison import Comparison, RobotComparison
 from harness.engines.mapping import turnable_yaw_rate
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
@@ -59,45 +60,39 @@ def infeasible_fraction(run: EngineRun, s: Scenario) -> np.ndarray:
     return np.mean(np.abs(omega) > limit + 1e-9, axis=0)
 
 
-def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> dict:
+def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
     """Per-robot differences of the ``phys`` run from the ``kin`` run."""
-    robots = []
     inf_kin, inf_phys = infeasible_fraction(kin, s), infeasible_fraction(phys, s)
-    for i in range(s.n_robots):
-        a, b = kin.robots[i], phys.robots[i]
-        mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
-        mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
-        entry = {
-            "mean_path_deviation": mean_dev,
-            "max_path_deviation": max_dev,
-            "mean_time_aligned_deviation": mean_t,
-            "max_time_aligned_deviation": max_t,
-            "arrival_time_difference": (
-                b.arrival_time - a.arrival_time
-                if a.arrival_time is not None and b.arrival_time is not None else None
-            ),
-            "final_distance_difference": b.final_distance - a.final_distance,
-            "same_landmarks": [v.landmark for v in a.visited] == [v.landmark for v in b.visited],
-            "infeasible_omega_fraction_kinematic": float(inf_kin[i]),
-            "infeasible_omega_fraction_mujoco": float(inf_phys[i]),
-        }
-        for name in ("lateral_slip", "slip_ratio"):
-            if name in phys.columns:
-                entry[f"max_{name}"] = float(np.nanmax(np.abs(phys.columns[name][:, i])))
-        for name, values in phys.columns.items():
-            if name.startswith("at_"):  # at_torque_limit, at_steer_limit, at_rate_limit
-                entry[f"fraction_{name}"] = float(np.mean(values[:, i] > 0.5))
-        for key in ("lyapunov_rises_robot", "lyapunov_largest_rise_robot"):
-            if key in phys.info:
-                entry[key.removesuffix("_robot")] = phys.info[key][i]
-        robots.append(entry)
-    out = {
-        "alignment": "path deviation: arc-length resampled paths (0.05 m), nearest-point "
-        "distances both ways (max = Hausdorff); time-aligned: mujoco rows against the "
-        "kinematic path interpolated at the same t, a finished run holding its last position",
-        "robots": robots,
-    }
+    robots = [_compare_robot(i, kin, phys, float(inf_kin[i]), float(inf_phys[i])) for i in range(s.n_robots)]
+    return Comparison(robots=tuple(robots), lyapunov_rises=phys.info.get("lyapunov_rises"),
+                      lyapunov_largest_rise=phys.info.get("lyapunov_largest_rise"))
+
+
+def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, inf_kin: float, inf_phys: float) -> RobotComparison:
+    a, b = kin.robots[i], phys.robots[i]
+    mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
+    mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
+    optional: dict[str, float] = {}
+    for name in ("lateral_slip", "slip_ratio"):
+        if name in phys.columns:
+            optional[f"max_{name}"] = float(np.nanmax(np.abs(phys.columns[name][:, i])))
+    for name in ("at_torque_limit", "at_steer_limit", "at_rate_limit"):
+        if name in phys.columns:
+            optional[f"fraction_{name}"] = float(np.mean(phys.columns[name][:, i] > 0.5))
     for key in ("lyapunov_rises", "lyapunov_largest_rise"):
-        if key in phys.info:
-            out[key] = phys.info[key]
-    return out
+        if f"{key}_robot" in phys.info:
+            optional[key] = phys.info[f"{key}_robot"][i]
+    return RobotComparison(
+        mean_path_deviation=mean_dev,
+        max_path_deviation=max_dev,
+        mean_time_aligned_deviation=mean_t,
+        max_time_aligned_deviation=max_t,
+        arrival_time_difference=(
+            b.arrival_time - a.arrival_time if a.arrival_time is not None and b.arrival_time is not None else None
+        ),
+        final_distance_difference=b.final_distance - a.final_distance,
+        same_landmarks=[v.landmark for v in a.visited] == [v.landmark for v in b.visited],
+        infeasible_omega_fraction_kinematic=inf_kin,
+        infeasible_omega_fraction_mujoco=inf_phys,
+        **optional,
+    )

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.compare.comparison import Comparison
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
@@ -35,8 +36,9 @@ def _num(x, unit="") -> str:
     return f"{x}{unit}"
 
 
-def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None,
+def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
                 criteria: list[Criterion]) -> str:
+    """report.txt: each engine's outcomes per robot, the comparison, the verdicts."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
     for name, run in runs.items():
         lines.append(f"## {name}: {'FAILED: ' + run.failure if run.failure else 'completed'}"
@@ -51,13 +53,12 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None
         lines.append("")
     if comparison:
         lines.append("## comparison (mujoco against kinematic)")
-        lines.append(comparison["alignment"])
-        keys = [k for k in comparison["robots"][0] if k != "alignment"]
-        for i, entry in enumerate(comparison["robots"]):
-            lines.append(f"robot {i}: " + ", ".join(f"{k} {_num(entry[k])}" for k in keys))
+        lines.append(comparison.alignment)
+        for i, entry in enumerate(comparison.robots):
+            lines.append(f"robot {i}: " + ", ".join(f"{k} {_num(v)}" for k, v in entry.to_dict().items()))
         for key in ("lyapunov_rises", "lyapunov_largest_rise"):
-            if key in comparison:
-                lines.append(f"{key}: {_num(comparison[key])}")
+            if getattr(comparison, key) is not None:
+                lines.append(f"{key}: {_num(getattr(comparison, key))}")
         lines.append("")
     lines.append(table(criteria, "## validation"))
     lines.append("")

@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
-from harness.engines.results import EngineRun
+from harness.compare.comparison import Comparison
+from harness.engines.results import EngineKind, EngineRun
 from harness.scenario import Scenario
 
 
@@ -32,7 +33,9 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def judge(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None) -> list[Criterion]:
+def judge(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None) -> list[Criterion]:
+    """The criteria of ``s.validation`` against ``runs`` (engine -> run) and, with two
+    engines, their ``comparison``."""
     v = s.validation
     out: list[Criterion] = []
     for name, run in runs.items():
@@ -44,18 +47,18 @@ def judge(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None) -> l
         collisions = sum(r.collisions for r in run.robots)
         out.append(Criterion(f"{name}: collisions", collisions, f"<= {v.max_collisions}",
                              collisions <= v.max_collisions))
-    if "mujoco" in runs:
-        gap = min(r.min_clearance for r in runs["mujoco"].robots)
+    if EngineKind.MUJOCO in runs:
+        gap = min(r.min_clearance for r in runs[EngineKind.MUJOCO].robots)
         out.append(Criterion("mujoco: min clearance (m)", gap, f">= {v.min_clearance}", gap >= v.min_clearance))
     if comparison:
-        robots = comparison["robots"]
-        worst = max(r["max_path_deviation"] for r in robots)
+        robots = comparison.robots
+        worst = max(r.max_path_deviation for r in robots)
         out.append(Criterion("max path deviation (m)", worst, f"<= {v.max_path_deviation}",
                              worst <= v.max_path_deviation))
-        mean = max(r["mean_path_deviation"] for r in robots)
+        mean = max(r.mean_path_deviation for r in robots)
         out.append(Criterion("mean path deviation (m)", mean, f"<= {v.max_mean_path_deviation}",
                              mean <= v.max_mean_path_deviation))
-        diffs = [r["arrival_time_difference"] for r in robots]
+        diffs = [r.arrival_time_difference for r in robots]
         known = [abs(d) for d in diffs if d is not None]
         worst_dt = max(known) if len(known) == len(diffs) else None
         out.append(Criterion(
@@ -64,7 +67,7 @@ def judge(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None) -> l
             worst_dt is not None and worst_dt <= v.max_arrival_time_difference,
         ))
         if v.require_same_landmarks:
-            same = sum(r["same_landmarks"] for r in robots)
+            same = sum(r.same_landmarks for r in robots)
             out.append(Criterion("same landmarks in same order", same, len(robots), same == len(robots)))
     return out
 

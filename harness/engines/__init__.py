@@ -6,17 +6,19 @@ arrays), ``navigation`` (waypoints and visits), ``rows`` (logged rows, Lyapunov 
 and return ``results.EngineRun``.
 """
 
-ENGINES = ("kinematic", "mujoco")
+from harness.engines.results import EngineKind
+
+ENGINES = tuple(EngineKind)  # ("kinematic", "mujoco"): members are equal to their names
 
 
 def run_engine(s, engine: str, progress=None):
     """Run scenario ``s`` on ``engine`` (one of ``ENGINES``); returns its ``EngineRun``."""
-    if engine == "kinematic":
+    if engine == EngineKind.KINEMATIC:
         from harness.engines.kinematic import run_kinematic
 
         return run_kinematic(s, progress=progress)
-    if engine == "mujoco":
+    if engine == EngineKind.MUJOCO:
         from harness.engines.mujoco import run_mujoco
 
         return run_mujoco(s, progress=progress)
-    raise ValueError(f"unknown engine {engine!r}, expected one of {ENGINES}")
+    raise ValueError(f"unknown engine {engine!r}, expected one of {', '.join(ENGINES)}")

@@ -37,7 +37,7 @@ import numpy as np
 from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.problem import initial_state, lbcs_params, targets
-from harness.engines.results import EngineRun, Event
+from harness.engines.results import EngineKind, EngineRun, Event, EventKind
 from harness.engines.rows import LyapunovRises, engine_run
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate, flow
@@ -183,7 +183,7 @@ def run_kinematic(s: Scenario, progress=None) -> EngineRun:
             t, y = t_new, y_new
             if cut is not None:
                 for i, landmark in nav.update(t, y[0, :, :2]):
-                    events.append(Event(t, i, "waypoint", f"robot {i} reached landmark {landmark}"))
+                    events.append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                     rises.switch()
                 finder.sync()
                 lyap, k1, ok = field(y)
@@ -194,24 +194,23 @@ def run_kinematic(s: Scenario, progress=None) -> EngineRun:
                 progress(t)
                 next_progress += 5.0
     if failure is not None:
-        events.append(Event(t, None, "failure", failure))
+        events.append(Event(t, None, EventKind.FAILURE, failure))
     if t - rows[-1][0] > 1e-9:  # not already the last row (a multiple of log_interval)
         log(t, y)
 
-    run = _to_run(rows, s, nav, params, events, failure)
-    run.info.update(rises.summary(), steps=steps, evaluations=field.evaluations, integrator=sim.integrator,
-                    dt=sim.dt, rtol=sim.rtol, atol=sim.atol)
-    run.wall_time = time.perf_counter() - started
-    return run
+    info = {**rises.summary(), "steps": steps, "evaluations": field.evaluations, "integrator": sim.integrator,
+            "dt": sim.dt, "rtol": sim.rtol, "atol": sim.atol}
+    return _to_run(rows, s, nav, params, events, failure, info, started)
 
 
-def _to_run(rows, s, nav, params, events, failure) -> EngineRun:
+def _to_run(rows, s, nav, params, events, failure, info, started) -> EngineRun:
     """The logged rows with the controller's channels, evaluated in one batched call."""
     t, state, waypoints, masks, index = (np.array(column) for column in zip(*rows, strict=True))
     ev = evaluate(state, waypoints, masks, params)
     columns = {"sigma1": ev.sigma[..., SIGMA_V], "sigma2": ev.sigma[..., SIGMA_OMEGA], "omega_cmd": state[..., OMEGA]}
-    return engine_run("kinematic", s, nav, params, t.astype(float), state.astype(float),
-                              np.asarray(ev.lyapunov, dtype=float), index.astype(int), columns, events, failure)
+    return engine_run(EngineKind.KINEMATIC, s, nav, params, t.astype(float), state.astype(float),
+                      np.asarray(ev.lyapunov, dtype=float), index.astype(int), columns, events, failure,
+                      wall_time=time.perf_counter() - started, info=info)
 
 
 def _domain_failure(ev, state, t) -> str:

@@ -40,7 +40,7 @@ import models
 from harness.engines.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
 from harness.engines.navigation import Navigator
 from harness.engines.problem import lbcs_params, targets
-from harness.engines.results import EngineRun, Event
+from harness.engines.results import EngineKind, EngineRun, Event, EventKind
 from harness.engines.rows import LyapunovRises, RowLog
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate
@@ -161,7 +161,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
         if near.any():
             for b in np.flatnonzero(active & near.any(axis=1)):
                 for i, landmark in navs[b].update(t, estimate[b, :, :2]):
-                    events[b].append(Event(t, i, "waypoint", f"robot {i} reached landmark {landmark}"))
+                    events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                     rises.switch(b)
                 wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
                 reach[b] = np.where(wp_index[b] < 0, radius[b], arrival[b])
@@ -176,7 +176,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
         if new.any():
             collisions += new
             for b, i in np.argwhere(new):
-                events[b].append(Event(t, int(i), "collision", f"robot {i} touched something other than the floor"))
+                events[b].append(Event(t, int(i), EventKind.COLLISION, f"robot {i} touched something other than the floor"))
 
         suspect = active & (
             ~np.isfinite(measured).all(axis=(1, 2)) | (upright < UPRIGHT_MIN).any(axis=1)
@@ -185,7 +185,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
         if suspect.any():
             for b in np.flatnonzero(suspect):
                 failure[b] = _failure(b, t, measured, upright, ev, batch)
-                events[b].append(Event(t, None, "failure", failure[b]))
+                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
             failed |= suspect
         ending = active & (failed | (k >= duration_ticks))
         if k % log_every == 0:  # rest is checked at the logged instants
@@ -206,7 +206,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
             if rising.any():
                 what = ("torque", "steering angle", "steering rate")[c]
                 for b, i in np.argwhere(rising):
-                    events[b].append(Event(t, int(i), "clamp", f"robot {i}: {what} limit reached"))
+                    events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         clamp_on = flags
 
         logging = active & ending if k % log_every else active
@@ -250,7 +250,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
         except SimulationError as err:
             for b in getattr(err, "ids", ids):
                 failure[b] = f"MuJoCo error at t = {t:.3f} s: {batch.error(int(b)) or err}"
-                events[b].append(Event(t, None, "failure", failure[b]))
+                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
                 failed[b] = True
         k += 1
         if progress is not None and k % 250 == 0:
@@ -259,16 +259,16 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
     wall = time.perf_counter() - started
     runs = []
     for b, v in enumerate(variants):
-        run = logs[b].to_run("mujoco", v, navs[b], lbcs_params(v), events[b], failure[b], collisions=collisions[b])
-        run.info.update(rises.summary(b), physics_steps=int(steps[b]), control_period=dt,
-                        model_hash=hashes[b], substeps=ph.substeps,
-                        footprint_radius=[g.footprint_radius for g in geo[b]],
-                        protective_radius=[r.vehicle.protective_radius for r in v.robots])
+        info = {**rises.summary(b), "physics_steps": int(steps[b]), "control_period": dt,
+                "model_hash": hashes[b], "substeps": ph.substeps,
+                "footprint_radius": [g.footprint_radius for g in geo[b]],
+                "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
         pos = np.stack([p for p, _ in body_rows[b]], axis=1)  # (nbody, T, 3)
         quat = np.stack([q for _, q in body_rows[b]], axis=1)
-        run.bodies = {name: (pos[j], quat[j]) for j, name in enumerate(body_ids)}
-        run.wall_time = wall / B
-        runs.append(run)
+        runs.append(logs[b].to_run(
+            EngineKind.MUJOCO, v, navs[b], lbcs_params(v), events[b], failure[b], collisions=collisions[b],
+            wall_time=wall / B, info=info, bodies={name: (pos[j], quat[j]) for j, name in enumerate(body_ids)},
+        ))
     return runs
 
 

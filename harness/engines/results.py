@@ -1,76 +1,133 @@
 """What an engine run produces, in memory; the run folder is written from these.
 
 Every engine (kinematic, mujoco) returns an ``EngineRun``: logged rows as arrays
-(time by robot), per-robot outcomes in the shape of ``CONTRACT.md``'s summary, and
-events. Metrics, the comparison, parquet files and recordings all read these arrays.
+(time by robot), per-robot outcomes in the shape of the run folder's ``summary.json``,
+and events. Metrics, the comparison, parquet files and recordings all read these
+arrays. Everything here is frozen: an engine builds its ``EngineRun`` complete, and its
+arrays are read-only.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
 
+class EngineKind(StrEnum):
+    """The engines a scenario runs on (``simulation.engines``); equal to their names."""
+
+    KINEMATIC = "kinematic"
+    MUJOCO = "mujoco"
+
+
+class EventKind(StrEnum):
+    """What an ``Event`` records."""
+
+    WAYPOINT = "waypoint"  # a robot reached a landmark and switched to its next waypoint
+    COLLISION = "collision"  # a car touched something other than the floor (mujoco)
+    CLAMP = "clamp"  # an actuator limit was reached (mujoco)
+    FAILURE = "failure"  # the run ended as failed (``EngineRun.failure`` says why)
+
+
 @dataclass(frozen=True)
 class Event:
+    """Something that happened at ``t`` seconds to ``robot`` (None: the whole run)."""
+
     t: float
-    robot: int | None  # None for run-wide events
-    kind: str  # "waypoint", "target", "collision", "clamp", "failure", "domain"
+    robot: int | None
+    kind: EventKind
     message: str
 
+    def __post_init__(self):
+        object.__setattr__(self, "kind", EventKind(self.kind))
 
-@dataclass
+
+@dataclass(frozen=True)
 class Visit:
+    """A robot came within the arrival radius of landmark ``landmark`` at ``time`` s."""
+
     landmark: int
     time: float
 
 
-@dataclass
+@dataclass(frozen=True)
 class RobotOutcome:
-    selected_landmarks: list[int]
-    visited: list[Visit] = field(default_factory=list)
+    """One robot's outcome of a run (``summary.json``: ``engines.<engine>.robots[i]``).
+
+    ``arrival_time`` (s) is None unless the robot reached its target; ``final_distance``
+    (m) is from its target at the last row; ``min_clearance`` (m) the smallest gap of
+    its protective disc over the rows (negative: overlap)."""
+
+    selected_landmarks: tuple[int, ...]
+    visited: tuple[Visit, ...] = ()
     reached_target: bool = False
     arrival_time: float | None = None
     final_distance: float = float("nan")
     min_clearance: float = float("inf")
     collisions: int = 0
 
-    def to_dict(self) -> dict:
+    def __post_init__(self):
+        object.__setattr__(self, "selected_landmarks", tuple(int(k) for k in self.selected_landmarks))
+        object.__setattr__(self, "visited", tuple(self.visited))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: lists for the sequences, a dict per visit."""
         d = asdict(self)
+        d["selected_landmarks"] = list(self.selected_landmarks)
         d["visited"] = [asdict(v) for v in self.visited]
         return d
 
 
-@dataclass
-class EngineRun:
-    """One engine's run of one scenario.
+def _read_only(a) -> np.ndarray:
+    a = np.asarray(a)
+    a.setflags(write=False)
+    return a
 
-    ``state`` is (T, n, 5) in the order of ``lbcs.model`` (x, y, theta, v, omega);
-    ``lyapunov`` (T, n) is each robot's term L_i of eq. (9); ``waypoint`` (T, n) the
-    current waypoint's landmark index, -1 for the target; ``columns`` holds further
-    per-robot channels (T, n) that go into ``<engine>.parquet`` as they are.
+
+@dataclass(frozen=True)
+class EngineRun:
+    """One engine's run of one scenario, built complete by the engine.
+
+    ``t`` (T,) seconds; ``state`` (T, n, 5) in the order of ``lbcs.model`` (x, y m,
+    theta rad, v m/s, omega rad/s); ``lyapunov`` (T, n) each robot's term L_i of eq. (9);
+    ``waypoint`` (T, n) the current waypoint's landmark index, -1 for the target;
+    ``columns`` further per-robot channels (T, n) that go into ``<engine>.parquet`` as
+    they are. ``info`` holds engine facts for ``summary.json`` (steps, model hash, ...);
+    ``bodies`` (mujoco only) body name -> (positions (T, 3) m, quaternions w-x-y-z
+    (T, 4)) at the rows. ``wall_time`` is in seconds. The arrays are read-only.
     """
 
-    engine: str
+    engine: EngineKind
     t: np.ndarray
     state: np.ndarray
     lyapunov: np.ndarray
     waypoint: np.ndarray
-    robots: list[RobotOutcome]
+    robots: tuple[RobotOutcome, ...]
     columns: dict[str, np.ndarray] = field(default_factory=dict)
-    events: list[Event] = field(default_factory=list)
+    events: tuple[Event, ...] = ()
     failure: str | None = None  # reason the run ended early as failed
     wall_time: float = 0.0
-    info: dict = field(default_factory=dict)  # engine facts: steps, model hash, ...
-    # mujoco only: body name -> (positions (T, 3), quaternions wxyz (T, 4)) at the rows
+    info: dict[str, Any] = field(default_factory=dict)
     bodies: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "engine", EngineKind(self.engine))
+        for name in ("t", "state", "lyapunov", "waypoint"):
+            set_(self, name, _read_only(getattr(self, name)))
+        set_(self, "columns", {k: _read_only(v) for k, v in self.columns.items()})
+        set_(self, "robots", tuple(self.robots))
+        set_(self, "events", tuple(self.events))
 
     @property
     def n_robots(self) -> int:
         return self.state.shape[1]
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
+        """``summary.json``'s ``engines.<engine>``: outcomes, failure, times, ``info``."""
         return {
             "robots": [r.to_dict() for r in self.robots],
             "failure": self.failure,

@@ -8,7 +8,7 @@ from collections import defaultdict
 import numpy as np
 
 from harness.engines.navigation import TARGET, Navigator
-from harness.engines.results import EngineRun, Event, RobotOutcome
+from harness.engines.results import EngineKind, EngineRun, Event, RobotOutcome
 from harness.scenario import Scenario
 from lbcs.clearance import clearance
 from lbcs.model import positions
@@ -35,23 +35,26 @@ class RowLog:
 
     def to_run(
         self, engine: str, s: Scenario, nav: Navigator, params: Params, events: list[Event],
-        failure: str | None, collisions=None,
+        failure: str | None, collisions=None, **facts,
     ) -> EngineRun:
+        """The ``EngineRun`` of the logged rows; ``facts`` as for :func:`engine_run`."""
         return engine_run(
             engine, s, nav, params, np.array(self.t), np.stack(self.state), np.stack(self.lyapunov),
             np.stack(self.waypoint), {k: np.stack(v) for k, v in self.columns.items()}, events, failure,
-            collisions,
+            collisions, **facts,
         )
 
 
 def engine_run(
     engine: str, s: Scenario, nav: Navigator, params: Params, t: np.ndarray, state: np.ndarray,
     lyapunov: np.ndarray, waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event],
-    failure: str | None, collisions=None,
+    failure: str | None, collisions=None, *, wall_time: float = 0.0, info: dict | None = None,
+    bodies: dict | None = None,
 ) -> EngineRun:
     """An ``EngineRun`` from logged rows (t (T,), state (T, n, 5), lyapunov and waypoint
     (T, n), further (T, n) columns): outcomes per robot from the navigator's bookkeeping,
-    clearance over the rows; ``collisions`` per robot, or disc overlaps when None."""
+    clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
+    ``wall_time`` (s), ``info`` and ``bodies`` as in ``EngineRun``."""
     gap = clearance(positions(state), params)  # (T, n)
     columns = {**columns, "clearance": gap}
     overlaps = overlap_events(gap)
@@ -62,8 +65,8 @@ def engine_run(
         arrival = nav.arrival_time[i]
         robots.append(
             RobotOutcome(
-                selected_landmarks=list(nav.routes[i]),
-                visited=list(nav.visits[i]),
+                selected_landmarks=nav.routes[i],
+                visited=tuple(nav.visits[i]),
                 reached_target=reached,
                 arrival_time=float(arrival) if reached and np.isfinite(arrival) else None,
                 final_distance=final,
@@ -71,8 +74,9 @@ def engine_run(
                 collisions=int(overlaps[i] if collisions is None else collisions[i]),
             )
         )
-    return EngineRun(engine=engine, t=t, state=state, lyapunov=lyapunov, waypoint=waypoint, robots=robots,
-                     columns=columns, events=events, failure=failure)
+    return EngineRun(engine=EngineKind(engine), t=t, state=state, lyapunov=lyapunov, waypoint=waypoint,
+                     robots=tuple(robots), columns=columns, events=tuple(events), failure=failure,
+                     wall_time=wall_time, info=dict(info or {}), bodies=bodies)
 
 
 def overlap_events(gap: np.ndarray) -> np.ndarray:

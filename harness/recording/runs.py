@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from harness.compare.comparison import Comparison
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.results import EngineRun
 from harness.recording.paths import (
@@ -32,7 +33,7 @@ def log_run(
     rec: rr.RecordingStream,
     scenario: Scenario,
     runs: Mapping[str, EngineRun],
-    comparison: dict | None = None,
+    comparison: Comparison | None = None,
     *,
     navigator: Navigator | None = None,
     bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
@@ -274,7 +275,8 @@ def _any_values(data: dict) -> rr.AnyValues | None:
     return rr.AnyValues(**flat) if flat else None
 
 
-def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, EngineRun], comparison) -> None:
+def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, EngineRun],
+                    comparison: Comparison | None) -> None:
     """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``
     (``__properties/<name>`` in the store); the comparison also as JSON text."""
     import json
@@ -288,8 +290,9 @@ def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, Eng
         if values is not None:
             rec.send_property(f"outcome_{engine}", values)
     if comparison:
-        values = _any_values(comparison)
+        data = comparison.to_dict()
+        values = _any_values(data)
         if values is not None:
             rec.send_property("comparison", values)
-        text = json.dumps(comparison, indent=2, default=lambda o: o.item() if isinstance(o, np.generic) else str(o))
+        text = json.dumps(data, indent=2, default=lambda o: o.item() if isinstance(o, np.generic) else str(o))
         rec.log(STATIC_PATHS["comparison"], rr.TextDocument(text, media_type="text/plain"), static=True)

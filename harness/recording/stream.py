@@ -13,6 +13,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from harness.compare.comparison import Comparison
 from harness.engines.navigation import Navigator
 from harness.engines.results import EngineRun
 from harness.recording.blueprint import build_blueprint
@@ -94,7 +95,7 @@ def record_run(
     target: str | Path | rr.RecordingStream | None,
     scenario: Scenario,
     runs: Mapping[str, EngineRun],
-    comparison: dict | None = None,
+    comparison: Comparison | None = None,
     *,
     navigator: Navigator | None = None,
     bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.engines.results import EventKind
+
 PALETTE = np.array(
     [
         [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
@@ -32,7 +34,7 @@ REJECTED_COLOR = [220, 30, 30, 255]
 IGNORED_COLOR = [170, 170, 170, 160]
 
 
-EVENT_LEVELS = {"failure": "ERROR", "collision": "ERROR", "domain": "ERROR", "clamp": "WARN"}
+EVENT_LEVELS = {EventKind.FAILURE: "ERROR", EventKind.COLLISION: "ERROR", EventKind.CLAMP: "WARN"}  # else INFO
 
 
 def robot_color(i: int, engine: str | None = None, alpha: int | None = None) -> list[int]:

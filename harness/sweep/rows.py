@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.compare.comparison import Comparison
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 from harness.sweep.config import Engines, error_text, resolve
@@ -65,7 +66,7 @@ def _f(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: dict | None) -> None:
+def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None) -> None:
     main = runs.get("mujoco") or runs.get("kinematic")
     for i in range(s.n_robots):
         p = f"robot{i}_"
@@ -81,12 +82,12 @@ def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: dic
             row[p + "kin_reached"] = bool(kin.robots[i].reached_target)
             row[p + "kin_arrival_time"] = _f(kin.robots[i].arrival_time)
         if comparison:
-            c = comparison["robots"][i]
-            row[p + "mean_path_deviation"] = _f(c.get("mean_path_deviation"))
-            row[p + "max_path_deviation"] = _f(c.get("max_path_deviation"))
-            row[p + "arrival_diff"] = _f(c.get("arrival_time_difference"))
-            row[p + "same_landmarks"] = bool(c.get("same_landmarks"))
-            for name, value in c.items():
+            c = comparison.robots[i]
+            row[p + "mean_path_deviation"] = _f(c.mean_path_deviation)
+            row[p + "max_path_deviation"] = _f(c.max_path_deviation)
+            row[p + "arrival_diff"] = _f(c.arrival_time_difference)
+            row[p + "same_landmarks"] = bool(c.same_landmarks)
+            for name, value in c.to_dict().items():
                 if name.startswith(("max_lateral_slip", "max_slip_ratio", "fraction_at_")):
                     row[p + name] = _f(value)
     if "mujoco" in runs:
