@@ -1,10 +1,10 @@
 """Lyapunov-based control scheme (LbCS) for car-like robots navigating via landmarks.
 
 Pure numpy. Implements Sharma et al., "Landmarks as Navigation-Aids for Multiple Robots",
-Sections II-V, read with the corrections of ``shared/paper/NOTES.md`` (noted where they apply).
+Sections II-V, with the printed typos corrected (each correction noted where it applies).
 
 Modules: :mod:`lbcs.model` (kinematics (1), r_V, yaw-rate bound), :mod:`lbcs.params`
-(:class:`Params`), :mod:`lbcs.potentials` (every potential, once), :mod:`lbcs.control`
+(:class:`Params`), :mod:`lbcs.potentials` (every avoidance function and F_i, once), :mod:`lbcs.control`
 (Lyapunov function (9), gradient, controllers (10), domain D), :mod:`lbcs.clearance`
 (metric gaps), :mod:`lbcs.landmarks` (selection, point obstacles), :mod:`lbcs.route`
 (waypoint switching), :mod:`lbcs.integrate` (RK4).
@@ -23,7 +23,6 @@ from lbcs.control import (
     domain_violations,
     evaluate,
     lyapunov_terms,
-    min_avoidance,
 )
 from lbcs.integrate import closed_loop_rhs, rk4_step
 from lbcs.landmarks import in_field_of_view, point_obstacles, select_landmarks
@@ -73,7 +72,6 @@ __all__ = [
     "kinematic_rhs",
     "lyapunov_terms",
     "max_yaw_rate",
-    "min_avoidance",
     "point_obstacles",
     "positions",
     "protective_radius",

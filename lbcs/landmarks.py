@@ -1,4 +1,4 @@
-"""Landmark selection (Section III-A, all four rules of NOTES) and point obstacles (III-D).
+"""Landmark selection (Section III-A, all four rules of its text) and point obstacles (III-D).
 
 Rules, for a robot at ``position`` with target ``target`` (D* = ``d_star``, zeta = ``field_of_view``):
 
@@ -13,14 +13,14 @@ Rules, for a robot at ``position`` with target ``target`` (D* = ``d_star``, zeta
 
 The visiting order is the selection order (ascending distance from the robot's start).
 
-Point obstacles (NOTES: rule-2 and rule-4 rejects inside the field of view, recomputed at
+Point obstacles (the text: rule-2 and rule-4 rejects inside the field of view, recomputed at
 t = 0 and at each arrival from the robot's *current* position). Our reading, for landmark
 k at a recomputation:
 
 * k is never a point obstacle if it is selected (``exclude``: all selected landmarks,
   visited or not), outside the current field of view, or if the robot is already inside
   its disc (``H_k <= 0``, i.e. ``|p - l_k| <= r_V``): adding it would put the state outside
-  D at once (decision of this package; NOTES only covers selected landmarks);
+  D at once (decision of this package; the text only covers selected landmarks);
 * k is a point obstacle if rule 2 fails from the current position (within D* of the
   robot or of the target), whatever rule 3 says (the paper's set S*_ik has no rule 3);
 * k is a point obstacle if it passes rules 2 and 3 from the current position and lies

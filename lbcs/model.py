@@ -1,7 +1,7 @@
 """Kinematic model (1) of a car-like robot and the geometric helpers of Section IV.
 
 State per robot ``(x, y, theta, v, omega)``; ``(x, y)`` is the midpoint between the
-axles (L/2 ahead of the rear axle, NOTES "Model"), ``v`` the speed of the rear-axle
+axles (L/2 ahead of the rear axle), ``v`` the speed of the rear-axle
 midpoint and ``omega`` the yaw rate. Arrays of states have shape ``(..., n, 5)``;
 index the last axis with the constants below, never with bare digits.
 """

@@ -1,4 +1,4 @@
-"""Waypoint switching (the rho_iu rule of Section III-B, with an arrival radius per NOTES).
+"""Waypoint switching (the rho_iu rule of Section III-B, with an arrival radius).
 
 Each robot visits its selected landmarks in order, then its target (``u = s_i + 1``).
 The paper switches when the distance to the current waypoint "= 0"; we switch when it is
