@@ -92,7 +92,10 @@ def test_clearance_walls_and_robots(busy):
     )  # nearest walls: left, top, top
     np.testing.assert_allclose(terms.robots[1:], [1.5 - 1.0, 1.5 - 1.0])
     assert terms.robots[0] == pytest.approx(np.hypot(9.1, 2.0) - 1.1)
-    assert np.all(clearance(p, params) <= terms.walls)
+    # every ellipse is farther: robot 0 is 5.1 m from the centre (6, 8) of ellipse 0, whose points lie
+    # within 2 m of it (gap >= 3.1 - 0.5); robots 1 and 2 are >= 4.4 m from it and >= 6.4 m from
+    # ellipse 1 at (14, 5) (semi-axes <= 2.5), so the smallest gaps are the wall 0.4 and the robots' 0.5
+    np.testing.assert_allclose(clearance(p, params), [0.4, 0.5, 0.5], rtol=1e-12)
 
 
 def dense_distance(point, a, b, samples=400_001):

@@ -80,7 +80,7 @@ def test_batched_evaluation_equals_per_variant(busy):
     assert ev.sigma.shape == (3, 3, 2) and ev.lyapunov.shape == (3, 3) and ev.f.shape == (3, 3, 4)
     for b, variant in enumerate(variants):
         one = evaluate(states[b], busy.waypoints, busy.mask, variant)
-        # same operations on the same numbers; einsum may sum in another order -> 1e-12 relative
+        # same operations on the same numbers; a batched matmul may sum in another order -> 1e-12 relative
         for name in ("sigma", "lyapunov", "f", "min_avoidance"):
             np.testing.assert_allclose(getattr(ev, name)[b], getattr(one, name), rtol=1e-12)
         for got, want in zip(ev.avoidance, one.avoidance, strict=True):

@@ -108,7 +108,9 @@ def test_point_obstacles_at_start_are_rule2_and_rule4_rejects_in_view(seed, coun
     sel = select_landmarks(start, target, lm, zeta, D_STAR)
     # reference: the rules written out independently
     d_robot, d_target = np.linalg.norm(lm - start, axis=1), np.linalg.norm(lm - target, axis=1)
-    fov = in_field_of_view(start, target, lm, zeta)
+    raw = np.abs(np.arctan2(lm[:, 1] - start[1], lm[:, 0] - start[0])
+                 - np.arctan2(target[1] - start[1], target[0] - start[0]))
+    fov = (raw < zeta) | (2 * np.pi - raw < zeta)  # Definition 3 verbatim
     rule2 = (d_robot > D_STAR) & (d_target > D_STAR)
     candidate = fov & rule2 & (d_robot < np.linalg.norm(target - start))
     chosen = []
@@ -149,3 +151,60 @@ def test_point_obstacles_at_a_later_arrival():
     # the rule-4 reference set is the whole selected set: with only the remaining landmark 1 as
     # reference, landmark 5 would not be an obstacle
     assert not point_obstacles(here, TARGET, lm, ZETA, D_STAR, (1,), r_v=1.0)[5]
+
+
+def test_field_of_view_boundary_is_strict():
+    """|Delta| < zeta (Definition 3): a bearing exactly zeta off is outside. atan2(1, 1) is pi/4
+    to the last bit, so the boundary is exact in floating point."""
+    lm = np.array([[1.0, 1.0], [1.0, -1.0]])  # bearings +-pi/4, target bearing 0
+    assert in_field_of_view(START, TARGET, lm, np.pi / 4).tolist() == [False, False]
+    assert in_field_of_view(START, TARGET, lm, np.nextafter(np.pi / 4, 4.0)).tolist() == [True, True]
+    # the wrapped branch 2 pi - |Delta| < zeta: target bearing pi, landmark (-1, -1) at -3 pi / 4,
+    # raw |Delta| = 7 pi / 4, 2 pi - 7 pi / 4 = pi / 4; (-1, 1) at 3 pi / 4, |Delta| = pi / 4
+    behind, lm = np.array([-10.0, 0.0]), np.array([[-1.0, -1.0], [-1.0, 1.0]])
+    assert in_field_of_view(START, behind, lm, np.pi / 4).tolist() == [False, False]
+    assert in_field_of_view(START, behind, lm, np.pi / 4 + 1e-12).tolist() == [True, True]
+
+
+def test_rule2_boundaries_at_robot_and_target_are_rejects():
+    """Exactly D* from the robot or from the target fails rule 2 (strict >) and, being in view,
+    is a point obstacle (<=); half a metre farther passes."""
+    for exact, farther in (([10.0, 0.0], [10.5, 0.0]), ([90.0, 0.0], [89.5, 0.0])):
+        lm = np.array([exact])
+        assert select_landmarks(START, TARGET, lm, ZETA, D_STAR) == ()
+        assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, ()).tolist() == [True]
+        lm = np.array([farther])
+        assert select_landmarks(START, TARGET, lm, ZETA, D_STAR) == (0,)
+        assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, (0,)).tolist() == [False]
+
+
+def test_rule3_boundary_as_far_as_the_target_is_ignored():
+    """Rule 3 is strict (<): a landmark exactly as far from the robot as the target (100 m) is not
+    between them; it is no point obstacle either (a rule-3 reject). zeta = 1 rad puts both in view."""
+    lm = np.array([[60.0, 80.0]])  # |(60, 80)| = 100, 89.4 m from the target
+    assert select_landmarks(START, TARGET, lm, 1.0, D_STAR) == ()
+    assert point_obstacles(START, TARGET, lm, 1.0, D_STAR, ()).tolist() == [False]
+    lm = np.array([[60.0, 79.9]])  # 99.94 m from the robot
+    assert select_landmarks(START, TARGET, lm, 1.0, D_STAR) == (0,)
+
+
+def test_rule4_boundary_exactly_d_star_apart_is_skipped():
+    """Within D* (<=) of a selected landmark is skipped and becomes a point obstacle."""
+    lm = np.array([[30.0, 0.0], [40.0, 0.0]])
+    assert select_landmarks(START, TARGET, lm, ZETA, D_STAR) == (0,)
+    assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, (0,)).tolist() == [False, True]
+    lm = np.array([[30.0, 0.0], [40.5, 0.0]])
+    assert select_landmarks(START, TARGET, lm, ZETA, D_STAR) == (0, 1)
+    assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, (0,)).tolist() == [False, False]
+
+
+def test_point_obstacle_inside_the_protective_disc_is_left_out():
+    """A landmark with |p - l| <= r_V would start with H <= 0: left out at exactly r_V, kept beyond."""
+    lm = np.array([[1.0, 0.0], [1.5, 0.0]])  # in view, within D* of the robot (rule-2 rejects)
+    assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, (), r_v=1.0).tolist() == [False, True]
+    assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, (), r_v=0.0).tolist() == [True, True]
+
+
+def test_point_obstacles_outside_the_field_of_view_are_ignored():
+    lm = np.array([[3.0, 3.0], [3.0, 0.5]])  # both within D* of the robot; bearing pi/4 > pi/10, 0.165 < pi/10
+    assert point_obstacles(START, TARGET, lm, ZETA, D_STAR, ()).tolist() == [False, True]

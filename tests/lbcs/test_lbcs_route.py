@@ -69,3 +69,26 @@ def test_point_mask_rows_recomputed_only_for_switched_robots():
     new = route.point_mask(later, LANDMARKS, FOV, D_STAR, r_v, previous=fake_previous, rows=switched)
     assert new[1].all()  # not switched: row kept
     assert new[0].tolist() == [False, False, True, False]  # recomputed: 2 now within D* of the robot
+
+
+def test_arrival_radius_boundary_at_a_landmark_and_at_the_target():
+    """Switch when the distance is below the radius (strict <): 1 m away with radius 1 is no arrival,
+    1 m - 1e-9 is; the same rule records the target's arrival (without switching past it)."""
+    route = Route.from_selection(np.array([[100.0, 0.0]]), LANDMARKS, [(0,)])
+    same, switched = route.advance([[31.0, 0.0]], time=0.0, arrival_radius=1.0)
+    assert not switched.any() and same.index == (0,) and same.arrivals == ((),)
+    moved, switched = route.advance([[31.0 - 1e-9, 0.0]], time=0.5, arrival_radius=1.0)
+    assert switched.tolist() == [True] and moved.index == (1,) and moved.arrivals == ((0.5,),)
+    assert moved.on_target().tolist() == [True] and not moved.arrived().any()
+    at_target, switched = moved.advance([[99.0, 0.0]], time=1.0, arrival_radius=1.0)  # exactly 1 m
+    assert not at_target.arrived().any()
+    at_target, switched = moved.advance([[99.0 + 1e-9, 0.0]], time=1.5, arrival_radius=1.0)
+    assert not switched.any() and at_target.index == (1,)
+    assert at_target.arrivals == ((0.5, 1.5),) and at_target.arrived().tolist() == [True]
+
+
+def test_arrival_radius_per_robot():
+    route = Route.from_selection(np.array([[100.0, 0.0], [100.0, 0.0]]), LANDMARKS, [(0,), (0,)])
+    # both 0.5 m from landmark 0; radius 0.4 for robot 0, 0.6 for robot 1: only robot 1 switches
+    route, switched = route.advance([[29.5, 0.0], [29.5, 0.0]], time=2.0, arrival_radius=[0.4, 0.6])
+    assert switched.tolist() == [False, True] and route.index == (0, 1)
