@@ -10,7 +10,7 @@ $(BIN)/lbcs-harness: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-.PHONY: run test lint check
+.PHONY: run test lint check mutation
 run: $(BIN)/lbcs-harness  ## both engines on a paper preset; recording and report in logs/
 	$(BIN)/lbcs-harness run $(SCENARIO) --out logs/$(SCENARIO)
 
@@ -19,3 +19,6 @@ test: $(BIN)/lbcs-harness  ## the whole test suite
 
 lint: $(BIN)/lbcs-harness
 	$(BIN)/ruff check .
+
+mutation: $(BIN)/lbcs-harness  ## seeded bugs against the tests that cover them; last line: the score
+	$(BIN)/python tools/mutation.py

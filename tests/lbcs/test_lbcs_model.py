@@ -63,6 +63,16 @@ def test_flow_is_none_outside_D(where):
     assert not evaluate(state, WAYPOINTS, MASK, params).in_domain.all()
 
 
+def test_flow_is_none_for_non_finite_controls_inside_D():
+    """A NaN heading enters no avoidance function (the state is in D) but makes sigma NaN."""
+    params = flow_params()
+    state = STATE.copy()
+    state[1, 2] = np.nan
+    ev = evaluate(state, WAYPOINTS, MASK, params)
+    assert ev.in_domain.all() and np.isnan(ev.sigma[1]).all()
+    assert flow(state, WAYPOINTS, MASK, params) is None
+
+
 def test_a_new_mask_with_the_same_params_is_honoured():
     """The engines keep one Params and change the point-obstacle mask at arrivals."""
     params = flow_params()

@@ -92,3 +92,14 @@ def test_arrival_radius_per_robot():
     # both 0.5 m from landmark 0; radius 0.4 for robot 0, 0.6 for robot 1: only robot 1 switches
     route, switched = route.advance([[29.5, 0.0], [29.5, 0.0]], time=2.0, arrival_radius=[0.4, 0.6])
     assert switched.tolist() == [False, True] and route.index == (0, 1)
+
+
+def test_point_mask_looks_towards_the_target_not_the_current_waypoint():
+    """Point obstacles are the rejects of a selection towards the target: a landmark 5 m before the
+    target (rule-2 reject) is one while the robot still heads for its first landmark at (30, 0)
+    (towards that landmark it would lie beyond the waypoint, a rule-3 reject, and no obstacle)."""
+    lm = np.vstack([LANDMARKS, [[95.0, 0.5]]])
+    route = Route.plan(np.array([[0.0, 0.0]]), np.array([[100.0, 0.0]]), lm, FOV, D_STAR)
+    assert route.selected == ((0, 1),) and route.current().tolist() == [[30.0, 0.0]]
+    mask = route.point_mask(np.array([[0.0, 0.0]]), lm, FOV, D_STAR, 1.0)
+    assert mask.tolist() == [[False, False, True, False, True]]
