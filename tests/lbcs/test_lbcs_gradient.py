@@ -104,6 +104,18 @@ def test_variant_roundtrip(busy):
             np.testing.assert_array_equal(getattr(params.variant(b), name), getattr(variant, name))
 
 
+def test_variant_of_partly_batched_params(busy):
+    """Fields may carry fewer batch axes (or axes of size 1) than the batch: variant broadcasts them."""
+    base = busy.params()
+    params = base.replace(alpha=np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]), beta=np.array([[0.7, 0.8, 0.9]]))
+    assert params.batch_shape == (2,)
+    one = params.variant(1)
+    np.testing.assert_array_equal(one.alpha, [0.4, 0.5, 0.6])
+    np.testing.assert_array_equal(one.beta, [0.7, 0.8, 0.9])  # the size-1 axis broadcast to variant 1
+    np.testing.assert_array_equal(one.r_v, base.r_v)
+    assert one.batch_shape == ()
+
+
 def test_params_validation_and_immutability(busy):
     params = busy.params()
     with pytest.raises(ValueError, match="axis 'n'"):
