@@ -60,10 +60,13 @@ def signed_distance_to_ellipse(points, center, semi_axes, angle) -> np.ndarray:
             g = (e0 * y0 / (mid + gap)) ** 2 + (e1 * y1 / mid) ** 2 - 1.0
             lo = np.where(moved & (g > 0), mid, lo)
             hi = np.where(moved & ~(g > 0), mid, hi)
-        # On the major axis (y1 = 0) the root is explicit; t = 0 means the point is inside the
-        # evolute and the closest point leaves the axis (z1 from the ellipse equation).
-        t = np.where(off_axis, 0.5 * (lo + hi), np.maximum(e0 * y0 - gap, 0.0))
-        z0 = np.where(y0 > 0, e0 * e0 * y0 / (t + gap), 0.0)
+        # On the major axis (y1 = 0) the root is explicit, t = max(e0 y0 - gap, 0): beyond the
+        # evolute's cusp (e0 y0 > gap) the closest point is the vertex (e0, 0); inside it (t = 0)
+        # it leaves the axis at z0 = e0^2 y0 / gap (z1 from the ellipse equation). Written
+        # without t so that a subnormal y0 (e0 y0 underflowing to 0) gives no 0 / 0.
+        t = 0.5 * (lo + hi)
+        on_axis = np.where(y0 > gap / e0, e0, np.where(gap > 0, e0 * e0 * y0 / gap, 0.0))
+        z0 = np.where(off_axis, np.where(y0 > 0, e0 * e0 * y0 / (t + gap), 0.0), on_axis)
         z1 = np.where(off_axis, e1 * e1 * y1 / t, e1 * np.sqrt(np.clip(1.0 - (z0 / e0) ** 2, 0.0, None)))
     distance = np.hypot(z0 - y0, z1 - y1)
     inside = (u / a) ** 2 + (w / b) ** 2 < 1.0

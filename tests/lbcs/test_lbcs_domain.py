@@ -128,7 +128,9 @@ def test_ellipse_distance_exact_cases():
         ((0.0, 0.0), (1.0, 1.0), 0.0, -1.0),
         ((0.5, 0.0), (2.0, 1.0), 0.0, -np.hypot(0.5 - 4.0 / 6.0, np.sqrt(1.0 - 1.0 / 9.0))),
         ((2.0, 2.0), (1.0, 1.0), 0.7, 2.0 * np.sqrt(2.0) - 1.0),
-        ((0.0, 3.0), (1.0, 2.0), np.pi / 2, 2.0),  # rotated: the major axis along y... of length 1
+        ((0.0, 3.0), (1.0, 2.0), np.pi / 2, 2.0),  # turned by pi/2: the semi-axis 2 lies along x, 1 along y
+        ((5e-324, 0.0), (0.5, 0.5), 0.0, -0.5),  # a subnormal offset from a circle's centre (once gave NaN)
+        ((1e-320, 0.0), (2.0, 1.0), 0.0, -1.0),  # the same inside the evolute: nearest point (~0, 1)
     ]
     for point, axes, angle, want in cases:
         got = signed_distance_to_ellipse(np.array(point), np.zeros(2), np.array(axes), angle)
