@@ -4,7 +4,7 @@
 (``harness.scenario.Scenario``) and never imports the harness at runtime.
 """
 
-from models import names
+from models import names, tyre
 from models.build import build_model, build_spec, compile_with_hash, initial_state, model_hash, to_xml
 from models.geometry import (
     CarGeometry,
@@ -36,4 +36,5 @@ __all__ = [
     "prism_accuracy",
     "to_xml",
     "turning_radius",
+    "tyre",
 ]

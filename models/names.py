@@ -11,6 +11,8 @@ FLOOR = "floor"
 FLOOR_MATERIAL = "floor_mat"
 WHEEL_SIDES = ("rear_left", "rear_right", "front_left", "front_right")
 WALL_SIDES = ("south", "east", "north", "west")  # y = 0, x = eta1, y = eta2, x = 0
+TYRE_TEXT = "tyre"  # custom text: the tyre model the cars carry (models.tyre)
+TYRE_STIFFNESS = "tyre_cornering_stiffness"  # custom numeric: C_S, 1/rad
 
 
 def wall(side: str) -> str:
@@ -78,6 +80,11 @@ def wheel_body(i: int, side: str) -> str:
 def wheel_geom(i: int, side: str) -> str:
     """Collision ellipsoid of a wheel."""
     return f"car{i}_{_side(side)}_tyre"
+
+
+def road_pair(i: int, side: str) -> str:
+    """Explicit contact pair of a wheel with the floor (compliant tyre only)."""
+    return f"car{i}_{_side(side)}_road"
 
 
 def wheel_visual(i: int, side: str) -> str:

@@ -32,6 +32,11 @@ CTRL_FIELDS = ("torque_left", "torque_right", "steer_left", "steer_right")
 SLIP_SPEED_FLOOR = 0.05
 
 
+def _yaw(w, qx, qy, qz):
+    """Yaw (rad, (-pi, pi]) of unit quaternions (w, x, y, z), any shape."""
+    return np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
 def _n_robots(model: mujoco.MjModel) -> int:
     n = 0
     while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.car(n)) >= 0:
@@ -119,6 +124,12 @@ class CarReader:
         self._pos = adr("ref_pos", 3)
         self._quat = adr("ref_quat", 4)
         self._angvel = adr("ref_angvel", 3)
+        self._linvel = adr("ref_linvel", 3)
+        # (n, 4, 2) wheel centres in the car frame relative to the reference point (front
+        # wheels: their knuckles, on the steering axis), order names.WHEEL_SIDES
+        self.wheel_offset = np.array([[
+            model.body_pos[model.body(names.knuckle(i, s) if s.startswith("front") else names.wheel_body(i, s)).id][:2]
+            for s in names.WHEEL_SIDES] for i in range(self.n)]).reshape(self.n, 4, 2)
         self._rear = adr("rear_vel", 3)
         self._spin = np.concatenate([adr(f"spin_{s}", 1) for s in names.WHEEL_SIDES], axis=1)
         self._steer = np.concatenate([adr("steer_left", 1), adr("steer_right", 1)], axis=1)
@@ -140,9 +151,22 @@ class CarReader:
         w, qx, qy, qz = g[..., 2], g[..., 3], g[..., 4], g[..., 5]
         state = np.empty(g.shape[:-1] + (5,))
         state[..., :2] = g[..., :2]
-        state[..., 2] = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        state[..., 2] = _yaw(w, qx, qy, qz)
         state[..., 3:] = g[..., 6:8]
         return state, g[..., 8] - g[..., 9], 1.0 - 2.0 * (qx * qx + qy * qy)
+
+    def wheel_speeds(self, sensordata: np.ndarray) -> np.ndarray:
+        """(..., n, 4) planar speed of each wheel centre, m/s, order ``names.WHEEL_SIDES``:
+        |v_ref + omega x R(theta) r_w| from the reference point's velocity and yaw rate."""
+        sd = np.asarray(sensordata)
+        vel = sd[..., self._linvel][..., None, :2]  # (..., n, 1, 2)
+        omega = sd[..., self._angvel][..., 2][..., None]  # (..., n, 1)
+        q = sd[..., self._quat]
+        theta = _yaw(q[..., 0], q[..., 1], q[..., 2], q[..., 3])[..., None]
+        c, s = np.cos(theta), np.sin(theta)
+        ox, oy = self.wheel_offset[..., 0], self.wheel_offset[..., 1]
+        rx, ry = c * ox - s * oy, s * ox + c * oy  # offsets in the world frame
+        return np.hypot(vel[..., 0] - omega * ry, vel[..., 1] + omega * rx)
 
     def __call__(self, data: mujoco.MjData) -> CarState:
         return self.read(data.sensordata)
@@ -155,7 +179,7 @@ class CarReader:
         pos = sd[..., self._pos]
         q = sd[..., self._quat]
         w, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-        theta = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        theta = _yaw(w, qx, qy, qz)
         rear = sd[..., self._rear]
         v = rear[..., 0]
         omega = sd[..., self._angvel][..., 2]

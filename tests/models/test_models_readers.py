@@ -86,3 +86,25 @@ def test_batched_sensordata(three):
     np.testing.assert_array_equal(batch.actuator_force[-1], last.actuator_force)
     with pytest.raises(ValueError, match="sensordata"):
         reader.read(np.zeros((2, m.nsensordata + 1)))
+
+
+def test_wheel_speeds_match_the_wheel_bodies(three):
+    m = build_model(three)
+    d = mujoco.MjData(m)
+    initial_state(m, d, three)
+    reader = CarReader(m)
+    d.ctrl[reader.ctrl[:, 0]] = 20.0
+    d.ctrl[reader.ctrl[:, 1]] = 60.0  # unequal torques and steering: yaw and side slip
+    d.ctrl[reader.ctrl[:, 2]] = 0.4
+    d.ctrl[reader.ctrl[:, 3]] = 0.3
+    mujoco.mj_step(m, d, nstep=300)
+    mujoco.mj_forward(m, d)
+    speeds = reader.wheel_speeds(d.sensordata)
+    assert speeds.shape == (3, 4)
+    vel = np.zeros(6)
+    for i in range(3):
+        for j, side in enumerate(names.WHEEL_SIDES):
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, m.body(names.wheel_body(i, side)).id, vel, 0)
+            # planar: the chassis stays level to 1e-4 rad, so the vertical part is tiny
+            assert speeds[i, j] == pytest.approx(math.hypot(vel[3], vel[4]), abs=1e-4)
+    assert speeds.max() > 0.5  # the cars move: the check is not of zeros
