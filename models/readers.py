@@ -75,6 +75,7 @@ class CarState:
     y: np.ndarray
     theta: np.ndarray  # yaw of the chassis, (-pi, pi]
     v: np.ndarray  # forward speed of the rear-axle midpoint (paper's v), m/s
+    speed: np.ndarray  # planar speed of the reference point, m/s (v * omega: lateral acceleration)
     omega: np.ndarray  # yaw rate, rad/s (world z)
     wheel_speed: np.ndarray  # (..., n, 4) spin rates rad/s, order names.WHEEL_SIDES
     steer: np.ndarray  # (..., n, 2) left, right steering joint angles, rad
@@ -193,6 +194,7 @@ class CarReader:
             y=pos[..., 1],
             theta=theta,
             v=v,
+            speed=np.hypot(sd[..., self._linvel][..., 0], sd[..., self._linvel][..., 1]),
             omega=omega,
             wheel_speed=spin,
             steer=sd[..., self._steer],
