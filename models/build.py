@@ -20,6 +20,11 @@ Physics options and why (ENGINE-NOTES.md):
 - ``speculative`` enable flag (MuJoCo 4) when ``physics.speculative``: no tunnelling
   of thin geoms at speed, about 16 % cost.
 - ``compiler.degree = False``: all angles here are radians.
+- the tyre (``physics.tyre``, ``models.tyre``): ``rigid`` keeps the wheels' ordinary
+  contacts with the floor; ``compliant`` replaces them by explicit pairs whose friction
+  damping the engine schedules from the wheel speeds. The MJCF names the tyre in a
+  custom text element; on its own (no schedule) a compliant model keeps the at-rest
+  damping, a tyre stiffer than C_S above 0.5 m/s.
 
 Masses come from the geoms' densities (the compiler integrates them): the chassis box
 of ``chassis_density`` and a non-colliding wheel cylinder of ``wheel_density``; the
@@ -37,7 +42,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from models import names
+from models import names, tyre
 from models.geometry import (
     PRISM_SIDES,
     WALL_HEIGHT,
@@ -124,6 +129,8 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
         )
     for i in range(scenario.n_robots):
         _add_car(spec, scenario, i)
+    tyre.add_tyre(spec, scenario.n_robots, ph.tyre.model, ph.tyre.cornering_stiffness, ph.friction, ph.solref,
+                  ph.solimp)
     return spec
 
 

@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # models must not import harness at runtime
 
 # Number of polygon vertices of an obstacle's collision prism.  Radial error bound
 # max(a, b) * tan^2(pi / 2N): 1.8 mm for a = 3 m (see ``prism_accuracy``).
+GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity, which the scenes keep
 PRISM_SIDES = 64
 # Height of walls and obstacle prisms: above the chassis top (wheel_radius + h/2).
 WALL_HEIGHT = 1.0
@@ -90,6 +91,18 @@ class CarGeometry:
     def effective_mass(self) -> float:
         """m_eff = m_total + 4 I_spin / r^2: the mass a drive force accelerates."""
         return self.total_mass + 4.0 * self.wheel_spin_inertia / self.wheel_radius**2
+
+    @property
+    def rear_load_share(self) -> float:
+        """Static share of the weight on the rear (driven) axle: the wheels sit at
+        +-L/2 about the reference point, the chassis on it, the two knuckles at the
+        front axle, so the centre of mass is m_kingpins L / (2 m_total) ahead of it."""
+        return 0.5 - self.kingpin_mass / self.total_mass
+
+    def traction_torque(self, friction: float) -> float:
+        """mu F_z r, N m: the drive torque a rear wheel transmits at friction ``friction``
+        with its static load F_z = m g share / 2."""
+        return friction * 0.5 * self.total_mass * GRAVITY * self.rear_load_share * self.wheel_radius
 
     @property
     def steer_inertia(self) -> float:

@@ -42,9 +42,9 @@ import mujoco
 import numpy as np
 
 from models import names
+from models.geometry import GRAVITY
 
 TYRE_MODELS = ("rigid", "compliant")
-GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity, which the scenes keep
 MIN_SLIP_SPEED = 0.5  # m/s: below this wheel speed the compliant tyre's damping is held
 # Collision bits of the compliant tyre: wheels (bit 2) meet every geom whose affinity
 # includes bit 2 (all but the floor); the floor meets them only through the pairs.

@@ -17,7 +17,13 @@ in one C call):
 2. switch waypoints on the measured positions (``harness.engines.navigation``);
 3. evaluate sigma_1, sigma_2 with ``lbcs`` at (measured pose, reference velocities)
    and map them onto torques and steering (``harness.engines.mapping``), clamps recorded;
-4. apply the command ``physics.actuation_delay`` later (whole control periods).
+4. apply the command ``physics.actuation_delay`` later (whole control periods);
+5. with the compliant tyre, set each wheel contact's friction damping from its wheel's
+   speed (``harness.engines.tyres``).
+
+The torque limit is ``physics.max_torque``, capped at the traction limit mu F_z r with
+``control.traction_limit``; the time each robot's commanded torque spends above the
+traction limit at the floor's friction is in ``info["time_above_traction_limit"]``.
 
 A variant ends when its robots all rest in their targets (checked at the logged
 instants), at ``simulation.duration``,
@@ -42,6 +48,7 @@ from harness.engines.navigation import Navigator
 from harness.engines.problem import lbcs_params, targets
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
 from harness.engines.rows import LyapunovRises, RowLog
+from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
@@ -57,7 +64,7 @@ def layout_key(s: Scenario) -> str:
     and log interval (one clock for the whole batch)."""
     p = s.physics
     return (f"n{s.n_robots}-q{len(s.obstacles)}-r{len(s.landmarks)}"
-            f"|dt={p.timestep!r}|ctl={p.control_period!r}|log={s.simulation.log_interval!r}")
+            f"|dt={p.timestep!r}|ctl={p.control_period!r}|log={s.simulation.log_interval!r}|tyre={p.tyre.model}")
 
 
 def run_mujoco(s: Scenario, progress=None) -> EngineRun:
@@ -75,7 +82,7 @@ def _mapping_params(variants: list[Scenario], geo) -> MappingParams:
         wheelbase=per(lambda v, r, g: r.vehicle.wheelbase),
         max_steer=per(lambda v, r, g: r.vehicle.max_steer),
         steer_rate=per(lambda v, r, g: v.physics.steer_rate_limit),
-        max_torque=per(lambda v, r, g: v.physics.max_torque),
+        max_torque=per(lambda v, r, g: torque_cap(v, g)),
         effective_mass=per(lambda v, r, g: g.effective_mass),
         wheel_radius=per(lambda v, r, g: v.physics.wheel_radius),
         speed_kp=per(lambda v, r, g: v.control.speed_kp),
@@ -85,6 +92,15 @@ def _mapping_params(variants: list[Scenario], geo) -> MappingParams:
         leash=per(lambda v, r, g: v.control.reference_leash),
         yaw_leash=per(lambda v, r, g: v.control.yaw_rate_leash),
     )
+
+
+def torque_cap(s: Scenario, g: models.CarGeometry) -> float:
+    """The torque limit the mapping applies, N m per rear wheel: ``physics.max_torque``,
+    or less with ``control.traction_limit`` (mu F_z r at the friction it assumes)."""
+    if not s.control.traction_limit:
+        return s.physics.max_torque
+    mu = s.control.traction_friction if s.control.traction_friction is not None else s.physics.friction[0]
+    return min(s.physics.max_torque, g.traction_torque(mu))
 
 
 def _check_batchable(variants: list[Scenario]) -> None:
@@ -116,6 +132,10 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
     noise = np.array([v.physics.sensor_noise for v in variants])  # (B, 5)
     rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
     body_ids = _car_bodies(compiled[0], n)
+    tyres = TyreSchedule(compiled, reader)
+    # what the tyres transmit at the floor's own friction; time above it per robot
+    traction = np.array([[g.traction_torque(v.physics.friction[0]) for g in gs] for v, gs in zip(variants, geo)])
+    above_traction = np.zeros((B, n))
 
     ph = s0.physics
     dt = ph.substeps * ph.timestep  # control period as realised by whole physics steps
@@ -208,6 +228,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
                 for b, i in np.argwhere(rising):
                     events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         clamp_on = flags
+        above_traction[active] += dt * (np.abs(cmd.torque[active]) > traction[active])
 
         logging = active & ending if k % log_every else active
         if logging.any():
@@ -245,6 +266,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
             ctrl[:, flat_ctrl] = command.reshape(B, -1)
         else:
             ctrl[np.ix_(ids, flat_ctrl)] = command[ids].reshape(len(ids), -1)
+        tyres.apply(sensordata, ids)
         try:
             batch.step(ids=ids, nstep=ph.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except SimulationError as err:
@@ -262,6 +284,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
         info = {**rises.summary(b), "physics_steps": int(steps[b]), "control_period": dt,
                 "model_hash": hashes[b], "substeps": ph.substeps,
                 "footprint_radius": [g.footprint_radius for g in geo[b]],
+                "traction_torque": traction[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
                 "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
         pos = np.stack([p for p, _ in body_rows[b]], axis=1)  # (nbody, T, 3)
         quat = np.stack([q for _, q in body_rows[b]], axis=1)
@@ -277,8 +300,7 @@ def _start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mu
     built = [models.compile_with_hash(v) for v in variants]
     compiled = [m for m, _, _ in built]
     batch = Batch(compiled[0], nsim=len(variants), nthread=nthread, persistent=True)
-    if len(variants) > 1:
-        batch.set_models(compiled)
+    batch.set_models(compiled)  # always: the batch's own model is a copy, the tyre schedule edits these
     data = mujoco.MjData(compiled[0])
     qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
     for b, (m, v) in enumerate(zip(compiled, variants, strict=True)):

@@ -34,13 +34,14 @@ from harness.scenario.schema import (
     Robot,
     Scenario,
     Simulation,
+    Tyre,
     Validation,
     Vehicle,
 )
 
 __all__ = [
     "PRESETS", "Control", "Gains", "LandmarkGenerator", "Lbcs", "Obstacle", "ObstacleGenerator",
-    "Physics", "Robot", "Scenario", "ScenarioError", "Simulation", "Validation", "Vehicle",
+    "Physics", "Robot", "Scenario", "ScenarioError", "Simulation", "Tyre", "Validation", "Vehicle",
     "generate_landmarks", "generate_obstacles", "geometry_problems", "inside_obstacles", "load",
     "loads", "override", "parse", "preset_names", "read_text", "split_key",
 ]

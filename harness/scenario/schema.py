@@ -135,6 +135,28 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Tyre:
+    """How a wheel's contact with the floor turns slip into force (``models.tyre``).
+
+    ``compliant``: a linear tyre, each axle's lateral force mu C_S F_z alpha (alpha the
+    slip angle, F_z the axle's load) up to the friction cone mu F_z, longitudinally the
+    same stiffness in the slip ratio. ``rigid``: the plain contacts of the scene, whose
+    slip angle is viscous in the slip velocity (1.5-4.5 mrad at 3-9 m/s on a 0.1 rad
+    turn, whatever the lateral force): a kinematic bicycle that lets go at mu g.
+
+    Default compliant with C_S = 20.9: the car then has the slip a tyre gives, and on
+    the paper presets at friction 1 its runs stay within 0.02 m of the rigid contact's
+    (paper-fig5); 20.9 is -p_ky1 / p_dy1 of all four CommonRoad vehicle parameter sets.
+    """
+
+    model: Literal["compliant", "rigid"] = "compliant"
+    # C_S, 1/rad, the CommonRoad single-track convention (C_S = -p_ky1 / p_dy1): in the
+    # linear range an axle's lateral force is mu C_S F_z alpha. Up to 100: above, the
+    # speed below which the damping is held (mu g C_S h dmax / d0, models.tyre) passes 2 m/s.
+    cornering_stiffness: float = _f(20.9, lo=0, hi=100, lo_open=True)
+
+
+@dataclass(frozen=True)
 class Physics:
     """MuJoCo parameters. Defaults chosen so that a paper preset drives well."""
 
@@ -159,6 +181,7 @@ class Physics:
     # s; 20 ms: paper-fig4/5 give the same outcomes at 10, 20 and 40 ms (deviations within
     # 0.1 m, arrivals within 0.4 s) and the controller's cost per physics step halves
     control_period: float = _f(0.02, lo=0, lo_open=True)
+    tyre: Tyre = _sub(Tyre)
 
     @property
     def substeps(self) -> int:
@@ -182,6 +205,11 @@ class Control:
     # that cannot follow (torque or traction limited) does not let v* run away from it
     reference_leash: float = _f(1.0, lo=0, lo_open=True)
     yaw_rate_leash: float = _f(1.0, lo=0, lo_open=True)  # rad/s, the same for omega*
+    # Traction control: cap each rear wheel's torque at mu F_z r (F_z its static load, r
+    # the wheel radius), with mu = traction_friction, or the floor's friction when null.
+    # Off by default, so that runs without it stay as they were.
+    traction_limit: bool = False
+    traction_friction: float | None = _f(None, lo=0, lo_open=True)  # the mu the cap assumes
 
 
 @dataclass(frozen=True)

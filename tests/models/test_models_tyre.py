@@ -15,10 +15,9 @@ from models import tyre as tyres
 
 
 def _model(s, kind="compliant", stiffness=20.0):
-    """Scenario ``s`` with tyre ``kind``: spec, compiled model."""
-    spec = build_spec(s)
-    ph = s.physics
-    tyres.add_tyre(spec, s.n_robots, kind, stiffness, ph.friction, ph.solref, ph.solimp)
+    """Scenario ``s`` with tyre ``kind`` and C_S ``stiffness``: spec, compiled model."""
+    tyre = dataclasses.replace(s.physics.tyre, model=kind, cornering_stiffness=stiffness)
+    spec = build_spec(s.replace(physics=dataclasses.replace(s.physics, tyre=tyre)))
     return spec, spec.compile()
 
 
@@ -73,13 +72,15 @@ def test_compliant_pairs_and_collision_bits(scene):
     np.testing.assert_allclose(m.pair_solreffriction[layout.pairs[0]], [[0.0, -289.94]] * 4, atol=1e-9)
 
 
-def test_rigid_keeps_the_scene_contacts(scene, settled):
+def test_rigid_keeps_the_scene_contacts(scene):
     s = scene()
     _, m = _model(s, "rigid")
     assert m.npair == 0
-    plain = build_spec(s).compile()
-    for field in ("geom_contype", "geom_conaffinity", "geom_friction", "geom_solref"):
-        np.testing.assert_array_equal(getattr(m, field), getattr(plain, field))
+    # every collision geom keeps the default bits: wheels meet the floor dynamically
+    colliding = m.geom_contype > 0
+    np.testing.assert_array_equal(m.geom_contype[colliding], 1)
+    np.testing.assert_array_equal(m.geom_conaffinity[colliding], 1)
+    np.testing.assert_array_equal(m.geom_friction[colliding], [s.physics.friction] * int(colliding.sum()))
 
 
 def test_compliant_rests_on_four_wheels_and_stays_parked(scene):

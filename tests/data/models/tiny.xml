@@ -16,33 +16,33 @@
     <site name="target0" size="1" pos="25 15 0.01" group="2" rgba="0.2 0.8 0.2 0.4"/>
     <light pos="15 10 50" type="directional"/>
     <body name="wall_south" pos="15 -0.5 0.5">
-      <geom name="wall_south" size="16 0.5 0.5" type="box" rgba="0.5 0.5 0.55 1" density="0"/>
+      <geom name="wall_south" size="16 0.5 0.5" type="box" conaffinity="3" rgba="0.5 0.5 0.55 1" density="0"/>
     </body>
     <body name="wall_east" pos="30.5 10 0.5">
-      <geom name="wall_east" size="0.5 11 0.5" type="box" rgba="0.5 0.5 0.55 1" density="0"/>
+      <geom name="wall_east" size="0.5 11 0.5" type="box" conaffinity="3" rgba="0.5 0.5 0.55 1" density="0"/>
     </body>
     <body name="wall_north" pos="15 20.5 0.5">
-      <geom name="wall_north" size="16 0.5 0.5" type="box" rgba="0.5 0.5 0.55 1" density="0"/>
+      <geom name="wall_north" size="16 0.5 0.5" type="box" conaffinity="3" rgba="0.5 0.5 0.55 1" density="0"/>
     </body>
     <body name="wall_west" pos="-0.5 10 0.5">
-      <geom name="wall_west" size="0.5 11 0.5" type="box" rgba="0.5 0.5 0.55 1" density="0"/>
+      <geom name="wall_west" size="0.5 11 0.5" type="box" conaffinity="3" rgba="0.5 0.5 0.55 1" density="0"/>
     </body>
     <body name="obstacle0" pos="15 12 0" quat="0.968912 0 0 0.247404">
-      <geom name="obstacle0" pos="0 0 -3.9968e-15" quat="1 0 0 0" type="mesh" rgba="0.75 0.3 0.25 1" density="0" mesh="obstacle0_prism"/>
+      <geom name="obstacle0" pos="0 0 -3.9968e-15" quat="1 0 0 0" type="mesh" conaffinity="3" rgba="0.75 0.3 0.25 1" density="0" mesh="obstacle0_prism"/>
     </body>
     <body name="car0" pos="5 5 0.3" quat="0.973249 0 0 0.229753">
       <joint name="car0_free" type="free"/>
-      <geom name="car0_chassis" size="0.8 0.6 0.15" type="box" rgba="0.2 0.4 0.8 1" density="300"/>
+      <geom name="car0_chassis" size="0.8 0.6 0.15" type="box" conaffinity="3" rgba="0.2 0.4 0.8 1" density="300"/>
       <site name="car0_ref" size="0.05"/>
       <site name="car0_rear_axle" size="0.05" pos="-0.8 0 0"/>
       <body name="car0_rear_left_wheel" pos="-0.8 0.6 0">
         <joint name="car0_rear_left_spin" damping="1" axis="0 1 0"/>
-        <geom name="car0_rear_left_tyre" size="0.3 0.1 0.3" type="ellipsoid" rgba="0.1 0.1 0.1 1" density="0"/>
+        <geom name="car0_rear_left_tyre" size="0.3 0.1 0.3" type="ellipsoid" contype="2" conaffinity="2" rgba="0.1 0.1 0.1 1" density="0"/>
         <geom name="car0_rear_left_rim" size="0.3 0.1" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.3 0.5" density="500"/>
       </body>
       <body name="car0_rear_right_wheel" pos="-0.8 -0.6 0">
         <joint name="car0_rear_right_spin" damping="1" axis="0 1 0"/>
-        <geom name="car0_rear_right_tyre" size="0.3 0.1 0.3" type="ellipsoid" rgba="0.1 0.1 0.1 1" density="0"/>
+        <geom name="car0_rear_right_tyre" size="0.3 0.1 0.3" type="ellipsoid" contype="2" conaffinity="2" rgba="0.1 0.1 0.1 1" density="0"/>
         <geom name="car0_rear_right_rim" size="0.3 0.1" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.3 0.5" density="500"/>
       </body>
       <body name="car0_front_left_knuckle" pos="0.8 0.6 0">
@@ -50,7 +50,7 @@
         <geom name="car0_front_left_knuckle_pin" size="0.05 0.15" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.6 0.6 0.6 1" density="500"/>
         <body name="car0_front_left_wheel">
           <joint name="car0_front_left_spin" axis="0 1 0"/>
-          <geom name="car0_front_left_tyre" size="0.3 0.1 0.3" type="ellipsoid" rgba="0.1 0.1 0.1 1" density="0"/>
+          <geom name="car0_front_left_tyre" size="0.3 0.1 0.3" type="ellipsoid" contype="2" conaffinity="2" rgba="0.1 0.1 0.1 1" density="0"/>
           <geom name="car0_front_left_rim" size="0.3 0.1" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.3 0.5" density="500"/>
         </body>
       </body>
@@ -59,7 +59,7 @@
         <geom name="car0_front_right_knuckle_pin" size="0.05 0.15" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.6 0.6 0.6 1" density="500"/>
         <body name="car0_front_right_wheel">
           <joint name="car0_front_right_spin" axis="0 1 0"/>
-          <geom name="car0_front_right_tyre" size="0.3 0.1 0.3" type="ellipsoid" rgba="0.1 0.1 0.1 1" density="0"/>
+          <geom name="car0_front_right_tyre" size="0.3 0.1 0.3" type="ellipsoid" contype="2" conaffinity="2" rgba="0.1 0.1 0.1 1" density="0"/>
           <geom name="car0_front_right_rim" size="0.3 0.1" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.3 0.3 0.3 0.5" density="500"/>
         </body>
       </body>
@@ -67,6 +67,10 @@
   </worldbody>
 
   <contact>
+    <pair geom1="floor" geom2="car0_rear_left_tyre" name="car0_rear_left_road" solreffriction="0 -432.839"/>
+    <pair geom1="floor" geom2="car0_rear_right_tyre" name="car0_rear_right_road" solreffriction="0 -432.839"/>
+    <pair geom1="floor" geom2="car0_front_left_tyre" name="car0_front_left_road" solreffriction="0 -432.839"/>
+    <pair geom1="floor" geom2="car0_front_right_tyre" name="car0_front_right_road" solreffriction="0 -432.839"/>
     <exclude body1="car0" body2="car0_front_left_wheel"/>
     <exclude body1="car0" body2="car0_front_right_wheel"/>
   </contact>
@@ -101,4 +105,9 @@
     <contact subtree1="car0" name="car0_contacts_all"/>
     <contact subtree1="car0" geom2="floor" name="car0_contacts_floor"/>
   </sensor>
+
+  <custom>
+    <numeric name="tyre_cornering_stiffness" size="1" data="20.9"/>
+    <text name="tyre" data="compliant"/>
+  </custom>
 </mujoco>

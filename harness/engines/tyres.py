@@ -1,0 +1,48 @@
+"""The compliant tyre's schedule, applied by the engines once per control period.
+
+``models.tyre`` builds the pairs and gives the formula; here each control period reads
+every wheel centre's speed from the sensors of all simulations of a batch in one
+gather (``CarReader.wheel_speeds``) and writes ``b = k / max(|v|, v_min)`` into each
+simulation's own compiled model (the batch reads those models live: ``set_models``).
+
+Once per period rather than per physics step: it keeps the physics steps of a period in
+one C call. Measured on the car (20 ms period, 10 steps): steady skidpad slip angles and
+step-steer yaw rates equal to those of a per-step schedule to the 20 ms sampling; a
+per-step schedule from Python cost 1.9-2.1x the physics of paper-fig4. Whatever the
+speed does within a period, ``b h <= 1`` holds (``models.tyre.min_speed``).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+import models
+
+
+class TyreSchedule:
+    """The schedule of simulations whose models carry the compliant tyre.
+
+    ``compiled``: each simulation's own ``MjModel`` (the ones given to ``set_models``);
+    all share one layout, so one ``CarReader`` reads them all.
+    """
+
+    def __init__(self, compiled: list[mujoco.MjModel], reader: models.CarReader):
+        self.models = compiled
+        self.reader = reader
+        self.layouts = [models.tyre.tyre_layout(m) for m in compiled]
+        self.scheduled = np.array([lay.scheduled for lay in self.layouts], dtype=bool)
+
+    @property
+    def active(self) -> bool:
+        return bool(self.scheduled.any())
+
+    def apply(self, sensordata: np.ndarray, ids=None) -> None:
+        """Set the damping of simulations ``ids`` (default all) from ``sensordata``
+        (nsim, nsensordata), the state at the start of the coming period."""
+        if not self.active:
+            return
+        speeds = self.reader.wheel_speeds(sensordata)  # (nsim, n, 4)
+        for b in np.flatnonzero(self.scheduled) if ids is None else ids:
+            if self.scheduled[b]:
+                self.layouts[b].apply(self.models[b], speeds[b])
