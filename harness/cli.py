@@ -152,6 +152,32 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_characterize(args) -> int:
+    scenario = load(args.scenario)
+    if not 0 <= args.robot < scenario.n_robots:
+        raise UsageError(f"--robot {args.robot}: the scenario has robots 0 to {scenario.n_robots - 1}")
+    if any(not mu > 0 for mu in args.friction):
+        raise UsageError(f"--friction: expected values > 0, found {args.friction}")
+    try:
+        import vehiclemodels  # noqa: F401  the reference models of the card
+    except ImportError as err:
+        raise UsageError("the card's reference models need the package commonroad-vehicle-models: "
+                         "pip install 'lbcs-harness[card]'") from err
+    from harness.card import characterize, write_card
+
+    card = characterize(scenario, args.robot, frictions=args.friction or None)
+    out = Path(args.out) if args.out else Path("logs") / "characterize" / scenario.name / f"robot{args.robot}"
+    paths = write_card(card, out)
+    if args.json:
+        print(json.dumps(card.to_dict(), indent=2))
+        return 0
+    for x in card.limits:
+        print(f"friction {x.friction:g}: largest steady lateral acceleration {x.max_lateral_acceleration:.2f} m/s^2 "
+              f"({x.fraction_of_mu_g:.3f} mu g)")
+    print(f"card: {paths[1]}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from harness.bench import run_bench
 
@@ -236,6 +262,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="afterwards, run this variant again with recording (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
+                       description="Drive one robot's car alone on an empty floor (the scenario's physics, "
+                       "tyre and control period) through a steady-state skidpad, a step steer, straight "
+                       "runs at full torque and full braking and a steering step, beside CommonRoad's KS "
+                       "and ST models; write card.json, card.md and PNG plots.")
+    _scenario_arg(p)
+    p.add_argument("--robot", type=int, default=0, metavar="I", help="which robot's car (default 0)")
+    p.add_argument("--friction", type=float, action="append", default=[], metavar="MU",
+                   help="floor friction to measure at (repeatable; default: the scenario's)")
+    p.add_argument("--out", help="folder for the card (default: logs/characterize/<scenario>/robot<I>)")
+    p.add_argument("--json", action="store_true", help="print the card as JSON (SI units)")
+    p.set_defaults(func=cmd_characterize)
 
     p = sub.add_parser("bench", help="speed figures of the engines, printed as rows",
                        description="Measure the kinematic engine, the controller, the MuJoCo engine "

@@ -27,9 +27,11 @@ class RunResult:
         return all(c.passed for c in self.criteria)
 
 
-def summary(s: Scenario, runs: dict[str, EngineRun], comparison, criteria) -> dict:
+def summary(s: Scenario, runs: dict[str, EngineRun], comparison, criteria, cars=None) -> dict:
+    """summary.json; ``cars`` (``harness.card.stated.stated_cars``) when MuJoCo ran."""
     return {
         "resolved_scenario": s.to_dict(),
+        **({"cars": cars} if cars is not None else {}),
         "engines": {name: run.summary() for name, run in runs.items()},
         "comparison": comparison.to_dict() if comparison is not None else None,
         "validation": {
@@ -57,8 +59,13 @@ def run_scenario(
     result = RunResult(s, runs, comparison, criteria, out)
     if out is not None:
         out = Path(out)
-        runfolder.write_run_folder(out, summary(s, runs, comparison, criteria), runs)
-        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria))
+        cars = None
+        if "mujoco" in runs:
+            from harness.card.stated import stated_cars
+
+            cars = stated_cars(s)
+        runfolder.write_run_folder(out, summary(s, runs, comparison, criteria, cars), runs)
+        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars))
         from harness.engines.navigation import Navigator
 
         report.plot_paths(s, runs, out / "paths.png", routes=Navigator(s).routes)

@@ -10,6 +10,7 @@ from harness.engines.mapping import turnable_yaw_rate
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 from lbcs.model import OMEGA, V
+from models.geometry import GRAVITY
 
 
 def resample_path(xy: np.ndarray, spacing: float = 0.05, max_points: int = 4000) -> np.ndarray:
@@ -60,15 +61,26 @@ def infeasible_fraction(run: EngineRun, s: Scenario) -> np.ndarray:
     return np.mean(np.abs(omega) > limit + 1e-9, axis=0)
 
 
+def fraction_near_grip_limit(run: EngineRun, friction: float, level: float = 0.5) -> np.ndarray:
+    """(n,) fraction of the logged instants at which a robot's lateral acceleration
+    |v omega| (m/s^2, the centripetal acceleration of the rear axle) exceeds ``level`` mu g."""
+    a_y = np.abs(run.state[..., V] * run.state[..., OMEGA])
+    return np.mean(a_y > level * friction * GRAVITY, axis=0)
+
+
 def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
     """Per-robot differences of the ``phys`` run from the ``kin`` run."""
     inf_kin, inf_phys = infeasible_fraction(kin, s), infeasible_fraction(phys, s)
-    robots = [_compare_robot(i, kin, phys, float(inf_kin[i]), float(inf_phys[i])) for i in range(s.n_robots)]
+    mu = s.physics.friction[0]
+    near = np.stack([fraction_near_grip_limit(kin, mu), fraction_near_grip_limit(phys, mu)], axis=-1)  # (n, 2)
+    robots = [_compare_robot(i, kin, phys, (float(inf_kin[i]), float(inf_phys[i])), near[i])
+              for i in range(s.n_robots)]
     return Comparison(robots=tuple(robots), lyapunov_rises=phys.info.get("lyapunov_rises"),
                       lyapunov_largest_rise=phys.info.get("lyapunov_largest_rise"))
 
 
-def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, inf_kin: float, inf_phys: float) -> RobotComparison:
+def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) -> RobotComparison:
+    """Robot ``i``; ``infeasible`` and ``near`` (the grip-limit fraction): kinematic, mujoco."""
     a, b = kin.robots[i], phys.robots[i]
     mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
     mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
@@ -82,6 +94,8 @@ def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, inf_kin: float, inf_
     for key in ("lyapunov_rises", "lyapunov_largest_rise"):
         if f"{key}_robot" in phys.info:
             optional[key] = phys.info[f"{key}_robot"][i]
+    if "time_above_traction_limit" in phys.info:
+        optional["time_above_traction_limit"] = phys.info["time_above_traction_limit"][i]
     return RobotComparison(
         mean_path_deviation=mean_dev,
         max_path_deviation=max_dev,
@@ -92,7 +106,9 @@ def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, inf_kin: float, inf_
         ),
         final_distance_difference=b.final_distance - a.final_distance,
         same_landmarks=[v.landmark for v in a.visited] == [v.landmark for v in b.visited],
-        infeasible_omega_fraction_kinematic=inf_kin,
-        infeasible_omega_fraction_mujoco=inf_phys,
+        infeasible_omega_fraction_kinematic=infeasible[0],
+        infeasible_omega_fraction_mujoco=infeasible[1],
+        fraction_lateral_above_half_mu_g_kinematic=float(near[0]),
+        fraction_lateral_above_half_mu_g_mujoco=float(near[1]),
         **optional,
     )

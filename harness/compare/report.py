@@ -37,9 +37,14 @@ def _num(x, unit="") -> str:
 
 
 def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
-                criteria: list[Criterion]) -> str:
-    """report.txt: each engine's outcomes per robot, the comparison, the verdicts."""
+                criteria: list[Criterion], cars: list[dict] | None = None) -> str:
+    """report.txt: the cars (``cars``: ``harness.card.stated.stated_cars``), each engine's
+    outcomes per robot, the comparison, the verdicts."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
+    if cars:
+        from harness.card.stated import car_lines
+
+        lines += ["## the car (measured alone on its floor)", *car_lines(cars), ""]
     for name, run in runs.items():
         lines.append(f"## {name}: {'FAILED: ' + run.failure if run.failure else 'completed'}"
                      f" ({run.t[-1]:.2f} s simulated in {run.wall_time:.2f} s wall)")

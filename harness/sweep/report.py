@@ -197,8 +197,9 @@ def traction_section(p, rows: list[dict], keys: list[str]) -> tuple[list[str], l
     lines = ["## Friction and the traction limit", "",
              "A wheel slips only when its drive torque passes the traction limit, about "
              "mu m g r / 4 per wheel (m the car's mass, g = 9.81 m/s^2, r the wheel radius). "
-             "Below it MuJoCo's contact forces do not depend on mu, so friction changes nothing "
-             "(MAPPING-NOTES: with a 20 N m limit, mu = 0.2 and mu = 1 gave identical runs).", ""]
+             "Below it the rigid tyre's contact forces do not depend on mu, so friction changes nothing "
+             "(a prototype with a 20 N m limit gave identical runs at mu = 0.2 and mu = 1); the compliant "
+             "tyre's slip angles grow as 1 / mu, a small change at the controller's speeds.", ""]
     notes = []
     masses: dict[tuple, float | None] = {}
     limit_of: dict[int, float | None] = {}
@@ -277,6 +278,17 @@ def worst_variants(rows: list[dict]) -> list[dict]:
     return bad
 
 
+def cars_section(scenarios) -> list[str]:
+    """Markdown lines stating each distinct car of the study (``harness.card.stated``)."""
+    from harness.card.stated import car_lines, stated_cars
+    from harness.scenario import Scenario
+
+    cache: dict = {}
+    cars = [c for s in scenarios if isinstance(s, Scenario) for c in stated_cars(s, cache)]
+    unique = list({c["card_model_hash"]: c for c in cars}.values())
+    return ["## The cars (each measured alone on its floor)", "", *[f"- {line}" for line in car_lines(unique, robots=False)], ""]
+
+
 def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) -> tuple[Path, list[str]]:
     """Write ``out/report.md`` and its plots; return its path and notes (traction)."""
     out = Path(out)
@@ -299,6 +311,7 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
         "| varied key | spec |", "|---|---|",
         *[f"| `{a.key}` | `{a.spec}` |" for a in p.axes],
         "",
+        *cars_section(p.scenarios.values()),
     ]
     notes: list[str] = []
     by = list(keys) + (["seed"] if seeds > 1 else [])

@@ -1,0 +1,50 @@
+"""What a run folder and a sweep report state about the cars they ran.
+
+Each distinct car (the hash of its model alone on its floor: vehicle, physics, tyre and
+friction) is measured once per call (``car_summary``: the largest steady lateral
+acceleration and the full-torque acceleration); ``cache`` (hash -> summary) carries
+the measurements across calls, so that a sweep measures each car once.
+"""
+
+from __future__ import annotations
+
+import models
+from harness.card.card import car_summary
+from harness.card.manoeuvres import solo_scenario
+from harness.scenario import Scenario
+
+
+def car_key(s: Scenario, robot: int) -> str:
+    """The hash that names robot ``robot``'s car on the scenario's floor."""
+    return models.model_hash(solo_scenario(s, robot, s.physics.friction[0]))
+
+
+def stated_cars(s: Scenario, cache: dict | None = None) -> list[dict]:
+    """Per robot: ``{"robot", "tyre", "cornering_stiffness", "friction",
+    "max_lateral_acceleration" (m/s^2), "traction_limited_acceleration" (m/s^2),
+    "card_model_hash"}``."""
+    cache = {} if cache is None else cache
+    out = []
+    for i in range(s.n_robots):
+        key = car_key(s, i)
+        if key not in cache:
+            cache[key] = car_summary(s, i)
+        out.append({"robot": i, **cache[key]})
+    return out
+
+
+def car_lines(cars: list[dict], robots: bool = True) -> list[str]:
+    """One line per distinct car, for reports: (which robots,) tyre, friction, limits."""
+    groups: dict[str, list[dict]] = {}
+    for c in cars:
+        groups.setdefault(c["card_model_hash"], []).append(c)
+    lines = []
+    for group in groups.values():
+        c = group[0]
+        which = f"robots {', '.join(str(g['robot']) for g in group)}: " if robots else ""
+        lines.append(
+            f"{which}{c['tyre']} tyre, C_S {c['cornering_stiffness']:g} /rad, friction {c['friction']:g}; "
+            f"largest steady lateral acceleration {c['max_lateral_acceleration']:.2f} m/s^2 "
+            f"({c['max_lateral_acceleration'] / (c['friction'] * models.geometry.GRAVITY):.2f} mu g), "
+            f"full-torque acceleration {c['traction_limited_acceleration']:.2f} m/s^2")
+    return lines
