@@ -47,23 +47,28 @@ class CarParameters:
 
 def car_parameters(model: mujoco.MjModel, robot: int, cornering_stiffness: float) -> CarParameters:
     """Mass, yaw inertia and centre of mass of robot ``robot``'s car from the compiled
-    model at its initial pose (heading along +x, wheels straight)."""
+    model at its initial pose (wheels straight), in the chassis frame."""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # qpos0: the bodies at their spec positions
     root = model.body(names.car(robot)).id
+    origin, frame = data.xpos[root], data.xmat[root].reshape(3, 3)
+
+    def local(p):  # world -> chassis frame (x forward, z up)
+        return (np.asarray(p) - origin) @ frame
+
     bodies = np.flatnonzero(model.body_rootid == root)
     mass = model.body_mass[bodies]
-    com = data.xipos[bodies]
+    com = local(data.xipos[bodies])
     centre = (mass[:, None] * com).sum(axis=0) / mass.sum()
     inertia = 0.0
     for b, m_b, p in zip(bodies, mass, com, strict=True):
         R = data.ximat[b].reshape(3, 3)
         inertia += (R @ np.diag(model.body_inertia[b]) @ R.T)[2, 2] + m_b * ((p[0] - centre[0]) ** 2 + (p[1] - centre[1]) ** 2)
-    axle = data.xpos[model.body(names.wheel_body(robot, "rear_left")).id][0]
-    front_axle = data.xpos[model.body(names.knuckle(robot, "front_left")).id][0]
-    floor_z = data.xpos[root][2] - model.geom_size[model.geom(names.wheel_geom(robot, "rear_left")).id][0]
+    rear_axle = local(data.xpos[model.body(names.wheel_body(robot, "rear_left")).id])[0]
+    front_axle = local(data.xpos[model.body(names.knuckle(robot, "front_left")).id])[0]
+    wheel_radius = model.geom_size[model.geom(names.wheel_geom(robot, "rear_left")).id][0]
     return CarParameters(mass=float(mass.sum()), yaw_inertia=float(inertia), front=float(front_axle - centre[0]),
-                         rear=float(centre[0] - axle), cg_height=float(centre[2] - floor_z),
+                         rear=float(centre[0] - rear_axle), cg_height=float(centre[2] + wheel_radius),
                          cornering_stiffness=float(cornering_stiffness))
 
 

@@ -278,15 +278,23 @@ def worst_variants(rows: list[dict]) -> list[dict]:
     return bad
 
 
-def cars_section(scenarios) -> list[str]:
-    """Markdown lines stating each distinct car of the study (``harness.card.stated``)."""
+def cars_section(scenarios, measure: bool = True) -> list[str]:
+    """Markdown lines stating each distinct car of the study: tyre, C_S and friction, and
+    with ``measure`` the limits measured on it (``harness.card.stated``)."""
     from harness.card.stated import car_lines, stated_cars
     from harness.scenario import Scenario
 
-    cache: dict = {}
-    cars = [c for s in scenarios if isinstance(s, Scenario) for c in stated_cars(s, cache)]
-    unique = list({c["card_model_hash"]: c for c in cars}.values())
-    return ["## The cars (each measured alone on its floor)", "", *[f"- {line}" for line in car_lines(unique, robots=False)], ""]
+    runs = [s for s in scenarios if isinstance(s, Scenario)]
+    lines = ["## The cars", ""]
+    if measure and any("mujoco" in s.simulation.engines for s in runs):
+        cache: dict = {}
+        cars = [c for s in runs if "mujoco" in s.simulation.engines for c in stated_cars(s, cache)]
+        unique = list({c["card_model_hash"]: c for c in cars}.values())
+        lines += ["Each measured alone on its floor:", "", *[f"- {x}" for x in car_lines(unique, robots=False)]]
+    else:
+        seen = sorted({(s.physics.tyre.model, s.physics.tyre.cornering_stiffness, s.physics.friction[0]) for s in runs})
+        lines += [f"- {m} tyre, C_S {c:g} /rad, friction {mu:g} (not measured: no MuJoCo run)" for m, c, mu in seen]
+    return lines + [""]
 
 
 def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) -> tuple[Path, list[str]]:
@@ -311,7 +319,7 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
         "| varied key | spec |", "|---|---|",
         *[f"| `{a.key}` | `{a.spec}` |" for a in p.axes],
         "",
-        *cars_section(p.scenarios.values()),
+        *cars_section(p.scenarios.values(), meta.get("measure_cars", True)),
     ]
     notes: list[str] = []
     by = list(keys) + (["seed"] if seeds > 1 else [])

@@ -144,7 +144,9 @@ def sweep(
     if report:
         from harness.sweep import report as sweep_report
 
-        report_path, notes = sweep_report.write_report(out, p, rows, meta)
+        # the cars are measured only where the real MuJoCo engine ran them
+        measured = engines.mujoco == Engines().mujoco
+        report_path, notes = sweep_report.write_report(out, p, rows, {**meta, "measure_cars": measured})
     return SweepResult(
         out=out, total=total, ran=counts["ran"], passed=status.count("passed"), failed=status.count("failed"),
         errors=status.count("error"), invalid=status.count("invalid"), wall_time=time.perf_counter() - t0,
