@@ -77,6 +77,12 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False) -> list[dict]:
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2",
                      phys2.info["physics_steps"] / phys2.wall_time / bare,
                      f"ratio ({slow_control.physics.control_period * 1e3:g} ms control period)", ">= 0.7"))
+    other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
+    phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
+    compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
+    rows.append(_row(f"mujoco engine, compliant / rigid tyre, {s.name}",
+                     (compliant.wall_time / compliant.t[-1]) / (rigid.wall_time / rigid.t[-1]),
+                     "ratio of wall s per simulated s", "<= 1.5"))
     kin_same = kin if not quick else run_kinematic(phys_s)
     rows.append(_row("kinematic engine speed-up over mujoco engine",
                      (kin_same.t[-1] / kin_same.wall_time) / (phys.t[-1] / phys.wall_time),
