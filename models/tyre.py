@@ -24,7 +24,9 @@ from each wheel centre's speed ``|v|`` once per control period, with
 
 so that in steady cornering the slip angle is ``u / |v| = a / (mu g C_S)``: the linear
 single-track model's ``alpha = F_y / (mu C_S F_z)`` with ``F_y / F_z = a / g`` on each
-axle, for any split of the load between the axles. The relaxation rate of the slip,
+axle, for any split of the load between the axles (measured on the car: 0.96 of it at
+3-9 m/s and friction 0.5 and 1; the solver's coupling of the rows realises a little
+more than d0 of the reference acceleration). The relaxation rate of the slip,
 ``mu g C_S / |v|``, is that of a tyre of that stiffness on the wheel's share of the mass.
 Below ``v_min`` (a slip angle is not defined at rest) the damping stays at its value at
 ``v_min``; ``v_min >= k h`` keeps ``b h <= 1`` (h the time step), the bound MuJoCo itself

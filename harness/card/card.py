@@ -115,14 +115,21 @@ class Card:
     def summary(self, friction: float) -> dict:
         """The lines a run folder or sweep report states about the car at ``friction``."""
         limit = _at(self.limits, friction)
-        straight = _at(self.straight, friction)
-        return {"tyre": self.tyre, "cornering_stiffness": self.cornering_stiffness, "friction": friction,
-                "max_lateral_acceleration": limit.max_lateral_acceleration,
-                "traction_limited_acceleration": straight.acceleration, "card_model_hash": self.model_hash}
+        return stated(self.tyre, self.cornering_stiffness, limit, _at(self.straight, friction).acceleration,
+                      self.model_hash)
 
 
 def _at(rows, friction):
     return min(rows, key=lambda r: abs(r.friction - friction))
+
+
+def stated(tyre: str, stiffness: float, limit: Limit, acceleration: float, digest: str) -> dict:
+    """What a run folder states about a car: tyre, cornering_stiffness (1/rad),
+    friction, max_lateral_acceleration and traction_limited_acceleration (m/s^2), and
+    card_model_hash (the car alone on its floor)."""
+    return {"tyre": tyre, "cornering_stiffness": stiffness, "friction": limit.friction,
+            "max_lateral_acceleration": limit.max_lateral_acceleration,
+            "traction_limited_acceleration": acceleration, "card_model_hash": digest}
 
 
 def kinematic_steer(level: float, friction: float, speed: float, wheelbase: float, max_steer: float) -> float:
@@ -207,18 +214,15 @@ def characterize(s: Scenario, robot: int = 0, frictions=None, nthread: int = 0) 
 
 
 def car_summary(s: Scenario, robot: int = 0, nthread: int = 0) -> dict:
-    """``Card.summary`` at the scenario's friction from the two manoeuvres it needs (the
-    ramps and the full-torque run: the same numbers as the whole card, at a fifth of its
-    cost); keys: tyre, cornering_stiffness, friction, max_lateral_acceleration,
-    traction_limited_acceleration, card_model_hash."""
+    """``Card.summary`` (``stated``) at the scenario's friction from the two manoeuvres it
+    needs (the ramps and the full-torque run: the same numbers as the whole card, at a
+    fifth of its cost)."""
     mu = float(s.physics.friction[0])
     done = run_trials(s, robot, trials(s, robot, (mu,), kinds=("ramp", "accel")), nthread)
     car, tyre, digest = _car(s, robot, mu)
     limit = _limit([t for t in done if t.kind == "ramp"])
     accel = next(t for t in done if t.kind == "accel")
-    return {"tyre": tyre, "cornering_stiffness": car.cornering_stiffness, "friction": mu,
-            "max_lateral_acceleration": limit.max_lateral_acceleration,
-            "traction_limited_acceleration": _fit_acceleration(accel.trace), "card_model_hash": digest}
+    return stated(tyre, car.cornering_stiffness, limit, _fit_acceleration(accel.trace), digest)
 
 
 def _last(x: np.ndarray, t: np.ndarray, seconds: float) -> float:
