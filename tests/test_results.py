@@ -69,6 +69,7 @@ def test_comparison_values_and_json_keys_without_mujoco_channels():
         "mean_path_deviation", "max_path_deviation", "mean_time_aligned_deviation", "max_time_aligned_deviation",
         "arrival_time_difference", "final_distance_difference", "same_landmarks",
         "infeasible_omega_fraction_kinematic", "infeasible_omega_fraction_mujoco",
+        "fraction_lateral_above_half_mu_g_kinematic", "fraction_lateral_above_half_mu_g_mujoco",
     ]
 
 
@@ -90,6 +91,7 @@ def test_comparison_json_keys_with_mujoco_channels():
     assert r["lyapunov_rises"] == 2 and c["lyapunov_largest_rise"] == 0.5
     assert list(r)[9:] == ["max_lateral_slip", "max_slip_ratio", "fraction_at_torque_limit",
                            "fraction_at_steer_limit", "fraction_at_rate_limit", "lyapunov_rises",
-                           "lyapunov_largest_rise"]
+                           "lyapunov_largest_rise", "fraction_lateral_above_half_mu_g_kinematic",
+                           "fraction_lateral_above_half_mu_g_mujoco"]
     assert list(c) == ["alignment", "robots", "lyapunov_rises", "lyapunov_largest_rise"]
     assert json.loads(json.dumps(c, allow_nan=False)) == c  # plain, finite values only

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.card.card import Card, G
+from harness.card.card import SERVO_TOLERANCE, Card, G
 
 PLOTS = ("skidpad_yaw_rate.png", "skidpad_slip.png", "step_steer.png", "straight_line.png", "servo.png")
 
@@ -114,7 +114,8 @@ def card_markdown(card: Card) -> str:
           f"{x.torque_limit:.3f} |" for x in card.straight],
         "", f"![straight line]({PLOTS[3]})", "",
         "## Steering servo", "",
-        f"A {card.servo.step:.3f} rad step is within 2 % after {card.servo.time_to_reach:.3f} s.", "",
+        f"A {card.servo.step:.3f} rad step is within {SERVO_TOLERANCE:.0%} after {card.servo.time_to_reach:.3f} s.",
+        "",
         f"![servo]({PLOTS[4]})", "",
     ]
     return "\n".join(lines)

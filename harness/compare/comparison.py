@@ -45,9 +45,6 @@ class RobotComparison:
     same_landmarks: bool  # the same landmarks visited in the same order
     infeasible_omega_fraction_kinematic: float  # commanded yaw rate beyond |v| tan(phi_max) / L
     infeasible_omega_fraction_mujoco: float
-    # lateral acceleration |v omega| above 0.5 mu g: how near the grip limit a run came
-    fraction_lateral_above_half_mu_g_kinematic: float
-    fraction_lateral_above_half_mu_g_mujoco: float
     max_lateral_slip: float | None = _optional()  # m/s, largest |lateral_slip|
     max_slip_ratio: float | None = _optional()  # largest |slip_ratio| of the rear wheels
     fraction_at_torque_limit: float | None = _optional()
@@ -56,6 +53,9 @@ class RobotComparison:
     lyapunov_rises: int | None = _optional()  # rises of L_i between control steps (mujoco)
     lyapunov_largest_rise: float | None = _optional()
     time_above_traction_limit: float | None = _optional()  # s, commanded torque above mu F_z r (mujoco)
+    # lateral acceleration |v omega| above 0.5 mu g: how near the grip limit a run came
+    fraction_lateral_above_half_mu_g_kinematic: float | None = _optional()
+    fraction_lateral_above_half_mu_g_mujoco: float | None = _optional()
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (``comparison.robots[i]``)."""
