@@ -68,7 +68,7 @@ def test_traction_limit_keeps_the_torque_below_what_the_tyres_transmit():
     on = run_mujoco(override(base, "control.traction_limit", True))
     limit = on.info["traction_torque"]
     assert limit == pytest.approx([63.11] * 3, abs=0.01)
-    assert min(off.info["time_above_traction_limit"]) > 0.1  # measured 0.5-1.5 s per robot
+    assert min(off.info["time_above_traction_limit"]) > 1.0  # measured 1.48-1.52 s of the 1.5 s
     assert on.info["time_above_traction_limit"] == [0.0, 0.0, 0.0]
     torque = np.abs(on.columns["torque_left"])
     assert torque.max() <= max(limit) + 1e-6
