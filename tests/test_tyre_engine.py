@@ -94,7 +94,7 @@ def test_run_folder_states_the_car(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     car = summary["cars"][0]
     assert (car["tyre"], car["cornering_stiffness"], car["friction"]) == ("compliant", 20.9, 0.6)
-    # the card's numbers: 0.99 mu g (the issue: 0.8 to 1.05) and the traction-limited
+    # the card's bounds (the issue: 0.8 to 1.05 mu g; 0.99 measured at mu 0.5 and 1) and the traction-limited
     # acceleration, near mu g x the rear load share 0.6 * 9.81 * 0.496 = 2.92 m/s^2
     assert 0.8 * 0.6 * 9.81 < car["max_lateral_acceleration"] < 1.05 * 0.6 * 9.81
     assert car["traction_limited_acceleration"] == pytest.approx(2.92, rel=0.1)
