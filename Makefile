@@ -10,9 +10,9 @@ $(BIN)/lbcs-harness: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-.PHONY: run test lint check mutation
+.PHONY: run test lint check mutation readme-results
 run: $(BIN)/lbcs-harness  ## both engines on a paper preset; recording and report in logs/
-	$(BIN)/lbcs-harness run $(SCENARIO) --out logs/$(SCENARIO)
+	$(BIN)/lbcs-harness run $(SCENARIO)
 
 test: $(BIN)/lbcs-harness  ## the whole test suite
 	$(BIN)/python -m pytest -q
@@ -22,3 +22,6 @@ lint: $(BIN)/lbcs-harness
 
 mutation: $(BIN)/lbcs-harness  ## seeded bugs against the tests that cover them; last line: the score
 	$(BIN)/python tools/mutation.py
+
+readme-results: $(BIN)/lbcs-harness  ## rewrite the README's results section from fresh preset runs
+	$(BIN)/python tools/readme_results.py

@@ -1,0 +1,146 @@
+"""The documentation stands alone and cannot drift silently from the code.
+
+- docs/scenario.md has a row for every scenario key, with the schema's default, and no
+  row for a key that does not exist;
+- the README and docs link only to files that exist;
+- the README's results section is the output of tools/readme_results.py (format pinned
+  here on hand-written figures), and the README's test command is the one CI runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import re
+import typing
+from pathlib import Path
+
+import pytest
+import yaml
+
+from harness.scenario import LandmarkGenerator, Obstacle, ObstacleGenerator, Robot, Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+ROW = re.compile(r"^\| `([^`]+)` \| ([^|]*) \| ([^|]*) \|", re.MULTILINE)
+
+
+def _leaves(cls, prefix: str) -> dict[str, object]:
+    """Key path -> default (``REQUIRED`` when the key has none) of every field of ``cls``,
+    nested sections flattened; section paths themselves map to ``SECTION``."""
+    out: dict[str, object] = {}
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        path = f"{prefix}{f.name}"
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            out[path] = SECTION
+            out.update(_leaves(tp, path + "."))
+        elif f.default is not dataclasses.MISSING:
+            out[path] = f.default
+        else:
+            out[path] = REQUIRED
+    return out
+
+
+REQUIRED, SECTION = object(), object()
+
+
+def scenario_keys() -> dict[str, object]:
+    keys = _leaves(Scenario, "")
+    # a robot's vehicle holds overrides of the vehicle.* keys, documented once there
+    keys.update({k: d for k, d in _leaves(Robot, "robots[i].").items() if not k.startswith("robots[i].vehicle.")})
+    keys.update(_leaves(Obstacle, "obstacles[k]."))
+    keys.update(_leaves(ObstacleGenerator, "obstacles.generate."))
+    keys.update(_leaves(LandmarkGenerator, "landmarks.generate."))
+    return keys
+
+
+def _plain(value):
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _cell(text: str):
+    value = yaml.safe_load(text)
+    try:  # YAML 1.1 reads 1e-05 as text, as the scenario loader knows
+        return float(value) if isinstance(value, str) else value
+    except ValueError:
+        return value
+
+
+def test_scenario_reference_lists_every_key_with_its_default():
+    rows = {m.group(1): m.group(3).strip() for m in ROW.finditer((DOCS / "scenario.md").read_text())}
+    keys = scenario_keys()
+    documented_sections = {"robots", "landmarks", "obstacles", "robots[i].vehicle"}
+    missing = [k for k, d in keys.items() if d is not SECTION and k not in rows]
+    assert not missing, f"docs/scenario.md has no row for {missing}"
+    for key in documented_sections:
+        assert key in rows, key
+    unknown = [k for k in rows if k not in keys]
+    assert not unknown, f"docs/scenario.md documents keys the schema does not have: {unknown}"
+    for key, default in keys.items():
+        if default is SECTION or key in documented_sections:
+            continue
+        cell = rows[key]
+        if default is REQUIRED:
+            assert cell == "(required)", (key, cell)
+        else:
+            assert _cell(cell) == _plain(default), (key, cell, default)
+
+
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+@pytest.mark.parametrize("page", ["README.md", *sorted(p.name for p in DOCS.glob("*.md"))])
+def test_links_point_to_files_that_exist(page):
+    path = ROOT / page if page == "README.md" else DOCS / page
+    for target in LINK.findall(path.read_text()):
+        if "://" in target:
+            continue
+        assert (path.parent / target).exists(), f"{page} links to {target}, which does not exist"
+
+
+def test_readme_test_command_is_the_one_ci_runs():
+    readme_block = (ROOT / "README.md").read_text().split("```sh", 1)[1].split("```", 1)[0]
+    readme_test = next(ln for ln in readme_block.splitlines() if ln.startswith("make test"))
+    ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()]
+    assert readme_test.strip() in ci
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("readme_results", ROOT / "tools" / "readme_results.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+FACTS = {
+    "name": "paper-figX", "robots": 3, "reached": (3, 2), "same_landmarks": 2, "collisions": 1,
+    "max_path_deviation": 2.314, "mean_path_deviation": 0.2281, "arrival_time_difference": 5.28,
+    "sigma1_start": -73.4, "rises_kinematic": 0, "rises_mujoco": 26, "control_periods": 8430,
+    "largest_rise": 0.6412, "rises_robot": [27, 1994, 16],
+}
+
+
+def test_results_section_format():
+    text = _tool().render([FACTS], {"lbcs-harness": "9.9", "mujoco": "4.0.1"})
+    lines = text.splitlines()
+    assert lines[2] == "| paper-figX | 3/3 / 2/3 | 2/3 | 1 | 2.31 | 0.23 | 5.3 | -73 |"
+    assert lines[1] == "|---|---|---|---|---|---|---|---|"
+    assert ("- paper-figX: L(x) rose in 26 of 8,430 MuJoCo control periods (largest rise 0.641; "
+            "per robot term L_i: 27 / 1,994 / 16), and in 0 evaluations of the kinematic run.") in lines
+    assert lines[-1] == "Measured with lbcs-harness 9.9, mujoco 4.0.1."
+
+
+def test_results_rewrite_replaces_only_the_marked_section():
+    tool = _tool()
+    text = f"before\n{tool.BEGIN}\nold numbers\n{tool.END}\nafter\n"
+    assert tool.rewrite(text, "new numbers") == f"before\n{tool.BEGIN}\nnew numbers\n{tool.END}\nafter\n"
+    with pytest.raises(ValueError, match="no results markers"):
+        tool.rewrite("no markers here", "x")
+
+
+def test_readme_carries_the_results_markers_once():
+    tool = _tool()
+    text = (ROOT / "README.md").read_text()
+    assert text.count(tool.BEGIN) == 1 and text.count(tool.END) == 1
