@@ -6,7 +6,7 @@ body per elliptic obstacle whose collision surface is a convex mesh prism (accur
 one rear-drive, front-steer car per robot (``_add_car``).  Every name comes from
 ``models.names``.
 
-Physics options and why (ENGINE-NOTES.md):
+Physics options and why (measured on this project's scenes):
 
 - ``timestep`` / ``integrator`` from the scenario (default 2 ms, implicitfast: it
   integrates joint damping and the servos' kv implicitly; RK4 was 3.5x slower for

@@ -115,7 +115,7 @@ def test_masses_from_densities(scene):
         np.sort(m.body_inertia[wheel]),
         np.sort([geo.wheel_spin_inertia, geo.wheel_diam_inertia, geo.wheel_diam_inertia]), rtol=1e-12,
     )
-    assert 280.0 < geo.total_mass < 300.0  # close to the 300 kg prototype of MAPPING-NOTES
+    assert 280.0 < geo.total_mass < 300.0  # close to the 300 kg car the mapping was first tuned on
 
 
 def test_excludes_and_geom_owners(scene):

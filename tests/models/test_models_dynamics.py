@@ -95,7 +95,7 @@ def test_turning_radius_and_ackermann(scene, settled, phi):
     # the brief: 3 %; measured 0.003 % (0.2 rad) to 0.023 % (1.047 rad)
     assert radius == pytest.approx(float(turning_radius(phi, 1.6)), rel=0.03)
     steer = states[-1].steer[0]
-    # servos hold the Ackermann angles (ENGINE-NOTES: within 0.5 deg); kp 1000 gives 1e-6 rad
+    # servos hold the Ackermann angles (within 0.5 deg in a first measurement); kp 1000 gives 1e-6 rad
     np.testing.assert_allclose(steer, [left, right], atol=math.radians(0.5))
     # omega = v tan(phi) / L of the kinematic model
     assert states[-1].omega[0] == pytest.approx(states[-1].v[0] * math.tan(phi) / 1.6, rel=0.01)

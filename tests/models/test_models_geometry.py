@@ -55,7 +55,7 @@ def test_footprint_fits_protective_disc(preset):
 
 def test_prism_accuracy_formula():
     assert prism_accuracy((3.0, 1.0)) == pytest.approx(3.0 * math.tan(math.pi / 128) ** 2)
-    assert prism_accuracy((3.0, 3.0)) < 2e-3  # ENGINE-NOTES: within 2 mm at 64 sides
+    assert prism_accuracy((3.0, 3.0)) < 2e-3  # a 64-gon prism is within 2 mm of the ellipse
     assert PRISM_SIDES == 64
 
 
