@@ -1,4 +1,4 @@
-"""The run folder of ``CONTRACT.md``: ``summary.json``, ``<engine>.parquet``, report.
+"""The run folder (docs/run-folder.md): ``summary.json``, ``<engine>.parquet``, report.
 
 Files are written whole to a temporary name and renamed, so a folder never holds a
 half-written file.

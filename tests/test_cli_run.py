@@ -1,4 +1,4 @@
-"""The run folder of CONTRACT.md and the run / validate / model / sweep / bench commands."""
+"""The run folder (its fixed file names and keys) and the run / validate / model / sweep / bench commands."""
 
 from __future__ import annotations
 

@@ -144,3 +144,21 @@ def test_readme_carries_the_results_markers_once():
     tool = _tool()
     text = (ROOT / "README.md").read_text()
     assert text.count(tool.BEGIN) == 1 and text.count(tool.END) == 1
+
+
+# built from parts, so that this file does not name them itself
+OUTSIDE_NAMES = ("NO" + "TES", "CON" + "TRACT", "../sha" + "red", "sha" + "red/")
+SKIP_DIRS = {".git", ".venv", "logs", "__pycache__", ".pytest_cache", ".ruff_cache"}
+
+
+def test_nothing_cites_notes_outside_the_project():
+    """A clone has only this repository: code, docs and tests say things in its own words."""
+    hits = []
+    for path in ROOT.rglob("*"):
+        if not path.is_file() or SKIP_DIRS & set(path.relative_to(ROOT).parts) or ".egg-info" in str(path):
+            continue
+        if path.suffix not in (".py", ".md", ".yaml", ".toml", ".txt") and path.name not in ("Makefile", "run"):
+            continue
+        for k, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            hits += [f"{path.relative_to(ROOT)}:{k}: {name}" for name in OUTSIDE_NAMES if name in line]
+    assert not hits, "\n".join(hits)

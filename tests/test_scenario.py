@@ -109,7 +109,7 @@ def test_derived_quantities_are_properties_not_keys():
 
 
 def test_contract_keys_exist():
-    """The fixed keys of CONTRACT.md, under exactly these names."""
+    """The fixed keys of the scenario format, under exactly these names."""
     d = loads(GOOD).to_dict()
     assert {"name", "seed", "workspace", "vehicle", "robots", "landmarks", "obstacles", "lbcs",
             "simulation"} <= set(d)
@@ -461,7 +461,7 @@ def test_round_trip(ref, tmp_path):
     p = tmp_path / "resolved.yaml"
     p.write_text(text)
     assert load(p) == s
-    # the resolved form has explicit lists, as CONTRACT.md asks
+    # the resolved form has explicit lists, as summary.json's resolved_scenario promises
     d = yaml.safe_load(text)
     assert isinstance(d["landmarks"], list) and isinstance(d["obstacles"], list)
     assert all(r["heading"] is not None for r in d["robots"])

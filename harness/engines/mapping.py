@@ -1,7 +1,8 @@
 """From the LbCS accelerations (sigma_1, sigma_2) to a front-steer car's actuators.
 
-The kinematic model turns on the spot; a front-steer car cannot (MAPPING-NOTES: the
-naive mapping, sigma evaluated on the measured v and omega, stalls 19-27 m short). So:
+The kinematic model turns on the spot; a front-steer car cannot (in a first prototype the
+naive mapping, sigma evaluated on the measured v and omega, stalled 19-27 m short;
+docs/mapping.md). So:
 
 1. **Reference model.** The controller keeps its own velocities (v*, omega*), driven by
    sigma_1, sigma_2 (explicit Euler over one control period) and evaluated with the
