@@ -1,7 +1,9 @@
 """``lbcs-harness bench``: speed figures, each a ratio or rate measured in this one run.
 
-Rows are ``{name, value, unit, target}``; the target is a string such as ``">= 200"``.
-Nothing here is asserted by the tests: the numbers depend on the machine.
+Rows are ``{name, value, unit, target, result}``; the target is a string such as
+``">= 200"`` (or ``"-"``: none) and the result ``pass``, ``miss`` or ``-``. Nothing here
+is asserted by the tests: the numbers depend on the machine (``bench --check`` turns a
+miss into exit status 1 for a machine whose targets are known).
 """
 
 from __future__ import annotations
@@ -22,9 +24,23 @@ from harness.engines.problem import initial_state, lbcs_params
 from harness.scenario import load, override
 from lbcs.control import evaluate
 
+_COMPARE = {">=": float.__ge__, "<=": float.__le__, ">": float.__gt__, "<": float.__lt__}
+
+
+def meets(value: float, target: str) -> bool | None:
+    """Whether ``value`` meets ``target`` (``">= 200"``, ``"< 5"``); None when there is none."""
+    op, _, bound = target.strip().partition(" ")
+    if op not in _COMPARE:
+        if target.strip() in ("", "-"):
+            return None
+        raise ValueError(f"bench target {target!r}: expected an operator (>=, <=, >, <) and a number")
+    return _COMPARE[op](float(value), float(bound))
+
 
 def _row(name, value, unit, target="-"):
-    return {"name": name, "value": float(value), "unit": unit, "target": target}
+    ok = meets(value, target)
+    return {"name": name, "value": float(value), "unit": unit, "target": target,
+            "result": "-" if ok is None else ("pass" if ok else "miss")}
 
 
 def bare_mj_step_rate(s, steps: int) -> float:

@@ -1,6 +1,8 @@
-"""``lbcs-harness``: the command line. Only this module prints.
+"""``lbcs-harness``: the command line. Only this module (and its progress display,
+``harness.progress``) prints.
 
-Exit status: 0 success, 1 a run or a validation criterion failed, 2 bad input.
+Exit status: 0 success, 1 a run, a validation criterion (``validate``, ``run --check``)
+or a bench target (``bench --check``) failed, 2 bad input.
 """
 
 from __future__ import annotations
@@ -11,6 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+import harness
+from harness.compare.tables import format_table
+from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override, preset_names
 
 
@@ -31,31 +36,8 @@ def cmd_check(args) -> int:
     return 0
 
 
-class Progress:
-    """A one-line progress display on stderr (only when it is a terminal, or forced)."""
-
-    def __init__(self, enabled: bool | None = None):
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.started = time.perf_counter()
-
-    def engine(self, engine: str, t: float, total: float) -> None:
-        if self.enabled:
-            frac = min(1.0, t / total)
-            bar = "#" * int(30 * frac)
-            sys.stderr.write(f"\r{engine:>9} [{bar:<30}] {t:7.1f}/{total:.0f} s simulated")
-            sys.stderr.flush()
-
-    def sweep(self, done: int, total: int, failures: int, eta: float | None) -> None:
-        if self.enabled:
-            frac = done / max(total, 1)
-            bar = "#" * int(30 * frac)
-            left = "?" if eta is None else f"{eta:.0f} s"
-            sys.stderr.write(f"\r[{bar:<30}] {done}/{total} variants, {failures} failed, {left} left ")
-            sys.stderr.flush()
-
-    def done(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
+def _display(args) -> Display:
+    return Display(enabled=not args.quiet)
 
 
 def _engines(value: str) -> tuple[str, ...]:
@@ -72,6 +54,25 @@ def _default_out(scenario) -> Path:
     return Path("logs") / scenario.name
 
 
+def _live_viewer(args) -> str | None:
+    """The URL to stream to, checked before anything runs: ``--connect`` needs a viewer
+    listening (UsageError otherwise); ``--spawn`` starts one, and when it cannot the run
+    goes on without it, with a warning."""
+    from harness.recording.viewer import ViewerUnavailable, check_listening, spawn_viewer
+
+    try:
+        if args.connect is not None:
+            return check_listening(args.connect or None)
+    except ViewerUnavailable as err:
+        raise UsageError(f"--connect: {err}") from None
+    if args.spawn:
+        try:
+            return spawn_viewer()
+        except ViewerUnavailable as err:
+            print(f"lbcs-harness run: --spawn: {err}; the run goes on without a viewer", file=sys.stderr)
+    return None
+
+
 def cmd_run(args) -> int:
     from harness.run import run_scenario
 
@@ -79,29 +80,51 @@ def cmd_run(args) -> int:
     if args.duration is not None:
         scenario = override(scenario, "simulation.duration", args.duration)
     out = Path(args.out) if args.out else _default_out(scenario)
-    bar = Progress(False if args.quiet else None)
-    result = run_scenario(
-        scenario, engines=args.engine, out=out, record=not args.no_record,
-        connect=args.connect, spawn=args.spawn,
-        progress=lambda engine, t: bar.engine(engine, t, scenario.simulation.duration),
-    )
-    bar.done()
+    url = _live_viewer(args)
+    progress = RunProgress(_display(args), scenario.simulation.duration)
+    try:
+        result = run_scenario(scenario, engines=args.engine, out=out, record=not args.no_record,
+                              connect=url, progress=progress)
+    finally:
+        progress.finish()
     print((out / "report.txt").read_text(), end="")
     print(f"run folder: {out}")
+    if url is not None:
+        print(f"streamed to the viewer at {url}")
     failed = [n for n, r in result.runs.items() if r.failure]
-    return 1 if failed else 0
+    if failed:
+        return 1
+    return 1 if args.check and not result.passed else 0
+
+
+def _load_all(refs: list[str]):
+    """Every scenario that loads, and name -> why for those that do not."""
+    scenarios, errors = [], {}
+    for ref in refs:
+        try:
+            scenarios.append(load(ref))
+        except ScenarioError as err:
+            print(err.report(), file=sys.stderr)
+            errors[ref] = err.report()
+    return scenarios, errors
 
 
 def cmd_validate(args) -> int:
     from harness.compare.validation import junit_xml, table
     from harness.run import run_scenario
 
-    scenarios = [load(ref) for ref in args.scenario]  # every file checked before anything runs
+    # every file is checked before anything runs; one that cannot be loaded is reported
+    # at once, the others still run, and the JUnit file lists it as an errored case
+    scenarios, errors = _load_all(args.scenario)
     results, times, ok = {}, {}, True
     for s in scenarios:
         out = Path(args.out) / s.name
         started = time.perf_counter()
-        result = run_scenario(s, out=out, record=not args.no_record)
+        progress = RunProgress(_display(args), s.simulation.duration)
+        try:
+            result = run_scenario(s, out=out, record=not args.no_record, progress=progress)
+        finally:
+            progress.finish()
         times[s.name] = time.perf_counter() - started
         results[s.name] = result.criteria
         ok &= result.passed
@@ -109,7 +132,11 @@ def cmd_validate(args) -> int:
         print(f"run folder: {out}\n")
     if args.junit:
         Path(args.junit).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.junit).write_text(junit_xml(results, times))
+        Path(args.junit).write_text(junit_xml(results, times, errors))
+    if errors:
+        print(f"lbcs-harness validate: {len(errors)} of {len(args.scenario)} scenarios could not be loaded "
+              "(errored cases in the JUnit file)", file=sys.stderr)
+        return 2
     return 0 if ok else 1
 
 
@@ -121,7 +148,8 @@ def cmd_model(args) -> int:
         sys.stdout.write(xml)
     else:
         Path(args.output).write_text(xml)
-        print(f"wrote {args.output}")
+        print(f"wrote {args.output}; open it with: {Path(sys.executable).parent / 'python'} -m mujoco.viewer "
+              f"--mjcf {args.output}")
     return 0
 
 
@@ -134,13 +162,16 @@ def cmd_sweep(args) -> int:
         "samples": args.samples, "mode": args.mode or ("random" if args.samples else "grid"),
         "sample_seed": args.sample_seed,
     }
-    bar = Progress(False if args.quiet else None)
-    result = sweep(**study, out=Path(args.out), resume=args.resume, jobs=args.jobs, ray_address=args.ray,
-                   progress=bar.sweep)
-    bar.done()
+    progress = SweepProgress(_display(args))
+    try:
+        result = sweep(**study, out=Path(args.out), resume=args.resume, jobs=args.jobs, ray_address=args.ray,
+                       progress=progress)
+    finally:
+        progress.finish()
     judged = result.passed + result.failed + result.errors
-    print(f"{result.total} variants ({result.ran} run now): {result.passed} passed, {result.failed} failed, "
-          f"{result.errors} errors, {result.invalid} invalid; pass rate {result.passed}/{judged}")
+    print(f"{result.total} variants ({result.ran} run now): "
+          f"{status_counts(result.passed, result.failed, result.errors, result.invalid)}; "
+          f"pass rate {result.passed}/{judged} (invalid variants are not judged)")
     for note in result.notes:
         print(note)
     print(f"results: {result.results}")
@@ -185,9 +216,12 @@ def cmd_bench(args) -> int:
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
-        width = max(len(r["name"]) for r in rows)
-        for r in rows:
-            print(f"{r['name']:<{width}}  {r['value']:>12.4g} {r['unit']:<22} target {r['target']}")
+        print(format_table(["measure", "value", "unit", "target", "result"],
+                           [[r["name"], f"{r['value']:.4g}", r["unit"], r["target"], r["result"]] for r in rows]))
+    missed = [r["name"] for r in rows if r["result"] == "miss"]
+    if args.check and missed:
+        print(f"lbcs-harness bench: {len(missed)} target(s) missed: {'; '.join(missed)}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -197,6 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the LbCS landmark controller on the kinematic model and on MuJoCo, "
         "compare, record, validate and sweep.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {harness.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("check", help="validate a scenario and print it resolved, as YAML",
@@ -208,7 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario on both engines, write the run folder",
                        description="Run SCENARIO on the kinematic model and on MuJoCo (by default), "
                        "compare the two runs, write summary.json, <engine>.parquet, report.txt, "
-                       "paths.png and run.rrd into the run folder.")
+                       "paths.png and run.rrd into the run folder. Exit 0 even when the validation "
+                       "table shows FAIL, unless --check; in CI use the validate command.")
     _scenario_arg(p)
     p.add_argument("--engine", type=_engines, default=None,
                    help="kinematic, mujoco or both (default: the scenario's simulation.engines)")
@@ -217,19 +253,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="do not write run.rrd")
     p.add_argument("--connect", nargs="?", const="", default=None, metavar="URL",
                    help="also stream to a running rerun viewer (default rerun+http://127.0.0.1:9876/proxy)")
-    p.add_argument("--spawn", action="store_true", help="also start a rerun viewer and stream to it")
+    p.add_argument("--spawn", action="store_true",
+                   help="also start a rerun viewer (the one beside this Python) and stream to it; without "
+                   "a display the run goes on without it")
+    p.add_argument("--check", action="store_true", help="exit 1 when a validation criterion fails")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="run scenarios and judge them against their criteria (CI)",
                        description="Run each SCENARIO on both engines and judge it against its "
                        "validation section. Exit 0 when every criterion passes, 1 when one fails, "
-                       "2 on bad input.")
+                       "2 when a scenario cannot be loaded (the others still run; the JUnit file "
+                       "lists it as an errored case).")
     _scenario_arg(p, nargs="+")
     p.add_argument("--junit", metavar="FILE", help="write JUnit XML to FILE")
     p.add_argument("--out", default="logs/validate",
                    help="a run folder per scenario (with its recording) under this folder (default: logs/validate)")
     p.add_argument("--no-record", action="store_true", help="no run.rrd in the run folders")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("model", help="write the MuJoCo model (MJCF XML) of a scenario",
@@ -260,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="afterwards, run the N worst variants again with recording (DIR/recordings/)")
     p.add_argument("--record-variant", action="append", default=[], metavar="ID",
                    help="afterwards, run this variant again with recording (repeatable)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
@@ -280,7 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Measure the kinematic engine, the controller, the MuJoCo engine "
                        "against a bare mj_step loop, recording cost and sweep throughput, in one run.")
     p.add_argument("scenario", nargs="?", default="paper-fig4", help="scenario (default: paper-fig4)")
-    p.add_argument("--json", action="store_true", help="rows as a JSON list of {name, value, unit, target}")
+    p.add_argument("--json", action="store_true",
+                   help="rows as a JSON list of {name, value, unit, target, result}")
+    p.add_argument("--check", action="store_true", help="exit 1 when a row misses its target")
     p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
     p.set_defaults(func=cmd_bench)
 

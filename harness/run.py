@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness import runfolder
-from harness.compare import metrics, report, validation
+from harness.compare import metrics, plot, report, validation
 from harness.compare.comparison import Comparison
 from harness.engines import run_engine
 from harness.engines.results import EngineRun
@@ -43,22 +43,41 @@ def summary(s: Scenario, runs: dict[str, EngineRun], comparison, criteria, cars=
     }
 
 
+#: the phases ``run_scenario`` reports after the engines, in order
+PHASES = ("comparing", "writing the run folder", "plotting paths.png", "recording run.rrd")
+
+
 def run_scenario(
     s: Scenario, engines=None, out: Path | None = None, record: bool = True,
     connect: str | None = None, spawn: bool = False, progress=None,
 ) -> RunResult:
     """Run ``s`` on ``engines`` (default: the scenario's ``simulation.engines``), compare,
     judge and, with ``out``, write summary.json, <engine>.parquet, report.txt, paths.png
-    and (unless ``record`` is false) run.rrd."""
+    and (unless ``record`` is false) run.rrd.
+
+    ``progress(phase, t)``, when given, is called as the work goes on: with an engine's
+    name and its simulated time t (s), then once with each of ``PHASES`` that applies
+    (t None)."""
     engines = tuple(engines or s.simulation.engines)
+
+    def phase(name: str) -> None:
+        if progress is not None:
+            progress(name, None)
+
     runs = {}
     for name in engines:
+        if progress is not None:
+            progress(name, 0.0)  # the engine starts
         runs[name] = run_engine(s, name, progress=(lambda t, n=name: progress(n, t)) if progress else None)
+        if progress is not None and len(runs[name].t):
+            progress(name, float(runs[name].t[-1]))  # where it ended
+    phase(PHASES[0])
     comparison = metrics.compare(s, runs["kinematic"], runs["mujoco"]) if len(runs) == 2 else None
     criteria = validation.judge(s, runs, comparison)
     result = RunResult(s, runs, comparison, criteria, out)
     if out is not None:
         out = Path(out)
+        phase(PHASES[1])
         cars = None
         if "mujoco" in runs:
             from harness.card.stated import stated_cars
@@ -68,10 +87,13 @@ def run_scenario(
         (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars))
         from harness.engines.navigation import Navigator
 
-        report.plot_paths(s, runs, out / "paths.png", routes=Navigator(s).routes)
+        phase(PHASES[2])
+        nav = Navigator(s)
+        plot.plot_paths(s, runs, out / "paths.png", routes=nav.routes, point_masks=nav.point_mask)
     if record and (out is not None or connect is not None or spawn):
         from harness import recording
 
+        phase(PHASES[3])
         result.recording = recording.record_run(
             out / "run.rrd" if out is not None else None, s, runs, comparison, connect=connect, spawn=spawn,
         )

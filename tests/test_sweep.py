@@ -202,11 +202,12 @@ def test_unstable_variant_is_isolated(tmp_path):
 
 
 def test_invalid_draws_are_recorded_not_fatal(tmp_path):
+    seen = []
     res = sw.sweep(TINY, [("physics.friction[0]", "normal:0.3:0.5")], samples=12, mode="random",
-                   sample_seed=1, out=tmp_path, jobs=1, engines=FAKE)
+                   sample_seed=1, out=tmp_path, jobs=1, engines=FAKE, progress=seen.append)
     rows = _rows(tmp_path)
     bad = [r for r in rows if r["status"] == "invalid"]
-    assert len(rows) == 12 and bad and res.invalid == len(bad)
+    assert len(rows) == 12 and bad and res.invalid == len(bad) == seen[-1].invalid
     assert all(r["physics.friction[0]"] < 0 and "expected a value >= 0" in r["failure"] for r in bad)
     assert stats(rows)["n"] == 12 - len(bad)
 
@@ -219,9 +220,9 @@ def test_killed_study_resumes_without_loss_or_duplicates(tmp_path):
     vary = [("physics.friction[0]", "lin:0.1:1:10")]
     calls = []
 
-    def progress(done, total, failures, eta):
-        calls.append((done, total, failures))
-        if done >= 4:
+    def progress(st):
+        calls.append((st.done, st.total, st.failed + st.error))
+        if st.done >= 4:
             raise Killed
 
     with pytest.raises(Killed):
@@ -247,9 +248,10 @@ def test_process_pool_matches_serial(tmp_path):
     seen = []
     sw.sweep(TINY_GEN, vary, seeds=2, out=tmp_path / "serial", jobs=1, chunk_size=3, engines=FAKE)
     sw.sweep(TINY_GEN, vary, seeds=2, out=tmp_path / "pool", jobs=2, chunk_size=3, engines=FAKE,
-             progress=lambda *a: seen.append(a))
+             progress=seen.append)
     assert _strip(_rows(tmp_path / "serial")) == _strip(_rows(tmp_path / "pool"))
-    assert seen[-1][:3] == (12, 12, 4)  # friction 0.2 fails on both layouts and gains
+    last = seen[-1]  # friction 0.2 fails on both layouts and gains
+    assert (last.done, last.total, last.passed, last.failed, last.error) == (12, 12, 8, 4, 0)
 
 
 def test_dying_worker_costs_only_its_variant(tmp_path):
@@ -315,3 +317,31 @@ def test_real_small_sweep_end_to_end(tmp_path):
     sw.sweep(data, vary, out=tmp_path / "single", jobs=1, chunk_size=1, report=False)
     assert _strip(_rows(tmp_path / "batched")) == _strip(_rows(tmp_path / "single"))
     assert "traction limit per wheel" in (tmp_path / "batched" / "report.md").read_text()
+
+
+def test_progress_counts_statuses_in_the_summary_words(tmp_path):
+    """One vocabulary: a progress update counts rows by their status (passed, failed,
+    error, invalid), exactly as the result does; no estimate before the first variant."""
+    vary = [("physics.friction[0]", "0.1,0.5,1"), ("physics.max_torque", "13,200")]
+    seen = []
+    res = sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, progress=seen.append)
+    first, last = seen[0], seen[-1]
+    assert (first.done, first.eta) == (0, None)
+    # max_torque 13 raises (3 errors); at 200 N m friction 0.1 fails its criteria, 0.5 and 1 pass
+    assert (last.done, last.total, last.passed, last.failed, last.error, last.invalid) == (6, 6, 2, 1, 3, 0)
+    assert (res.passed, res.failed, res.errors, res.invalid) == (2, 1, 3, 0)
+    assert last.eta == 0.0
+    # 6 variants on one worker: chunks of 3 (two per worker), an update after each
+    assert [st.done for st in seen if st.done] == [3, 6]
+    mid = next(st for st in seen if st.done == 3)
+    assert mid.eta is not None and mid.eta > 0.0
+
+
+def test_small_studies_get_chunks_that_report_often():
+    # (variants, jobs, cores) -> chunk size: full batches of 4 per core for big studies,
+    # two chunks per worker at most for small ones
+    assert sw.chunk_size_for(4, 2, 2) == 1
+    assert sw.chunk_size_for(20, 2, 2) == 5
+    assert sw.chunk_size_for(100, 2, 2) == 8
+    assert sw.chunk_size_for(1, 1, 16) == 1
+    assert sw.chunk_size_for(0, 2, 2) == 1

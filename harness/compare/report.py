@@ -1,23 +1,21 @@
-"""The one-page text report of a run and the plot of both engines' paths (PNG)."""
+"""The one-page text report of a run (``report.txt``): tables with units in the headers."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from harness.compare.comparison import Comparison
+from harness.compare.tables import cell, format_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
-ROBOT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
-
 
 def ellipse_polyline(center, semi_axes, angle: float, n: int = 64) -> np.ndarray:
     """(n + 1, 2) closed polyline of an elliptic obstacle, drawn from the scenario's
-    numbers (the plot here and the rerun recording)."""
+    numbers (the plot and the rerun recording)."""
     s = np.linspace(0.0, 2.0 * np.pi, n + 1)
     a, b = semi_axes
     local = np.stack([a * np.cos(s), b * np.sin(s)], axis=-1)
@@ -26,86 +24,77 @@ def ellipse_polyline(center, semi_axes, angle: float, n: int = 64) -> np.ndarray
     return local @ rot + np.asarray(center, dtype=float)
 
 
-def _num(x, unit="") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, float):
-        return f"{x:.3g}{unit}"
-    return f"{x}{unit}"
+OUTCOME_HEADER = ["robot", "selected", "visited", "reached", "arrival (s)", "final distance (m)",
+                  "min clearance (m)", "collisions"]
+#: the comparison's per-robot metrics as table columns: (key, header with unit, scale)
+PATH_COLUMNS = [
+    ("mean_path_deviation", "mean path dev (m)", 1.0),
+    ("max_path_deviation", "max path dev (m)", 1.0),
+    ("mean_time_aligned_deviation", "mean dev at equal t (m)", 1.0),
+    ("max_time_aligned_deviation", "max dev at equal t (m)", 1.0),
+    ("arrival_time_difference", "arrival diff (s)", 1.0),
+    ("final_distance_difference", "final distance diff (m)", 1.0),
+    ("same_landmarks", "same landmarks", None),
+]
+CAR_COLUMNS = [
+    ("infeasible_omega_fraction_kinematic", "omega infeasible, kinematic (%)", 100.0),
+    ("infeasible_omega_fraction_mujoco", "omega infeasible, mujoco (%)", 100.0),
+    ("max_lateral_slip", "max lateral slip (m/s)", 1.0),
+    ("max_slip_ratio", "max slip ratio", 1.0),
+    ("fraction_at_torque_limit", "at torque limit (%)", 100.0),
+    ("fraction_at_steer_limit", "at steer limit (%)", 100.0),
+    ("fraction_at_rate_limit", "at steer rate limit (%)", 100.0),
+]
+LYAPUNOV_HEADER = ["robot", "L rises (control periods)", "largest L rise"]
 
 
-def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
+def _outcomes(name: str, run: EngineRun) -> str:
+    state = f"FAILED: {run.failure}" if run.failure else "completed"
+    title = f"## {name}: {state} ({run.t[-1]:.2f} s simulated in {run.wall_time:.2f} s wall)"
+    rows = [[str(i), str(r.selected_landmarks), str([v.landmark for v in r.visited]), cell(r.reached_target),
+             cell(r.arrival_time), cell(r.final_distance), cell(r.min_clearance), str(r.collisions)]
+            for i, r in enumerate(run.robots)]
+    return format_table(OUTCOME_HEADER, rows, title)
+
+
+def _metric_table(robots: list[dict], columns) -> str:
+    present = [c for c in columns if any(c[0] in r for r in robots)]
+    rows = [[str(i)] + [cell(r.get(key), scale) for key, _, scale in present] for i, r in enumerate(robots)]
+    return format_table(["robot"] + [head for _, head, _ in present], rows)
+
+
+def comparison_text(comparison: Comparison) -> str:
+    """The comparison as tables, one row per robot and one column per metric; the
+    Lyapunov table ends with the total L(x) = sum of L_i, labelled as the total."""
+    data = comparison.to_dict()  # keys as in summary.json; optional metrics left out when absent
+    robots = data["robots"]
+    parts = ["## comparison: mujoco against kinematic", data["alignment"], "",
+             _metric_table(robots, PATH_COLUMNS), "", _metric_table(robots, CAR_COLUMNS)]
+    if any("lyapunov_rises" in r for r in robots):
+        rows = [[str(i), cell(r.get("lyapunov_rises")), cell(r.get("lyapunov_largest_rise"))]
+                for i, r in enumerate(robots)]
+        if "lyapunov_rises" in data:
+            rows.append(["total L(x)", cell(data["lyapunov_rises"]), cell(data.get("lyapunov_largest_rise"))])
+        parts += ["", format_table(LYAPUNOV_HEADER, rows, "L on mujoco: per robot term L_i, then the total")]
+    return "\n".join(parts)
+
+
+def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None,
                 criteria: list[Criterion], cars: list[dict] | None = None) -> str:
-    """report.txt: the cars (``cars``: ``harness.card.stated.stated_cars``), each engine's
-    outcomes per robot, the comparison, the verdicts."""
+    """``report.txt``: the cars (``cars``: ``harness.card.stated.stated_cars``), per engine
+    the outcomes, the comparison (with both engines) and the validation table."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
     if cars:
         from harness.card.stated import car_lines
 
         lines += ["## the car (measured alone on its floor)", *car_lines(cars), ""]
     for name, run in runs.items():
-        lines.append(f"## {name}: {'FAILED: ' + run.failure if run.failure else 'completed'}"
-                     f" ({run.t[-1]:.2f} s simulated in {run.wall_time:.2f} s wall)")
-        lines.append("robot  selected        visited         reached  arrival_s  final_m  min_clear_m  collisions")
-        for i, r in enumerate(run.robots):
-            lines.append(
-                f"{i:<6} {str(r.selected_landmarks):<15} {str([v.landmark for v in r.visited]):<15} "
-                f"{_num(r.reached_target):<8} {_num(r.arrival_time):<10} {_num(r.final_distance):<8} "
-                f"{_num(r.min_clearance):<12} {r.collisions}"
-            )
-        lines.append("")
+        lines += [_outcomes(name, run), ""]
     if comparison:
-        lines.append("## comparison (mujoco against kinematic)")
-        lines.append(comparison.alignment)
-        for i, entry in enumerate(comparison.robots):
-            lines.append(f"robot {i}: " + ", ".join(f"{k} {_num(v)}" for k, v in entry.to_dict().items()))
-        for key in ("lyapunov_rises", "lyapunov_largest_rise"):
-            if getattr(comparison, key) is not None:
-                lines.append(f"{key}: {_num(getattr(comparison, key))}")
-        lines.append("")
-    lines.append(table(criteria, "## validation"))
-    lines.append("")
-    lines.append("Plot: paths.png (solid: mujoco, dashed: kinematic).")
+        lines += [comparison_text(comparison), ""]
+    lines += [table(criteria, "## validation"), ""]
+    from harness.compare.plot import line_style
+
+    styles = ", ".join(f"{name} {line_style(name)[1]}" for name in runs)
+    lines.append(f"Plot: paths.png ({styles}).")
     return "\n".join(lines) + "\n"
-
-
-def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None) -> Path:
-    """Both engines' paths over the workspace, with obstacles, landmarks and targets."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 7 * s.workspace[1] / s.workspace[0]), dpi=110)
-    ax.add_patch(plt.Rectangle((0, 0), *s.workspace, fill=False, lw=2, color="k"))
-    for ob in s.obstacles:
-        ax.fill(*ellipse_polyline(ob.center, ob.semi_axes, ob.angle).T, color="0.6")
-    if s.landmarks:
-        lm = np.array(s.landmarks)
-        ax.plot(lm[:, 0], lm[:, 1], "k^", ms=5, mfc="none", label="landmark")
-        for k, p in enumerate(lm):
-            ax.annotate(str(k), p, textcoords="offset points", xytext=(3, 3), fontsize=6)
-    for i, r in enumerate(s.robots):
-        col = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
-        ax.add_patch(plt.Circle(r.target, r.target_radius, color=col, alpha=0.3))
-        ax.plot(*r.start, "o", color=col)
-        if routes is not None and routes[i]:
-            sel = np.array([s.landmarks[k] for k in routes[i]])
-            ax.plot(sel[:, 0], sel[:, 1], "^", color=col, ms=8)
-        for name, run in runs.items():
-            style = "--" if name == "kinematic" else "-"
-            ax.plot(run.state[:, i, 0], run.state[:, i, 1], style, color=col, lw=1.2,
-                    label=f"robot {i} {name}")
-    ax.set_xlim(-1, s.workspace[0] + 1)
-    ax.set_ylim(-1, s.workspace[1] + 1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{s.name}: dashed kinematic, solid mujoco")
-    ax.legend(fontsize=6, loc="best")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path

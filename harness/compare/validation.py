@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from xml.etree import ElementTree
 
 from harness.compare.comparison import Comparison
+from harness.compare.tables import format_table
 from harness.engines.results import EngineKind, EngineRun
 from harness.scenario import Scenario
 
@@ -73,18 +74,15 @@ def judge(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None
 
 
 def table(criteria: list[Criterion], title: str = "") -> str:
-    rows = [("criterion", "actual", "limit", "result")] + [c.row() for c in criteria]
-    widths = [max(len(r[k]) for r in rows) for k in range(4)]
-    lines = [title] if title else []
-    for k, r in enumerate(rows):
-        lines.append("  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip())
-        if k == 0:
-            lines.append("  ".join("-" * w for w in widths))
-    return "\n".join(lines)
+    return format_table(["criterion", "actual", "limit", "result"], [list(c.row()) for c in criteria], title)
 
 
-def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | None = None) -> str:
-    """JUnit XML: one test suite per scenario, one test case per criterion."""
+def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | None = None,
+              errors: dict[str, str] | None = None) -> str:
+    """JUnit XML: one test suite per scenario, one test case per criterion, each carrying
+    its actual value and limit (as properties and as output, passed or not); a scenario
+    that could not run (``errors``: name -> why, such as a file the loader refused) is a
+    suite with one errored test case, so a CI reporter lists it."""
     suites = ElementTree.Element("testsuites", name="lbcs-harness validate")
     for scenario, criteria in results.items():
         failures = sum(not c.passed for c in criteria)
@@ -94,8 +92,18 @@ def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | Non
         )
         for c in criteria:
             case = ElementTree.SubElement(suite, "testcase", classname=scenario, name=c.name)
+            props = ElementTree.SubElement(case, "properties")
+            for key, value in (("actual", c.actual), ("limit", c.limit)):
+                ElementTree.SubElement(props, "property", name=key, value=_fmt(value))
+            summary = f"{c.name}: actual {_fmt(c.actual)}, limit {_fmt(c.limit)}"
             if not c.passed:
                 failure = ElementTree.SubElement(case, "failure", message=f"actual {_fmt(c.actual)}, limit {_fmt(c.limit)}")
-                failure.text = f"{c.name}: actual {_fmt(c.actual)}, limit {_fmt(c.limit)}"
+                failure.text = summary
+            ElementTree.SubElement(case, "system-out").text = summary
+    for scenario, why in (errors or {}).items():
+        suite = ElementTree.SubElement(suites, "testsuite", name=scenario, tests="1", failures="0", errors="1",
+                                       time="0.000")
+        case = ElementTree.SubElement(suite, "testcase", classname=scenario, name="scenario loads and runs")
+        ElementTree.SubElement(case, "error", message=why.splitlines()[0] if why else "error").text = why
     ElementTree.indent(suites)
     return ElementTree.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"

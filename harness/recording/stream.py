@@ -19,9 +19,8 @@ from harness.engines.results import EngineRun
 from harness.recording.blueprint import build_blueprint
 from harness.recording.paths import APPLICATION_ID
 from harness.recording.runs import bodies_and_model, log_run
+from harness.recording.viewer import DEFAULT_PORT, spawn_viewer, viewer_url
 from harness.scenario import Scenario
-
-DEFAULT_PORT = 9876
 
 
 class RecordingDisabled(RuntimeError):
@@ -43,10 +42,6 @@ class RecordingResult:
     entities: int = 0  # entity paths sent (static and temporal)
 
 
-def viewer_url(port: int = DEFAULT_PORT) -> str:
-    return f"rerun+http://127.0.0.1:{port}/proxy"
-
-
 def open_stream(
     path: str | Path | None = None,
     *,
@@ -58,9 +53,10 @@ def open_stream(
     """A new (non-global) stream to a file and/or a viewer.
 
     ``connect``: a gRPC URL of a running viewer (``rr.connect_grpc`` semantics; ``True``
-    or ``""`` = rerun's default URL). ``spawn``: start a viewer and stream to it. A file
-    and a viewer may be combined. Raises ``RecordingDisabled`` under ``RERUN=off`` and
-    ``ValueError`` when no sink is named.
+    or ``""`` = rerun's default URL). ``spawn``: start a viewer (``viewer.spawn_viewer``:
+    found beside this interpreter, bounded wait, ``ViewerUnavailable`` when it cannot
+    start) and stream to it. A file and a viewer may be combined. Raises
+    ``RecordingDisabled`` under ``RERUN=off`` and ``ValueError`` when no sink is named.
     """
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), default_enabled=True)
     if not rec.is_enabled():
@@ -71,8 +67,7 @@ def open_stream(
         path.parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(path)))
     if spawn:
-        rr.spawn(port=DEFAULT_PORT, connect=False, recording=rec)
-        sinks.append(rr.GrpcSink(viewer_url(DEFAULT_PORT)))
+        sinks.append(rr.GrpcSink(spawn_viewer(DEFAULT_PORT)))
     if connect is not None and connect is not False:
         url = None if connect is True or connect == "" else str(connect)
         if not (spawn and (url is None or url == viewer_url(DEFAULT_PORT))):

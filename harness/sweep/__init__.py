@@ -35,12 +35,12 @@ from harness.sweep.plan import Plan, Variant, kinematic_key, plan, study_hash, v
 from harness.sweep.rows import ROBOT_METRICS, result_row
 from harness.sweep.spec import Axis, parse_axes, parse_spec, parse_vary
 from harness.sweep.store import Store, read_results
-from harness.sweep.study import SCHEMA_VERSION, SweepResult, sweep
+from harness.sweep.study import SCHEMA_VERSION, SweepResult, SweepStatus, chunk_size_for, sweep
 from harness.sweep.tasks import chunk_task, kinematic_task
 
 __all__ = [
     "CHUNK_PER_CORE", "ROBOT_METRICS", "SCHEMA_VERSION", "Axis", "Engines", "Plan", "Store",
-    "SweepResult", "Variant", "chunk_task", "kinematic_key", "kinematic_task", "parse_axes",
+    "SweepResult", "SweepStatus", "Variant", "chunk_size_for", "chunk_task", "kinematic_key", "kinematic_task", "parse_axes",
     "parse_spec", "parse_vary", "plan", "read_results", "record_variants", "result_row",
     "runs_agree", "study_hash", "sweep", "throughput", "variant_id",
 ]

@@ -83,10 +83,14 @@ def _make_pool(jobs: int):
     return pool
 
 
+WAIT_TICK = 1.0  # s: how often ``on_wait`` is called while no task finishes
+
+
 def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs: int, nthread: int,
-               on_rows: Callable[[list[dict], _Chunk], None]) -> None:
+              on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None) -> None:
     """Windowed scheduling: a chunk is submitted once its kinematic runs are known;
-    kinematic runs are submitted in the order the chunks need them."""
+    kinematic runs are submitted in the order the chunks need them. ``on_wait()`` is
+    called about every ``WAIT_TICK`` seconds while nothing finishes (a progress display)."""
     pool = _make_pool(jobs)
     queue = deque(chunks)
     kin: dict[str, EngineRun | str] = {}
@@ -114,7 +118,9 @@ def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs
                 kin_pending.add(key)
                 fut = pool.submit(kinematic_task, first_scenario[key], engines)
                 in_flight[fut] = ("kin", key)
-            done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED)
+            done, _ = cf.wait(list(in_flight), timeout=WAIT_TICK, return_when=cf.FIRST_COMPLETED)
+            if not done and on_wait is not None:
+                on_wait()
             broken = False
             for fut in done:
                 kind, what = in_flight.pop(fut)
@@ -162,7 +168,7 @@ def _split(chunk: _Chunk) -> list[_Chunk]:
 
 
 def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, address: str, nthread: int,
-             on_rows: Callable[[list[dict], _Chunk], None]) -> None:
+            on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None) -> None:
     """The same chunk work as Ray tasks: kinematic runs as tasks whose results feed the
     chunk tasks (Ray resolves the references)."""
     try:
@@ -187,7 +193,9 @@ def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, addres
                                       *[kin_refs[k] for k in c.kin_keys])
             pending[ref] = c
         while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=WAIT_TICK)
+            if not done and on_wait is not None:
+                on_wait()
             for ref in done:
                 c = pending.pop(ref)
                 try:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +43,30 @@ class SweepResult:
         return self.passed / n if n else float("nan")
 
 
+@dataclass(frozen=True)
+class SweepStatus:
+    """Where a study stands, for a progress display: variants recorded so far by the
+    ``status`` of their rows (passed, failed, error, invalid), the wall time of this call
+    and the seconds left at its rate so far (``eta`` None before its first variant)."""
+
+    done: int
+    total: int
+    passed: int
+    failed: int
+    error: int
+    invalid: int
+    elapsed: float
+    eta: float | None
+
+
+def chunk_size_for(todo: int, jobs: int, cores: int) -> int:
+    """Variants per chunk: ``CHUNK_PER_CORE * cores`` (batches share the controller's
+    work), but for a small study no more than gives each worker two chunks, so that
+    progress and the estimate of the time left come in steps of a few variants."""
+    full = CHUNK_PER_CORE * cores
+    return max(1, min(full, math.ceil(todo / (2 * max(1, jobs)))))
+
+
 def sweep(
     scenario: Scenario | str | Path | dict,
     vary: Sequence[tuple[str, str]] = (),
@@ -52,7 +78,7 @@ def sweep(
     resume: bool = False,
     jobs: int = 0,
     ray_address: str | None = None,
-    progress: Callable[[int, int, int, float], None] | None = None,
+    progress: Callable[[SweepStatus], None] | None = None,
     chunk_size: int | None = None,
     report: bool = True,
     engines: Engines | None = None,
@@ -62,9 +88,9 @@ def sweep(
     ``scenario``: a preset name or YAML path (generators kept: each seed is its own
     layout), raw data, or a resolved ``Scenario`` (only with ``seeds == 1``).
     ``vary``: ``(KEY, SPEC)`` pairs (``parse_vary`` splits ``KEY=SPEC``).  ``jobs``: worker
-    processes (0: one per core; 1: in this process).  ``progress(done, total, failures,
-    eta_s)`` is called at the start and after each chunk.  Bad arguments raise
-    ``ScenarioError`` naming the argument."""
+    processes (0: one per core; 1: in this process).  ``progress(SweepStatus)`` is called at
+    the start, after each chunk and about once a second while waiting for one.  Bad
+    arguments raise ``ScenarioError`` naming the argument."""
     t0 = time.perf_counter()
     engines = engines or Engines()
     out = Path(out)
@@ -96,7 +122,7 @@ def sweep(
     total = len(p.variants)
     cores = os.cpu_count() or 1
     jobs = jobs or cores
-    size = chunk_size or CHUNK_PER_CORE * cores
+    size = chunk_size or chunk_size_for(len(todo), 1 if ray_address else jobs, cores)
     layout_key = _layout_key_fn(engines, p)
     chunks, invalid_rows = plan_chunks(p, todo, size, layout_key)
     n_chunks = max(1, len(chunks))
@@ -107,23 +133,23 @@ def sweep(
         for it in c.items:
             first_scenario.setdefault(kinematic_key(it[3]), it[3])
 
-    counts = {"done": sum(1 for v in wanted if v in store.rows), "failures": 0, "ran": 0, "fallbacks": 0}
-    counts["failures"] = sum(1 for vid in wanted if vid in store.rows and not store.rows[vid]["passed"])
+    status = Counter(store.rows[vid]["status"] for vid in wanted if vid in store.rows)
+    counts = {"ran": 0, "fallbacks": 0}
     run_started = time.perf_counter()
 
     def report_progress():
         if progress is None:
             return
-        ran = counts["ran"]
-        left = total - counts["done"]
-        eta = (time.perf_counter() - run_started) / ran * left if ran else float("nan")
-        progress(counts["done"], total, counts["failures"], 0.0 if left == 0 else eta)
+        done = sum(status.values())
+        elapsed = time.perf_counter() - run_started
+        eta = 0.0 if done >= total else (elapsed / counts["ran"] * (total - done) if counts["ran"] else None)
+        progress(SweepStatus(done, total, status["passed"], status["failed"], status["error"], status["invalid"],
+                             elapsed, eta))
 
     def on_rows(rows: list[dict], _chunk) -> None:
         store.add(rows)
-        counts["done"] += len(rows)
         counts["ran"] += len(rows)
-        counts["failures"] += sum(1 for r in rows if not r["passed"])
+        status.update(r["status"] for r in rows)
         counts["fallbacks"] += int(any(r.get("note") for r in rows))
         report_progress()
 
@@ -132,13 +158,13 @@ def sweep(
         on_rows(invalid_rows, None)
     if chunks:
         if ray_address:
-            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows)
+            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows, on_wait=report_progress)
         else:
-            run_local(chunks, first_scenario, engines, workers, nthread, on_rows)
+            run_local(chunks, first_scenario, engines, workers, nthread, on_rows, on_wait=report_progress)
     store.write_results()
 
     rows = [store.rows[v.variant_id] for v in p.variants if v.variant_id in store.rows]
-    status = [r["status"] for r in rows]
+    statuses = [r["status"] for r in rows]
     report_path = None
     notes: list[str] = []
     if report:
@@ -148,8 +174,8 @@ def sweep(
         measured = engines.mujoco == Engines().mujoco
         report_path, notes = sweep_report.write_report(out, p, rows, {**meta, "measure_cars": measured})
     return SweepResult(
-        out=out, total=total, ran=counts["ran"], passed=status.count("passed"), failed=status.count("failed"),
-        errors=status.count("error"), invalid=status.count("invalid"), wall_time=time.perf_counter() - t0,
+        out=out, total=total, ran=counts["ran"], passed=statuses.count("passed"), failed=statuses.count("failed"),
+        errors=statuses.count("error"), invalid=statuses.count("invalid"), wall_time=time.perf_counter() - t0,
         results=out / "results.parquet", report=report_path, batched_fallbacks=counts["fallbacks"], notes=notes,
     )
 

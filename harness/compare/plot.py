@@ -1,0 +1,122 @@
+"""``paths.png``: both engines' paths over the workspace, every marker in the legend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from harness.compare.report import ellipse_polyline
+from harness.engines.results import EngineRun
+from harness.scenario import Scenario
+
+ROBOT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
+#: engine -> (matplotlib line style, the word for it)
+ENGINE_LINES = {"kinematic": ("--", "dashed"), "mujoco": ("-", "solid")}
+DPI = 160
+GREY, OBSTACLE_GREY = "0.3", "0.65"
+#: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap
+LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3, 6), (-3, -13)]
+
+
+def line_style(engine: str) -> tuple[str, str]:
+    return ENGINE_LINES.get(engine, (":", "dotted"))
+
+
+def title(s: Scenario, engines) -> str:
+    """Names the engines that ran and how each is drawn."""
+    return f"{s.name}: paths on " + " and ".join(f"{e} ({line_style(e)[1]})" for e in engines)
+
+
+def _overlap(a, b) -> float:
+    return max(min(a.x1, b.x1) - max(a.x0, b.x0), 0.0) * max(min(a.y1, b.y1) - max(a.y0, b.y0), 0.0)
+
+
+def place_labels(ax, points: np.ndarray, texts: list[str], fontsize: float = 7) -> list:
+    """Annotate ``points`` (k, 2) with ``texts``, each at the first of ``LABEL_OFFSETS``
+    whose box overlaps no label placed before, else at the least overlapping one."""
+    renderer = ax.figure.canvas.get_renderer()
+    placed, out = [], []
+    for p, text in zip(points, texts, strict=True):
+        best = None
+        for dx, dy in LABEL_OFFSETS:
+            ann = ax.annotate(text, p, textcoords="offset points", xytext=(dx, dy), fontsize=fontsize)
+            box = ann.get_window_extent(renderer)
+            cost = sum(_overlap(box, q) for q in placed)
+            if best is None or cost < best[0]:
+                if best is not None:
+                    best[1].remove()
+                best = (cost, ann, box)
+            else:
+                ann.remove()
+            if cost == 0.0:
+                break
+        placed.append(best[2])
+        out.append(best[1])
+    return out
+
+
+def _legend_handles(s: Scenario, engines):
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Line2D([], [], color=ROBOT_COLOURS[i % len(ROBOT_COLOURS)], lw=3, label=f"robot {i}")
+               for i in range(s.n_robots)]
+    handles += [Line2D([], [], color=GREY, ls=line_style(e)[0], label=f"path on {e}") for e in engines]
+    return handles + [
+        Line2D([], [], color=GREY, marker="o", ls="none", label="start"),
+        Line2D([], [], color=GREY, marker="+", ms=7, ls="none", label="target centre"),
+        Patch(color=GREY, alpha=0.3, label="target radius"),
+        Line2D([], [], color=GREY, marker="^", ms=8, ls="none", label="selected landmark"),
+        Line2D([], [], color=GREY, marker="x", mew=1.5, ls="none", label="point obstacle at t = 0\n(rejected landmark)"),
+        Line2D([], [], color=GREY, marker="^", mfc="none", ls="none", label="landmark (its number)"),
+        Patch(color=OBSTACLE_GREY, label="obstacle"),
+    ]
+
+
+def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None, point_masks=None) -> Path:
+    """Write ``path`` (PNG, ``DPI`` dots per inch): the workspace, obstacles, numbered
+    landmarks, per robot its start, target, selected landmarks (``routes``: landmark
+    indices per robot) and point obstacles at t = 0 (``point_masks``: (n, r) bool), and
+    each engine's path; the legend, outside the axes, explains every marker."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eta1, eta2 = s.workspace
+    fig, ax = plt.subplots(figsize=(10.2, max(4.0, 7.0 * eta2 / eta1)), dpi=DPI)
+    ax.add_patch(plt.Rectangle((0, 0), eta1, eta2, fill=False, lw=1.5, color="k"))
+    for ob in s.obstacles:
+        ax.fill(*ellipse_polyline(ob.center, ob.semi_axes, ob.angle).T, color=OBSTACLE_GREY, zorder=1)
+    lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
+    if len(lm):
+        ax.plot(lm[:, 0], lm[:, 1], "^", color=GREY, ms=5, mfc="none", zorder=3)
+    for i, r in enumerate(s.robots):
+        col = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
+        ax.add_patch(plt.Circle(r.target, r.target_radius, color=col, alpha=0.3, zorder=2))
+        ax.plot(*r.target, "+", color=col, ms=7, zorder=4)
+        ax.plot(*r.start, "o", color=col, ms=6, zorder=5)
+        if routes is not None and len(routes[i]):
+            sel = lm[list(routes[i])]
+            ax.plot(sel[:, 0], sel[:, 1], "^", color=col, ms=8, zorder=4)
+        if point_masks is not None and len(lm) and np.any(point_masks[i]):
+            pts = lm[np.asarray(point_masks[i], dtype=bool)]
+            ax.plot(pts[:, 0], pts[:, 1], "x", color=col, ms=7, mew=1.5, zorder=4)
+        for name, run in runs.items():
+            ax.plot(run.state[:, i, 0], run.state[:, i, 1], line_style(name)[0], color=col, lw=1.1, zorder=3)
+    ax.set_xlim(-1, eta1 + 1)
+    ax.set_ylim(-1, eta2 + 1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title(s, list(runs)), fontsize=10)
+    ax.legend(handles=_legend_handles(s, list(runs)), loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              borderaxespad=0.0, fontsize=7, frameon=False)
+    fig.tight_layout()
+    fig.canvas.draw()  # label boxes need the final layout
+    if len(lm):
+        place_labels(ax, lm, [str(k) for k in range(len(lm))])
+    fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
+    plt.close(fig)
+    return path
