@@ -75,10 +75,20 @@ def _legend_handles(s: Scenario, engines):
 
 
 def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None, point_masks=None) -> Path:
-    """Write ``path`` (PNG, ``DPI`` dots per inch): the workspace, obstacles, numbered
-    landmarks, per robot its start, target, selected landmarks (``routes``: landmark
-    indices per robot) and point obstacles at t = 0 (``point_masks``: (n, r) bool), and
-    each engine's path; the legend, outside the axes, explains every marker."""
+    """Write ``path``: the figure of ``paths_figure`` as PNG at ``DPI`` dots per inch."""
+    import matplotlib.pyplot as plt
+
+    fig = paths_figure(s, runs, routes, point_masks)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
+    plt.close(fig)
+    return path
+
+
+def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_masks=None):
+    """The workspace, obstacles, numbered landmarks, per robot its start, target,
+    selected landmarks (``routes``: landmark indices per robot) and point obstacles at
+    t = 0 (``point_masks``: (n, r) bool), and each engine's path (``state`` (T, n, 5));
+    the legend, outside the axes, explains every marker. A matplotlib figure (Agg)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -117,6 +127,4 @@ def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None,
     fig.canvas.draw()  # label boxes need the final layout
     if len(lm):
         place_labels(ax, lm, [str(k) for k in range(len(lm))])
-    fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
-    plt.close(fig)
-    return path
+    return fig

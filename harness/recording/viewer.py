@@ -54,8 +54,11 @@ def _viewer_hint() -> str:
         return "rerun"
 
 
-def display_problem(environ=os.environ, platform: str = sys.platform) -> str | None:
-    """Why a window cannot open here (None when it can, as far as can be told)."""
+def display_problem(environ=None, platform: str | None = None) -> str | None:
+    """Why a window cannot open here (None when it can, as far as can be told); the
+    environment and platform default to this process's."""
+    environ = os.environ if environ is None else environ
+    platform = sys.platform if platform is None else platform
     if platform.startswith("linux") and not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
         return "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
     return None
@@ -93,7 +96,7 @@ def check_listening(url: str | None) -> str:
 
 
 def spawn_viewer(port: int = DEFAULT_PORT, timeout: float = START_TIMEOUT, executable: Path | None = None,
-                 environ=os.environ) -> str:
+                 environ=None, platform: str | None = None) -> str:
     """Start a viewer listening on ``port`` (or use the one already there) and return its
     URL once it accepts connections. The viewer runs on after this process ends.
 
@@ -101,7 +104,8 @@ def spawn_viewer(port: int = DEFAULT_PORT, timeout: float = START_TIMEOUT, execu
     it is not listening after ``timeout`` seconds (then it is stopped)."""
     if listening("127.0.0.1", port):
         return viewer_url(port)  # a viewer (or rerun server) is already there: stream to it
-    problem = display_problem(environ)
+    environ = os.environ if environ is None else environ
+    problem = display_problem(environ, platform)
     if problem:
         raise ViewerUnavailable(f"cannot start a rerun viewer: {problem}; open the recording later")
     exe = executable or find_viewer()

@@ -1,0 +1,109 @@
+"""The command line in CI and for a first-time user: versions, exit statuses, JUnit with
+values and errored cases, bench targets, run folders named after the scenario."""
+
+from __future__ import annotations
+
+from importlib import metadata
+from pathlib import Path
+from xml.etree import ElementTree
+
+import pytest
+import yaml
+
+import harness
+from harness import bench
+from harness.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+# one robot, kinematic only, 3 s: it cannot reach a target 20 m away (criteria FAIL)
+SHORT = {"name": "short-case", "workspace": [40, 30], "robots": [{"start": [5, 5], "target": [25, 15]}],
+         "simulation": {"duration": 3, "engines": ["kinematic"]}}
+
+
+def write(tmp_path, data, name="case.yaml") -> Path:
+    path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_version_comes_from_the_package_metadata(capsys):
+    assert harness.__version__ == metadata.version("lbcs-harness")
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"lbcs-harness {harness.__version__}"
+
+
+def test_run_check_turns_a_failed_criterion_into_exit_1(tmp_path, capsys):
+    path = write(tmp_path, SHORT)
+    assert main(["run", str(path), "--out", str(tmp_path / "a"), "--no-record", "--quiet"]) == 0
+    assert "FAIL" in capsys.readouterr().out  # the table says FAIL, the status does not
+    assert main(["run", str(path), "--out", str(tmp_path / "b"), "--no-record", "--quiet", "--check"]) == 1
+
+
+def test_run_folder_is_named_after_the_scenario(tmp_path, monkeypatch):
+    path = write(tmp_path, SHORT, "some/dir/file-name.yaml")
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "some/dir/file-name.yaml", "--no-record", "--quiet"]) == 0
+    assert (tmp_path / "logs" / "short-case" / "summary.json").exists()
+    assert path.exists() and not (tmp_path / "logs" / "some").exists()
+
+
+def test_make_run_leaves_the_folder_name_to_the_scenario():
+    recipe = (ROOT / "Makefile").read_text().split("\nrun:", 1)[1].split("\n\n", 1)[0]
+    assert "lbcs-harness run $(SCENARIO)" in recipe and "--out" not in recipe
+
+
+def test_validate_with_a_bad_file_writes_junit_with_an_errored_case(tmp_path, capsys):
+    good = write(tmp_path, SHORT, "good.yaml")
+    bad = write(tmp_path, dict(SHORT, name="bad-case", workspace=[-1, 30]), "bad.yaml")
+    junit = tmp_path / "ci" / "junit.xml"
+    code = main(["validate", str(good), str(bad), "--junit", str(junit), "--out", str(tmp_path / "v"),
+                 "--no-record", "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "workspace[0]" in err and "1 of 2 scenarios could not be loaded" in err
+    suites = {s.get("name"): s for s in ElementTree.parse(junit).getroot().iter("testsuite")}
+    assert set(suites) == {"short-case", str(bad)}
+    errored = suites[str(bad)]
+    assert errored.get("errors") == "1"
+    error = errored.find("testcase/error")
+    assert "workspace[0]: found -1" in error.get("message") and "workspace[0]" in error.text
+    assert int(suites["short-case"].get("tests")) >= 3  # the good file ran
+
+
+def test_every_junit_case_carries_actual_and_limit(tmp_path):
+    good = write(tmp_path, dict(SHORT, simulation={"duration": 60, "engines": ["kinematic"]}), "good.yaml")
+    junit = tmp_path / "junit.xml"
+    assert main(["validate", str(good), "--junit", str(junit), "--out", str(tmp_path / "v"), "--no-record",
+                 "--quiet"]) == 0
+    cases = list(ElementTree.parse(junit).getroot().iter("testcase"))
+    assert cases and all(c.find("failure") is None for c in cases)
+    for case in cases:
+        props = {p.get("name"): p.get("value") for p in case.iter("property")}
+        assert set(props) == {"actual", "limit"}
+        assert case.find("system-out").text == f"{case.get('name')}: actual {props['actual']}, limit {props['limit']}"
+    reached = next(c for c in cases if c.get("name") == "kinematic: robots reached target")
+    assert {p.get("name"): p.get("value") for p in reached.iter("property")} == {"actual": "1", "limit": "1"}
+
+
+def test_bench_targets_are_judged():
+    assert bench.meets(200.0, ">= 200") is True and bench.meets(199.9, ">= 200") is False
+    assert bench.meets(5.0, "<= 5") is True and bench.meets(5.01, "<= 5") is False
+    assert bench.meets(1.0, "> 1") is False and bench.meets(0.99, "< 1") is True
+    assert bench.meets(3.0, "-") is None
+    with pytest.raises(ValueError, match="expected an operator"):
+        bench.meets(1.0, "about 3")
+
+
+def test_bench_marks_rows_and_check_fails_on_a_miss(monkeypatch, capsys):
+    rows = [bench._row("fast thing", 250.0, "x", ">= 200"), bench._row("slow thing", 0.5, "ratio", ">= 0.7"),
+            bench._row("a figure", 12.0, "us")]
+    assert [r["result"] for r in rows] == ["pass", "miss", "-"]
+    monkeypatch.setattr(bench, "run_bench", lambda scenario, quick=False: rows)
+    assert main(["bench"]) == 0
+    out = capsys.readouterr().out
+    assert "fast thing" in out and " pass" in out and " miss" in out
+    assert main(["bench", "--check"]) == 1
+    assert "1 target(s) missed: slow thing" in capsys.readouterr().err

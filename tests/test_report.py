@@ -1,0 +1,119 @@
+"""report.txt as tables with units, paths.png readable: legend outside, every marker
+explained, engines named, 150 dpi or more, landmark numbers apart."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from harness.compare import plot
+from harness.compare.report import comparison_text
+from harness.compare.tables import cell, format_table
+from harness.engines.kinematic import run_kinematic
+from harness.engines.navigation import Navigator
+from harness.scenario import parse
+
+
+def test_table_columns_are_aligned_under_a_rule():
+    text = format_table(["a", "long header"], [["1", "2"], ["333", "4"]], "title")
+    assert text.splitlines() == ["title", "a    long header", "---  -----------", "1    2", "333  4"]
+    assert [cell(None), cell(float("nan")), cell(True), cell(0.012345), cell(0.5, 100.0), cell(7)] == [
+        "-", "-", "yes", "0.0123", "50", "7"]
+
+
+COMPARISON = {
+    "alignment": "how the paths were aligned",
+    "robots": [
+        {"mean_path_deviation": 0.1, "max_path_deviation": 2.5, "mean_time_aligned_deviation": 0.3,
+         "max_time_aligned_deviation": 1.25, "arrival_time_difference": -0.5, "final_distance_difference": 0.002,
+         "same_landmarks": True, "infeasible_omega_fraction_kinematic": 0.25, "infeasible_omega_fraction_mujoco": 0.5,
+         "max_lateral_slip": 0.0757, "max_slip_ratio": 1.9, "fraction_at_torque_limit": 0.01,
+         "fraction_at_steer_limit": 0.0, "fraction_at_rate_limit": 0.125, "lyapunov_rises": 36,
+         "lyapunov_largest_rise": 0.0283},
+        {"mean_path_deviation": 0.2, "max_path_deviation": 0.4, "mean_time_aligned_deviation": 0.1,
+         "max_time_aligned_deviation": 0.2, "arrival_time_difference": None, "final_distance_difference": -1.0,
+         "same_landmarks": False, "infeasible_omega_fraction_kinematic": 0.0, "infeasible_omega_fraction_mujoco": 0.0,
+         "max_lateral_slip": 0.1, "max_slip_ratio": 2.0, "fraction_at_torque_limit": 0.0,
+         "fraction_at_steer_limit": 0.0, "fraction_at_rate_limit": 0.0, "lyapunov_rises": 1994,
+         "lyapunov_largest_rise": 1.72e-06},
+    ],
+    "lyapunov_rises": 16,
+    "lyapunov_largest_rise": 0.107,
+}
+
+
+def test_comparison_is_one_row_per_robot_with_units_in_the_headers():
+    text = comparison_text(COMPARISON)
+    lines = text.splitlines()
+    header = next(ln for ln in lines if ln.startswith("robot  mean path dev (m)"))
+    for unit_header in ("max path dev (m)", "arrival diff (s)", "final distance diff (m)"):
+        assert unit_header in header
+    i = lines.index(header)
+    assert lines[i + 2].split() == ["0", "0.1", "2.5", "0.3", "1.25", "-0.5", "0.002", "yes"]
+    assert lines[i + 3].split() == ["1", "0.2", "0.4", "0.1", "0.2", "-", "-1", "no"]
+    car = next(k for k, ln in enumerate(lines) if ln.startswith("robot  omega infeasible, kinematic (%)"))
+    assert "at steer rate limit (%)" in lines[car]
+    assert lines[car + 2].split() == ["0", "25", "50", "0.0757", "1.9", "1", "0", "12.5"]  # fractions in %
+    total = next(ln for ln in lines if ln.startswith("total L(x)"))
+    assert total.split()[-2:] == ["16", "0.107"]  # the run-wide total, labelled as the total
+    assert [re.split(r"\s{2,}", ln) for ln in lines if ln.startswith("robot ") and "L rises" in ln] == [
+        ["robot", "L rises (control periods)", "largest L rise"]]
+
+
+@pytest.fixture(scope="module")
+def figure():
+    # landmarks close together, so that their numbers would collide at one fixed offset
+    s = parse({"name": "tiny-plot", "workspace": [40, 30],
+               "robots": [{"start": [5, 5], "target": [35, 25]}, {"start": [5, 25], "target": [35, 6]}],
+               "landmarks": [[18, 14], [18.3, 14.1], [18.6, 14], [18.3, 13.8], [30, 3]],
+               "obstacles": [{"center": [25, 18], "semi_axes": [2, 1]}],
+               "simulation": {"duration": 5, "engines": ["kinematic"]}})
+    runs = {"kinematic": run_kinematic(s)}
+    nav = Navigator(s)
+    fig = plot.paths_figure(s, runs, nav.routes, nav.point_mask)
+    yield s, runs, fig
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def test_title_names_the_engines_that_ran(figure):
+    s, runs, fig = figure
+    assert fig.axes[0].get_title() == "tiny-plot: paths on kinematic (dashed)"
+    assert plot.title(s, ["kinematic", "mujoco"]) == "tiny-plot: paths on kinematic (dashed) and mujoco (solid)"
+
+
+def test_legend_is_outside_the_axes_and_explains_every_marker(figure):
+    _, _, fig = figure
+    ax = fig.axes[0]
+    legend = ax.get_legend()
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert texts == ["robot 0", "robot 1", "path on kinematic", "start", "target centre", "target radius",
+                     "selected landmark", "point obstacle at t = 0\n(rejected landmark)", "landmark (its number)",
+                     "obstacle"]
+    renderer = fig.canvas.get_renderer()
+    assert legend.get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
+
+
+def test_landmark_numbers_do_not_overlap(figure):
+    _, _, fig = figure
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in ax.texts]
+    assert sorted(t.get_text() for t in ax.texts) == ["0", "1", "2", "3", "4"]
+    for a in range(len(boxes)):
+        for b in range(a + 1, len(boxes)):
+            assert plot._overlap(boxes[a], boxes[b]) == 0.0, (ax.texts[a].get_text(), ax.texts[b].get_text())
+
+
+def test_png_is_written_at_150_dpi_or_more(figure, tmp_path):
+    s, runs, _ = figure
+    path = plot.plot_paths(s, runs, tmp_path / "paths.png")
+    with Image.open(path) as im:
+        dpi = im.info["dpi"]
+        assert min(dpi) >= 150 - 0.5  # PNG stores dots per metre: 160 dpi reads back as 159.99
+        assert im.size[0] >= 1000
+    assert np.isclose(plot.DPI, 160)
