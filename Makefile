@@ -3,6 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 SCENARIO ?= paper-fig4
+RUN ?= logs/$(SCENARIO)
 
 $(BIN)/lbcs-harness: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -10,7 +11,7 @@ $(BIN)/lbcs-harness: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-.PHONY: run test lint check mutation readme-results
+.PHONY: run test lint check mutation readme-results screenshots
 run: $(BIN)/lbcs-harness  ## both engines on a paper preset; recording and report in logs/
 	$(BIN)/lbcs-harness run $(SCENARIO)
 
@@ -25,3 +26,6 @@ mutation: $(BIN)/lbcs-harness  ## seeded bugs against the tests that cover them;
 
 readme-results: $(BIN)/lbcs-harness  ## rewrite the README's results section from fresh preset runs
 	$(BIN)/python tools/readme_results.py
+
+screenshots: $(BIN)/lbcs-harness  ## the recording's default views as PNG: $(RUN)/screenshots/ (make run first)
+	$(BIN)/python tools/screenshots.py $(RUN)

@@ -162,3 +162,34 @@ def test_nothing_cites_notes_outside_the_project():
         for k, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
             hits += [f"{path.relative_to(ROOT)}:{k}: {name}" for name in OUTSIDE_NAMES if name in line]
     assert not hits, "\n".join(hits)
+
+
+def _load_tool(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_screenshot_views_come_from_the_run_folder(tmp_path):
+    from harness.cli import main
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("name: shots\nworkspace: [30, 20]\nrobots: [{start: [5, 5], target: [12, 8]}]\n"
+                        "simulation: {duration: 2, engines: [kinematic]}\n")
+    assert main(["run", str(scenario), "--out", str(tmp_path / "run"), "--no-record", "--quiet"]) == 0
+    shots = _load_tool("screenshots")
+    views = shots.run_views(tmp_path / "run")
+    assert {"map", "trails", "scene", "events", "plots-lyapunov", "plots-controls"} <= set(views)
+    assert "plots-torque" not in views  # no mujoco columns in a kinematic run
+    assert set(shots.DEFAULT_VIEWS) - {"overview"} <= set(views)
+
+
+def test_screenshots_run_under_xvfb_without_a_display(tmp_path, monkeypatch):
+    shots = _load_tool("screenshots")
+    monkeypatch.setattr(shots.shutil, "which", lambda name: "/usr/bin/" + name)
+    cmd = shots.command(tmp_path / "run.rrd", tmp_path / "map.rbl", tmp_path / "map.png", {})
+    assert cmd[:4] == ["xvfb-run", "-a", "-s", "-screen 0 3400x2200x24"]  # pointer off the window
+    assert cmd[-2:] == ["--renderer", "vulkan"] and "--screenshot-to" in cmd and str(tmp_path / "map.rbl") in cmd
+    with_display = shots.command(tmp_path / "run.rrd", None, tmp_path / "o.png", {"DISPLAY": ":1"})
+    assert with_display[0].endswith("rerun") and "xvfb-run" not in with_display

@@ -178,7 +178,8 @@ def test_expected_entity_paths(store, scenario):
         for i in range(scenario.n_robots):
             for part in recording.ROBOT_PARTS:
                 assert "/" + recording.robot_path(engine, i, part) in paths
-            assert "/" + recording.scene_robot_path(engine, i) in paths
+            # a box car for the kinematic ghost; the mujoco cars are drawn by their bodies
+            assert ("/" + recording.scene_robot_path(engine, i) in paths) == (engine == "kinematic")
             for ch in ("lyapunov", "v", "omega", "sigma1", "sigma2", "clearance"):
                 assert "/" + recording.plot_path(recording.channel_group(ch), ch, engine, i) in paths
         assert "/" + recording.plot_path("lyapunov", "total", engine) in paths
@@ -275,6 +276,15 @@ def test_mujoco_bodies_in_3d(store, bodies, kin, fake_mujoco):
                       "Ellipsoids3D:half_sizes")
     np.testing.assert_allclose(np.array(tyre[0]), [[0.3, 0.1, 0.3]], atol=1e-6)
     assert "/scene/mujoco/world/obstacle0/obstacle0" in store  # mesh geom
+    # nothing above a body's frame carries a transform, so the logged pose is its world pose
+    body_paths = [p for p in store if p.startswith("/scene/mujoco/") and p.count("/") == 4]
+    assert "/scene/mujoco/robot0/car0" in body_paths
+    for body in body_paths:
+        parts = body.split("/")
+        for k in range(2, len(parts)):
+            ancestor = "/".join(parts[:k])
+            assert not any("Transform3D:translation" in rb.schema.names
+                           for kind in ("static", "temporal") for rb in store.get(ancestor, {}).get(kind, [])), ancestor
     # the kinematic ghost: semi-transparent chassis at the kinematic pose
     _, color = _column(store["/scene/kinematic/robot0/chassis"]["static"], "Boxes3D:colors")
     assert (color[0][0] & 0xFF) < 255  # rgba packed as 0xRRGGBBAA
@@ -312,6 +322,29 @@ def test_blueprint_stored(written):
     flat_kinds = {k[0] if isinstance(k, list) else k for k in kinds}
     assert {"Map: both engines", "Map: trails so far", "L(x) total", "Events"} <= set(flat_names)
     assert {"2D", "3D", "TimeSeries", "TextLog"} <= flat_kinds
+
+
+def test_map_is_y_up(written, store):
+    """rerun draws 2D views y-down: the map is mirrored by a static transform on
+    ``world`` and seen from the root, so y runs up as in paths.png and the 3D view
+    (checked by eye on screenshots: tools/screenshots.py)."""
+    path, _ = written
+    _, scale = _column(store["/world"]["static"], "Transform3D:scale")
+    assert scale == [[[1.0, -1.0, 1.0]]]
+    reader = RrdReader(path)
+    (bp,) = reader.blueprints()
+    origins = {}
+    for chunk in reader.stream(store=bp).to_chunks():
+        rb = chunk.to_record_batch()
+        if "ViewBlueprint:display_name" in rb.schema.names:
+            for name, origin in zip(rb.column("ViewBlueprint:display_name").to_pylist(),
+                                    rb.column("ViewBlueprint:space_origin").to_pylist()):
+                origins[name[0]] = origin[0]
+    assert origins["Map: both engines"] == origins["Map: trails so far"] == "/"
+    assert origins["3D: mujoco cars, kinematic ghosts"] == "scene"
+    # the data keep their true coordinates: the walls' corner (eta1, eta2) as logged
+    _, walls = _column(store["/world/walls"]["static"], "LineStrips2D:strips")
+    assert list(walls[0][0][2]) == [40.0, 40.0]
 
 
 def test_rerun_off_is_reported(tmp_path, monkeypatch, scenario, kin):

@@ -10,7 +10,9 @@ from harness.compare.report import ellipse_polyline
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
-ROBOT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
+#: one colour per robot (matplotlib's tab10), in paths.png and in the recording alike
+ROBOT_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                 "#bcbd22", "#17becf"]
 #: engine -> (matplotlib line style, the word for it)
 ENGINE_LINES = {"kinematic": ("--", "dashed"), "mujoco": ("-", "solid")}
 DPI = 160

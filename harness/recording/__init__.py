@@ -18,7 +18,10 @@ One recording holds every engine's run of one scenario side by side:
 
 Modules: ``paths`` (entity paths), ``style`` (colours), ``scene`` (the static scene),
 ``runs`` (the time-varying part), ``blueprint`` (the layout), ``stream`` (files, viewers
-and ``record_run``).
+and ``record_run``), ``viewer`` (finding, starting and reaching a viewer).
+
+The map is y-up: rerun's 2D views draw y downwards, so ``world`` carries a static
+transform mirroring y and the map views look at it from the root (``recording.paths``).
 
 Everything time-varying is sent with ``send_columns`` (no per-row ``log``). Entity paths
 are built only by the functions of ``recording.paths``.
@@ -27,7 +30,7 @@ are built only by the functions of ``recording.paths``.
 ``RecordingDisabled`` instead of returning as if a file had been written.
 """
 
-from harness.recording.blueprint import build_blueprint
+from harness.recording.blueprint import build_blueprint, default_views, single_view_blueprint
 from harness.recording.paths import (
     APPLICATION_ID,
     PLAN_PARTS,
@@ -55,10 +58,12 @@ from harness.recording.stream import (
     viewer_url,
 )
 from harness.recording.style import robot_color
+from harness.recording.viewer import ViewerUnavailable, check_listening, spawn_viewer
 
 __all__ = [
     "APPLICATION_ID", "DEFAULT_PORT", "ELLIPSE_POINTS", "PLAN_PARTS", "ROBOT_PARTS", "STATIC_PATHS",
-    "TIMELINE", "RecordingDisabled", "RecordingError", "RecordingResult", "build_blueprint",
+    "TIMELINE", "RecordingDisabled", "RecordingError", "RecordingResult", "ViewerUnavailable", "build_blueprint",
+    "check_listening", "default_views", "single_view_blueprint", "spawn_viewer",
     "channel_group", "close_stream", "events_path", "log_run", "open_stream", "plan_path",
     "plot_path", "record_run", "robot_color", "robot_path", "scene_body_path", "scene_robot_path",
     "viewer_url",

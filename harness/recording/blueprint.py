@@ -11,6 +11,7 @@ from harness.recording.paths import (
     CHANNEL_GROUPS,
     EVENTS,
     GROUP_TITLES,
+    MAP_VIEW_ORIGIN,
     PLOTS,
     SCENE,
     TIMELINE,
@@ -21,11 +22,10 @@ from harness.recording.paths import (
 from harness.scenario import Scenario
 
 
-def _plot_groups(runs: Mapping[str, EngineRun]) -> dict[str, list[str]]:
-    """Group -> channels present in any run (in CHANNEL_GROUPS order, then the rest)."""
-    names = ["lyapunov", "v", "omega"]
-    for run in runs.values():
-        names += [n for n in run.columns if n not in names]
+def plot_groups(channels) -> dict[str, list[str]]:
+    """Group -> channels (``v``, ``omega``, ``lyapunov`` and the runs' further columns),
+    in CHANNEL_GROUPS order, then the rest by name."""
+    names = list(dict.fromkeys(["lyapunov", "v", "omega", *channels]))
     order = list(CHANNEL_GROUPS)
     names.sort(key=lambda n: (order.index(n) if n in order else len(order), n))
     groups: dict[str, list[str]] = {}
@@ -34,45 +34,68 @@ def _plot_groups(runs: Mapping[str, EngineRun]) -> dict[str, list[str]]:
     return groups
 
 
-def build_blueprint(s: Scenario, runs: Mapping[str, EngineRun], *, has_bodies: bool = False) -> rrb.Blueprint:
-    """Map (now / trails) and 3D scene over the event log on the left; plot tabs on the right."""
+def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -> dict[str, object]:
+    """The views of the stored layout by short name: ``map`` (both engines now),
+    ``trails`` (paths so far), ``scene`` (3D), ``events``, and one per plot group
+    (``plots-lyapunov``, ``plots-speeds``, ...). ``channels``: the runs' column names."""
     eta1, eta2 = s.workspace
-    bounds = rrb.VisualBounds2D(x_range=[-2.0, eta1 + 2.0], y_range=[-2.0, eta2 + 2.0])
-    engines = list(runs)
-    no_trails = [f"- {robot_path(e, i, 'trail')}" for e in engines for i in range(s.n_robots)]
-    moving = [f"- {robot_path(e, i, p)}" for e in engines for i in range(s.n_robots)
+    # seen from the root, through the y-mirroring transform of ``world``: y runs up
+    bounds = rrb.VisualBounds2D(x_range=[-2.0, eta1 + 2.0], y_range=[-eta2 - 2.0, 2.0])
+    engines = list(engines)
+    no_trails = [f"- /{robot_path(e, i, 'trail')}" for e in engines for i in range(s.n_robots)]
+    moving = [f"- /{robot_path(e, i, p)}" for e in engines for i in range(s.n_robots)
               for p in ("pose", "heading", "outline", "waypoint")]
-    map_now = rrb.Spatial2DView(name="Map: both engines", origin=WORLD, contents=["$origin/**", *no_trails],
-                                visual_bounds=bounds)
-    map_trails = rrb.Spatial2DView(
-        name="Map: trails so far", origin=WORLD, contents=["$origin/**", *moving], visual_bounds=bounds,
-        time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
-                                         end=rrb.TimeRangeBoundary.cursor_relative(seconds=0.0)),
-    )
+    everything = f"+ /{WORLD}/**"
+    views: dict[str, object] = {
+        "map": rrb.Spatial2DView(name="Map: both engines", origin=MAP_VIEW_ORIGIN,
+                                 contents=[everything, *no_trails], visual_bounds=bounds),
+        "trails": rrb.Spatial2DView(
+            name="Map: trails so far", origin=MAP_VIEW_ORIGIN, contents=[everything, *moving], visual_bounds=bounds,
+            time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                             end=rrb.TimeRangeBoundary.cursor_relative(seconds=0.0)),
+        ),
+    }
     span = max(eta1, eta2)
-    scene = rrb.Spatial3DView(
+    views["scene"] = rrb.Spatial3DView(
         name="3D: mujoco cars, kinematic ghosts" if has_bodies else "3D: cars", origin=SCENE,
         eye_controls=rrb.EyeControls3D(position=[0.5 * eta1, -0.35 * span, 0.9 * span],
                                        look_target=[0.5 * eta1, 0.5 * eta2, 0.0], eye_up=[0.0, 0.0, 1.0]),
     )
+    views["events"] = rrb.TextLogView(name="Events", origin=EVENTS)
+    for group, names in plot_groups(channels).items():
+        plots = []
+        if group == "lyapunov":
+            plots.append(rrb.TimeSeriesView(name="L(x) total", origin=f"{PLOTS}/lyapunov/total"))
+        for ch in names:
+            plots.append(rrb.TimeSeriesView(name=f"{ch}" if group != "lyapunov" else "L_i per robot",
+                                            origin=f"{PLOTS}/{group}/{ch}"))
+        views[f"plots-{group}"] = rrb.Vertical(*plots, name=GROUP_TITLES.get(group, group))
+    return views
+
+
+def run_channels(runs: Mapping[str, EngineRun]) -> list[str]:
+    """The further columns of ``runs`` (every engine's), in first-seen order."""
+    return list(dict.fromkeys(name for run in runs.values() for name in run.columns))
+
+
+def build_blueprint(s: Scenario, runs: Mapping[str, EngineRun], *, has_bodies: bool = False) -> rrb.Blueprint:
+    """Map (now / trails) and 3D scene over the event log on the left; plot tabs on the right."""
+    views = default_views(s, list(runs), run_channels(runs), has_bodies=has_bodies)
     left = rrb.Vertical(
-        rrb.Horizontal(rrb.Tabs(map_now, map_trails), scene, column_shares=[1, 1]),
-        rrb.TextLogView(name="Events", origin=EVENTS),
+        rrb.Horizontal(rrb.Tabs(views["map"], views["trails"]), views["scene"], column_shares=[1, 1]),
+        views["events"],
         row_shares=[3, 1],
     )
-    tabs = []
-    groups = _plot_groups(runs)
-    for group, channels in groups.items():
-        views = []
-        if group == "lyapunov":
-            views.append(rrb.TimeSeriesView(name="L(x) total", origin=f"{PLOTS}/lyapunov/total"))
-        for ch in channels:
-            views.append(rrb.TimeSeriesView(name=f"{ch}" if group != "lyapunov" else "L_i per robot",
-                                            origin=f"{PLOTS}/{group}/{ch}"))
-        tabs.append(rrb.Vertical(*views, name=GROUP_TITLES.get(group, group)))
-    right = rrb.Tabs(*tabs, name="Plots")
+    right = rrb.Tabs(*[v for k, v in views.items() if k.startswith("plots-")], name="Plots")
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[3, 2]),
         rrb.TimePanel(state="expanded", timeline=TIMELINE),
         collapse_panels=False,
     )
+
+
+def single_view_blueprint(view) -> rrb.Blueprint:
+    """``view`` alone, panels collapsed, the time cursor at the end of the data (for a
+    screenshot of the final state)."""
+    return rrb.Blueprint(view, rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"),
+                         collapse_panels=True)

@@ -12,6 +12,12 @@ TIMELINE = "sim_time"
 
 WORLD = "world"  # the 2D map
 
+# rerun's 2D views draw y downwards (image convention). The map is shown y-up, like the
+# paper, paths.png and the 3D view: ``world`` carries a static transform that mirrors y,
+# and the map views look at it from the root. Its data keep their true coordinates.
+MAP_VIEW_ORIGIN = "/"
+MAP_Y_UP_SCALE = (1.0, -1.0, 1.0)
+
 
 SCENE = "scene"  # the 3D scene
 

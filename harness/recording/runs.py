@@ -47,14 +47,17 @@ def log_run(
         navigator = Navigator(scenario)  # the plan as it was at t = 0
     log_static(log, scenario, navigator)
     log_scene_static(log, scenario)
+    body_engine = ("mujoco" if "mujoco" in runs else next(iter(runs))) if bodies else None
     for engine, run in runs.items():
         _log_engine_2d(log, scenario, engine, run)
-        _log_kinematic_car_3d(log, scenario, engine, run, model)
+        if engine != body_engine:
+            # an engine whose bodies are logged is drawn by them; a box car at the same
+            # path would also move them, its pose composed with theirs
+            _log_kinematic_car_3d(log, scenario, engine, run, model)
         _log_plots(log, scenario, engine, run)
         _log_events(log, engine, run)
     if bodies:
-        engine = "mujoco" if "mujoco" in runs else next(iter(runs))
-        _log_bodies(log, engine, runs[engine].t, bodies, model)
+        _log_bodies(log, body_engine, runs[body_engine].t, bodies, model)
     _log_properties(rec, scenario, runs, comparison)
     return len(log.paths)
 
@@ -133,10 +136,8 @@ def _car_dims(s: Scenario, i: int, model: Any) -> tuple[np.ndarray, np.ndarray, 
 
 
 def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun, model: Any) -> None:
-    """The run's (x, y, theta) as a car in 3D; the ghost of the physics car for kinematic.
-
-    For the mujoco engine this is drawn only as a faint marker: its bodies, when given,
-    draw the real car."""
+    """The run's (x, y, theta) as a box car in 3D: the ghost of the physics car for
+    kinematic, and the mujoco car itself when its body poses were not recorded."""
     t = np.asarray(run.t, dtype=float)
     z = s.physics.wheel_radius
     for i, robot in enumerate(s.robots):

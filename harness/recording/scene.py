@@ -10,7 +10,7 @@ import rerun as rr
 
 from harness.compare.report import ellipse_polyline
 from harness.engines.navigation import Navigator
-from harness.recording.paths import STATIC_PATHS, TIMELINE, plan_path
+from harness.recording.paths import MAP_Y_UP_SCALE, STATIC_PATHS, TIMELINE, WORLD, plan_path
 from harness.recording.style import (
     GREY,
     IGNORED_COLOR,
@@ -58,6 +58,7 @@ def fov_wedge(start, target, half_angle: float, n: int = 24) -> np.ndarray:
 
 def log_static(log: Logger, s: Scenario, nav: Navigator) -> None:
     eta1, eta2 = s.workspace
+    log.static(WORLD, rr.Transform3D(scale=MAP_Y_UP_SCALE))  # the map y-up (see recording.paths)
     walls = np.array([[0, 0], [eta1, 0], [eta1, eta2], [0, eta2], [0, 0]], dtype=float)
     log.static(STATIC_PATHS["walls"], rr.LineStrips2D([walls], colors=[WALL_COLOR], radii=[0.15]))
     if s.obstacles:

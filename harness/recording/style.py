@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.compare.plot import ROBOT_COLOURS
 from harness.engines.results import EventKind
 
-PALETTE = np.array(
-    [
-        [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
-        [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207],
-    ],
-    dtype=np.uint8,
-)
+#: the robots' colours of paths.png, as RGB bytes
+PALETTE = np.array([[int(h[k:k + 2], 16) for k in (1, 3, 5)] for h in ROBOT_COLOURS], dtype=np.uint8)
 
 
 #: alpha per engine: the kinematic car is a ghost over the physics car
