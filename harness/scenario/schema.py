@@ -217,9 +217,10 @@ class Validation:
     require_reached: bool = True
     max_collisions: int = _f(0, lo=0)
     min_clearance: float = _f(-0.05)  # m, smallest allowed disc gap on MuJoCo
-    # Bounds on the twin comparison. On default physics paper-fig4 deviates by at most
-    # 2.35 m (mean 0.23 m; the car brakes from the paper's 5 m/s at ~4 m/s^2 where the
-    # kinematic robot stops in 0.3 s) and arrives within 5.2 s; paper-fig5 by 0.39 m, 1.6 s.
+    # Bounds on the twin comparison, with room over what the paper presets give on default
+    # physics (the README's results, written from fresh runs by tools/readme_results.py):
+    # paper-fig4 deviates most, the car braking from the paper's 5 m/s at a few m/s^2
+    # where the kinematic robot stops within a second.
     max_path_deviation: float = _f(3.0, lo=0)  # m, max over robots of the max deviation
     max_mean_path_deviation: float = _f(0.5, lo=0)  # m, max over robots of the mean deviation
     max_arrival_time_difference: float = _f(10.0, lo=0)  # s
