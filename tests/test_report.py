@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from harness.compare import plot
+from harness.compare.comparison import Comparison, RobotComparison
 from harness.compare.report import comparison_text
 from harness.compare.tables import cell, format_table
 from harness.engines.kinematic import run_kinematic
@@ -24,9 +25,8 @@ def test_table_columns_are_aligned_under_a_rule():
         "-", "-", "yes", "0.0123", "50", "7"]
 
 
-COMPARISON = {
-    "alignment": "how the paths were aligned",
-    "robots": [
+COMPARISON = Comparison(alignment="how the paths were aligned", lyapunov_rises=16, lyapunov_largest_rise=0.107,
+                        robots=tuple(RobotComparison(**r) for r in [
         {"mean_path_deviation": 0.1, "max_path_deviation": 2.5, "mean_time_aligned_deviation": 0.3,
          "max_time_aligned_deviation": 1.25, "arrival_time_difference": -0.5, "final_distance_difference": 0.002,
          "same_landmarks": True, "infeasible_omega_fraction_kinematic": 0.25, "infeasible_omega_fraction_mujoco": 0.5,
@@ -39,10 +39,7 @@ COMPARISON = {
          "max_lateral_slip": 0.1, "max_slip_ratio": 2.0, "fraction_at_torque_limit": 0.0,
          "fraction_at_steer_limit": 0.0, "fraction_at_rate_limit": 0.0, "lyapunov_rises": 1994,
          "lyapunov_largest_rise": 1.72e-06},
-    ],
-    "lyapunov_rises": 16,
-    "lyapunov_largest_rise": 0.107,
-}
+                        ]))
 
 
 def test_comparison_is_one_row_per_robot_with_units_in_the_headers():

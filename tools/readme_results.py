@@ -25,7 +25,7 @@ PRESETS = ("paper-fig4", "paper-fig5")
 def facts(result) -> dict:
     """The figures the README quotes, from a ``harness.run.RunResult`` of both engines."""
     kin, phys = result.runs["kinematic"], result.runs["mujoco"]
-    robots = result.comparison["robots"]
+    robots = result.comparison.to_dict()["robots"]  # keys as in summary.json
     periods = phys.info["physics_steps"] // phys.info["substeps"]
     return {
         "name": result.scenario.name,
