@@ -51,9 +51,12 @@ def test_comparison_is_one_row_per_robot_with_units_in_the_headers():
     i = lines.index(header)
     assert lines[i + 2].split() == ["0", "0.1", "2.5", "0.3", "1.25", "-0.5", "0.002", "yes"]
     assert lines[i + 3].split() == ["1", "0.2", "0.4", "0.1", "0.2", "-", "-1", "no"]
-    car = next(k for k, ln in enumerate(lines) if ln.startswith("robot  omega infeasible, kinematic (%)"))
-    assert "at steer rate limit (%)" in lines[car]
-    assert lines[car + 2].split() == ["0", "25", "50", "0.0757", "1.9", "1", "0", "12.5"]  # fractions in %
+    grip = next(k for k, ln in enumerate(lines) if ln.startswith("robot  omega infeasible, kinematic (%)"))
+    assert "max lateral slip (m/s)" in lines[grip]
+    assert lines[grip + 2].split() == ["0", "25", "50", "0.0757", "1.9"]  # fractions in %
+    limits = next(k for k, ln in enumerate(lines) if ln.startswith("robot  at torque limit (%)"))
+    assert "at steer rate limit (%)" in lines[limits] and "traction" not in lines[limits]  # absent: no column
+    assert lines[limits + 2].split() == ["0", "1", "0", "12.5"]
     total = next(ln for ln in lines if ln.startswith("total L(x)"))
     assert total.split()[-2:] == ["16", "0.107"]  # the run-wide total, labelled as the total
     assert [re.split(r"\s{2,}", ln) for ln in lines if ln.startswith("robot ") and "L rises" in ln] == [

@@ -36,14 +36,19 @@ PATH_COLUMNS = [
     ("final_distance_difference", "final distance diff (m)", 1.0),
     ("same_landmarks", "same landmarks", None),
 ]
-CAR_COLUMNS = [
+GRIP_COLUMNS = [
     ("infeasible_omega_fraction_kinematic", "omega infeasible, kinematic (%)", 100.0),
     ("infeasible_omega_fraction_mujoco", "omega infeasible, mujoco (%)", 100.0),
+    ("fraction_lateral_above_half_mu_g_kinematic", "lateral > 0.5 mu g, kinematic (%)", 100.0),
+    ("fraction_lateral_above_half_mu_g_mujoco", "lateral > 0.5 mu g, mujoco (%)", 100.0),
     ("max_lateral_slip", "max lateral slip (m/s)", 1.0),
     ("max_slip_ratio", "max slip ratio", 1.0),
+]
+LIMIT_COLUMNS = [
     ("fraction_at_torque_limit", "at torque limit (%)", 100.0),
     ("fraction_at_steer_limit", "at steer limit (%)", 100.0),
     ("fraction_at_rate_limit", "at steer rate limit (%)", 100.0),
+    ("time_above_traction_limit", "above traction limit (s)", 1.0),
 ]
 LYAPUNOV_HEADER = ["robot", "L rises (control periods)", "largest L rise"]
 
@@ -69,7 +74,8 @@ def comparison_text(comparison: Comparison) -> str:
     data = comparison.to_dict()  # keys as in summary.json; optional metrics left out when absent
     robots = data["robots"]
     parts = ["## comparison: mujoco against kinematic", data["alignment"], "",
-             _metric_table(robots, PATH_COLUMNS), "", _metric_table(robots, CAR_COLUMNS)]
+             _metric_table(robots, PATH_COLUMNS), "", _metric_table(robots, GRIP_COLUMNS), "",
+             _metric_table(robots, LIMIT_COLUMNS)]
     if any("lyapunov_rises" in r for r in robots):
         rows = [[str(i), cell(r.get("lyapunov_rises")), cell(r.get("lyapunov_largest_rise"))]
                 for i, r in enumerate(robots)]
@@ -79,7 +85,7 @@ def comparison_text(comparison: Comparison) -> str:
     return "\n".join(parts)
 
 
-def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: dict | None,
+def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
                 criteria: list[Criterion], cars: list[dict] | None = None) -> str:
     """``report.txt``: the cars (``cars``: ``harness.card.stated.stated_cars``), per engine
     the outcomes, the comparison (with both engines) and the validation table."""

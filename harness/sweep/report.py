@@ -18,7 +18,7 @@ MAX_CATEGORIES = 12
 BINS = 8
 G = 9.81
 FRICTION_KEY = "physics.friction[0]"
-# Keys that move a run towards the traction limit (MAPPING-NOTES: friction alone does not)
+# Keys that move a run towards the traction limit (friction alone does not: docs/mapping.md)
 TRACTION_PARTNERS = ("physics.max_torque", "speed", "max_speed", "lbcs.gains", "control.")
 
 
