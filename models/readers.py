@@ -28,8 +28,8 @@ from models.geometry import ackermann
 __all__ = ["CTRL_FIELDS", "CarReader", "CarState", "ackermann", "ctrl_indices", "floor_geoms", "geom_robot"]
 
 CTRL_FIELDS = ("torque_left", "torque_right", "steer_left", "steer_right")
-# |v| and |omega_w r| below this (m/s) count as standing still in the slip ratio
-SLIP_SPEED_FLOOR = 0.05
+# m/s: below this wheel-centre speed the slip ratio reads the slip speed in units of it
+SLIP_SPEED_FLOOR = 1.0
 
 
 def _yaw(w, qx, qy, qz):
@@ -94,10 +94,14 @@ class CarState:
 class CarReader:
     """Sensor addresses of every robot, looked up once from the model.
 
-    Slip ratio of rear wheel k: ``(omega_k r - v_k) / max(|v_k|, |omega_k r|, 0.05)``
+    Slip ratio of rear wheel k: ``(omega_k r - v_k) / max(|v_k|, SLIP_SPEED_FLOOR)``
     with ``v_k`` the forward speed of that wheel's centre, ``v -+ omega l/2`` (left,
-    right), so that a car cornering without slip reads 0.  Positive = spinning,
-    -1 = locked while moving.
+    right), so that a car cornering without slip reads 0.  From 1 m/s up this is the
+    usual ratio of slip speed to travel speed: positive = spinning, -1 = locked, below
+    -1 = turning backwards while the car moves forwards (or the reverse).  Below 1 m/s,
+    at low speed and through a reversal of the direction of travel, where that ratio has
+    no meaning (0/0 at rest, +-2 for a wheel that lags a reversal by a few cm/s), it reads
+    the slip speed ``omega_k r - v_k`` in m/s: small slip reads small at any speed.
     """
 
     def __init__(self, model: mujoco.MjModel):
@@ -188,7 +192,7 @@ class CarReader:
         half = 0.5 * self.track * omega
         v_wheel = np.stack([v - half, v + half], axis=-1)
         rim = spin[..., :2] * self.wheel_radius[:, None]
-        denom = np.maximum(np.maximum(np.abs(v_wheel), np.abs(rim)), SLIP_SPEED_FLOOR)
+        denom = np.maximum(np.abs(v_wheel), SLIP_SPEED_FLOOR)
         return CarState(
             x=pos[..., 0],
             y=pos[..., 1],

@@ -86,17 +86,27 @@ def overlap_events(gap: np.ndarray) -> np.ndarray:
     return starts.sum(axis=0) + overlapping[0]
 
 
+# A rise of L counts when it exceeds this fraction of the scale of L (the largest total L
+# the run has had so far). Measured on the paper presets: the integrators' noise stays
+# below 2e-9 of the scale on the kinematic engine and 1e-7 per robot on MuJoCo (robots
+# resting in their targets); the rises of the rigid-body runs start at 1.3e-6.
+RISE_THRESHOLD = 1e-6
+
+
 class LyapunovRises:
     """How L behaved between consecutive evaluations (control steps) without a switch,
     for a batch of ``batch`` runs of ``n`` robots (arrays (batch, n)).
 
     The identity of the paper makes L non-increasing along the kinematic flow with fixed
     waypoints; under rigid-body dynamics it may rise. A waypoint switch changes L by
-    construction, so the pair of samples around a switch is skipped.
+    construction, so the pair of samples around a switch is skipped. A rise, of the
+    total or of one robot's term, counts when it exceeds ``threshold`` times the largest
+    total L seen so far in that run (both reported by ``summary``).
     """
 
-    def __init__(self, n: int, batch: int = 1, tolerance: float = 1e-9):
-        self.tolerance = tolerance  # relative to L: below this a rise is rounding
+    def __init__(self, n: int, batch: int = 1, threshold: float = RISE_THRESHOLD):
+        self.threshold = threshold
+        self.scale = np.zeros(batch)  # largest total L so far, per run
         self.previous = np.full((batch, n), np.nan)  # NaN: no comparable sample
         self.count = np.zeros(batch, dtype=int)
         self.largest = np.zeros(batch)
@@ -113,11 +123,13 @@ class LyapunovRises:
         if switched:
             self.previous[:] = np.nan
         take = np.ones(len(now), dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        self.scale = np.where(take, np.maximum(self.scale, now.sum(axis=1)), self.scale)
+        limit = self.threshold * self.scale  # (batch,)
         with np.errstate(invalid="ignore"):
             rise_robot = now - self.previous  # NaN where there is no previous sample
             rise = rise_robot.sum(axis=1)
-            up = take & (rise > self.tolerance * np.maximum(1.0, now.sum(axis=1)))
-            up_robot = take[:, None] & (rise_robot > self.tolerance * np.maximum(1.0, now))
+            up = take & (rise > limit)
+            up_robot = take[:, None] & (rise_robot > limit[:, None])
         self.count += up
         self.largest = np.where(up, np.maximum(self.largest, rise), self.largest)
         self.count_robot += up_robot
@@ -125,9 +137,13 @@ class LyapunovRises:
         self.previous = np.where(take[:, None], now, self.previous)
 
     def summary(self, b: int = 0) -> dict:
+        """Counts and largest rises of run ``b``, and the threshold they were counted
+        above: relative (to the scale of L) and absolute (in units of L)."""
         return {
             "lyapunov_rises": int(self.count[b]),
             "lyapunov_largest_rise": float(self.largest[b]),
             "lyapunov_rises_robot": self.count_robot[b].tolist(),
             "lyapunov_largest_rise_robot": self.largest_robot[b].tolist(),
+            "lyapunov_rise_threshold_relative": self.threshold,
+            "lyapunov_rise_threshold": float(self.threshold * self.scale[b]),
         }

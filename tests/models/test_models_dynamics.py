@@ -112,7 +112,9 @@ def test_friction_decides_wheel_spin(scene, settled, mu, spins):
     states = _run(m, d, reader, 500)[100:]
     slip = np.array([st.slip_ratio[0] for st in states])
     if spins:
-        assert slip.mean() > 0.5  # measured 0.98: the wheels spin almost freely
+        # measured 13.6: the wheels spin almost freely (rims at 5-21 m/s while the car
+        # creeps at 0.1-0.5 m/s; below 1 m/s the ratio reads the slip speed in m/s)
+        assert slip.mean() > 5.0
     else:
         assert np.abs(slip).mean() < 0.02  # measured 0.003: rolling, the tyres' compliance
 

@@ -1,0 +1,54 @@
+"""Hand-made engine runs for the tests of metrics, verdicts and sweep rows (the ``fake``
+fixture): every number is chosen in the test, so that each expected value can be worked
+out by hand."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from harness.engines.results import EngineRun, RobotOutcome, Visit
+
+
+def outcome(reached=True, arrival=10.0, final=0.2, clearance=1.0, collisions=0, visited=()) -> RobotOutcome:
+    """One robot's outcome; ``visited`` lists landmark indices (visited at t = 1, 2, ...)."""
+    return RobotOutcome(
+        selected_landmarks=list(visited), visited=[Visit(k, float(j + 1)) for j, k in enumerate(visited)],
+        reached_target=reached, arrival_time=arrival if reached else None, final_distance=final,
+        min_clearance=clearance, collisions=collisions,
+    )
+
+
+def run(engine: str, t, xy, robots=None, v=None, omega=None, columns=None, info=None, failure=None) -> EngineRun:
+    """An ``EngineRun`` with rows at ``t`` (T,), positions ``xy`` (T, n, 2) (or (T, 2) for one
+    robot), speeds ``v`` and yaw rates ``omega`` (T, n) (zero by default)."""
+    t = np.asarray(t, dtype=float)
+    xy = np.asarray(xy, dtype=float)
+    if xy.ndim == 2:
+        xy = xy[:, None, :]
+    n = xy.shape[1]
+    state = np.zeros((len(t), n, 5))
+    state[:, :, :2] = xy
+    if v is not None:
+        state[:, :, 3] = np.asarray(v, dtype=float).reshape(len(t), n)
+    if omega is not None:
+        state[:, :, 4] = np.asarray(omega, dtype=float).reshape(len(t), n)
+    return EngineRun(
+        engine=engine, t=t, state=state, lyapunov=np.zeros((len(t), n)), waypoint=-np.ones((len(t), n), dtype=int),
+        robots=list(robots) if robots is not None else [outcome() for _ in range(n)],
+        columns={k: np.asarray(c, dtype=float).reshape(len(t), n) for k, c in (columns or {}).items()},
+        info=dict(info or {}), failure=failure,
+    )
+
+
+def line(t, start, velocity) -> np.ndarray:
+    """(T, 2) positions ``start + velocity * t``."""
+    return np.asarray(start, dtype=float) + np.outer(np.asarray(t, dtype=float), velocity)
+
+
+@pytest.fixture
+def fake() -> SimpleNamespace:
+    """``fake.outcome``, ``fake.run`` and ``fake.line`` of this module."""
+    return SimpleNamespace(outcome=outcome, run=run, line=line)
