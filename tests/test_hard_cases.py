@@ -59,10 +59,14 @@ def test_head_on_mujoco_with_offset_swaps_without_collision():
 def test_head_on_mujoco_symmetric_is_a_deadlock():
     run = run_mujoco(head_on(0.0, duration=120.0))
     assert run.failure is None
-    # the cars stop facing each other, clear of each other, and stay there
-    gap = np.linalg.norm(run.state[-1, 0, :2] - run.state[-1, 1, :2])
+    # the cars stop on the line facing each other and stay there, where the robots' repulsion
+    # (4) balances the attraction: measured 4.66 m apart, discs 1.86 m clear (the domain only
+    # asks for > 0; 1 m bound), headings and line within 1e-4
+    x, y, theta = run.state[-1, :, 0], run.state[-1, :, 1], run.state[-1, :, 2]
     assert not any(r.reached_target for r in run.robots)
-    assert gap > 2 * head_on(0.0).robots[0].vehicle.protective_radius
+    assert x[0] < x[1] and np.all(np.abs(y - 20.0) < 0.01)
+    assert abs(theta[0]) < 0.01 and abs(abs(theta[1]) - np.pi) < 0.01
+    assert min(r.min_clearance for r in run.robots) > 1.0
     assert np.abs(run.state[-1, :, 3]).max() < 0.05
 
 

@@ -82,7 +82,52 @@ def test_reference_speed_leashed_to_measured():
 
 
 def test_turnable_yaw_rate():
-    assert turnable_yaw_rate(2.0, L, PHI_MAX) == pytest.approx(2.0 * math.tan(PHI_MAX) / L)
+    # |v| tan(phi_max) / L with tan(1.0472) = 1.7320606: 2 x 1.7320606 / 1.6; reversing the same
+    assert turnable_yaw_rate(2.0, L, PHI_MAX) == pytest.approx(2.16507575, abs=1e-8)
+    assert turnable_yaw_rate(-2.0, L, PHI_MAX) == pytest.approx(2.16507575, abs=1e-8)
+
+
+def test_torque_feed_forward_then_pi_on_the_speed_error():
+    # m_eff = 345 kg, r = 0.3 m: each of the two driven rear wheels gets T, so the drive force
+    # 2 T / r accelerates m_eff at a* when T = 0.5 m_eff r a* = 51.75 N m per (m/s^2)
+    p, st = params(), MappingState.start(one(2.0), one(0.0))
+    # v* = 2 + 0.5 x 0.5 = 2.25 (binary exact) and the car does 2.25: no speed error
+    cmd = map_controls(one(0.5), one(0.0), one(2.25), one(0.0), st, p, 0.5)
+    assert cmd.torque[0, 0] == pytest.approx(25.875, rel=1e-12)  # 51.75 x 0.5
+    assert not cmd.floor_active[0, 0] and cmd.steer[0, 0] == 0.0
+    # sigma_1 = 0 and the car 0.25 m/s slow: kp 4 x 0.25 = 1.0 (the integral is still 0)
+    cmd = map_controls(one(0.0), one(0.0), one(2.0), one(0.0), st, p, 0.5)
+    assert cmd.torque[0, 0] == pytest.approx(51.75, rel=1e-12)
+    assert st.integral[0, 0] == 0.125  # 0.25 m/s x 0.5 s
+    # again: kp 4 x 0.25 + ki 2 x 0.125 = 1.25
+    cmd = map_controls(one(0.0), one(0.0), one(2.0), one(0.0), st, p, 0.5)
+    assert cmd.torque[0, 0] == pytest.approx(64.6875, rel=1e-12)
+
+
+def test_turn_floor_tracks_its_speed_without_feed_forward():
+    # at rest with omega* = 1 rad/s (0.5 measured + the 1 rad/s leash allows it): v* = 0.005
+    # cannot turn that, so the floor commands L omega* / tan(phi_max) = 0.9237552 m/s forwards
+    # and the torque is the PI part alone, 51.75 x 4 x 0.9237552 = 191.21733 N m (sigma_1's
+    # feed-forward would add 25.9 N m and saturate)
+    p, st = params(), MappingState.start(one(0.0), one(1.0))
+    cmd = map_controls(one(0.5), one(0.0), one(0.0), one(0.5), st, p, 0.01)
+    assert cmd.floor_active[0, 0] and cmd.v_cmd[0, 0] == pytest.approx(0.9237552, abs=1e-7)
+    assert cmd.torque[0, 0] == pytest.approx(191.21733, abs=1e-5) and not cmd.at_torque_limit[0, 0]
+
+
+def test_turn_floor_keeps_the_direction_of_travel():
+    # reversing at -0.5 m/s: the floor drives backwards at -0.9237552 m/s
+    p, st = params(), MappingState.start(one(-0.5), one(1.0))
+    cmd = map_controls(one(0.0), one(0.0), one(-0.5), one(0.5), st, p, 0.01)
+    assert cmd.floor_active[0, 0] and cmd.v_cmd[0, 0] == pytest.approx(-0.9237552, abs=1e-7)
+    # v* then creeps to +0.03 m/s, under the 0.05 m/s hold speed: still backwards
+    st.v_ref = one(0.03)
+    cmd = map_controls(one(0.0), one(0.0), one(0.0), one(0.5), st, p, 0.01)
+    assert cmd.v_cmd[0, 0] == pytest.approx(-0.9237552, abs=1e-7)
+    # at +0.06 m/s it turns forwards
+    st.v_ref = one(0.06)
+    cmd = map_controls(one(0.0), one(0.0), one(0.0), one(0.5), st, p, 0.01)
+    assert cmd.v_cmd[0, 0] == pytest.approx(0.9237552, abs=1e-7)
 
 
 # --------------------------------------------------------------- on a MuJoCo car
@@ -95,15 +140,16 @@ def car_scenario(speed=0.0, **physics):
     })
 
 
-def drive(s, sigma1, v_ref0, omega_ref0, seconds):
-    """Drive the car of ``s`` with constant sigma_1 (sigma_2 = 0) through the mapping."""
+def drive(s, sigma1, v_ref0, omega_ref0, seconds, **mapping):
+    """Drive the car of ``s`` with constant sigma_1 (sigma_2 = 0) through the mapping
+    (``mapping``: further ``MappingParams`` fields)."""
     m = models.build_model(s)
     d = mujoco.MjData(m)
     models.initial_state(m, d, s)
     reader = models.CarReader(m)
     idx = models.ctrl_indices(m)[0]
     geo = models.car_geometry(s, 0)
-    p = params(effective_mass=geo.effective_mass, max_torque=s.physics.max_torque)
+    p = params(effective_mass=geo.effective_mass, max_torque=s.physics.max_torque, **mapping)
     st = MappingState.start(one(v_ref0), one(omega_ref0))
     period = s.physics.control_period
     out = []
@@ -123,6 +169,16 @@ def test_constant_sigma1_reaches_expected_speed():
     # v* = 0.5 * t; after 4 s the car tracks 2 m/s; the PI loop lags the ramp by
     # about a / kp = 0.125 m/s (plus the integrator pulling it back): 10 % tolerance
     assert trace[-1, 0] == pytest.approx(2.0, rel=0.10)
+
+
+def test_feed_forward_alone_accelerates_the_car_at_sigma1():
+    # no PI (kp = ki = 0) and no drive damping: 0.5 m_eff r sigma_1 on each rear wheel must
+    # give the car sigma_1 = 1 m/s^2: 1.98 m/s at the last reading, 1.98 s (measured 1.9785:
+    # tyre compliance and rolling resistance); the torque of one wheel for each of the two,
+    # or half of it, would give 3.96 or 0.99 m/s: 1 %
+    s = car_scenario(drive_damping=0.0)
+    trace = drive(s, 1.0, 0.0, 0.0, 2.0, speed_kp=0.0, speed_ki=0.0)
+    assert trace[-1, 0] == pytest.approx(1.98, rel=0.01)
 
 
 def test_commanded_yaw_rate_at_speed_gives_expected_turn():

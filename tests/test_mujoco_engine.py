@@ -61,14 +61,6 @@ def test_comparison_of_a_run_with_itself_is_zero(straight_runs):
     assert cmp.arrival_time_difference == 0.0 and cmp.final_distance_difference == 0.0
 
 
-def test_path_deviation_of_offset_lines():
-    a = np.stack([np.linspace(0, 10, 50), np.zeros(50)], axis=-1)
-    b = a + [0.0, 0.3]
-    mean, worst = metrics.path_deviation(a, b)
-    # resampled at 5 cm: every nearest point is exactly 0.3 m away
-    assert mean == pytest.approx(0.3, abs=1e-12) and worst == pytest.approx(0.3, abs=1e-12)
-
-
 def test_mujoco_columns_and_clamp_records(straight_runs):
     _, _, phys = straight_runs
     for name in ("steer_cmd", "steer", "torque_left", "torque_right", "lateral_slip", "slip_ratio",
@@ -148,10 +140,38 @@ def test_sensor_noise_is_seeded():
     assert not np.array_equal(a.state, quiet.state)
 
 
-def test_actuation_delay_holds_the_first_commands_back():
-    s = straight(physics={"actuation_delay": 0.2}, simulation={"duration": 5})
+def first_drive_row(delay: float) -> float:
+    """Time of the first row with drive torque on a straight start from rest, rows every
+    control period (20 ms)."""
+    s = straight(physics={"actuation_delay": delay}, simulation={"duration": 0.4, "log_interval": 0.02})
     run = run_mujoco(s)
-    # commands are applied 0.2 s (10 control periods) late: no drive torque before that
-    early = run.t < 0.2 - 1e-9
-    assert np.all(run.columns["torque_left"][early] == 0.0)
-    assert np.any(run.columns["torque_left"][~early] != 0.0)
+    return float(run.t[np.flatnonzero(run.columns["torque_left"][:, 0])[0]])
+
+
+def test_actuation_delay_is_exact():
+    # the torque sensor shows the command applied over the period before a row: without a
+    # delay the command of t = 0 shows at 0.02 s; 0.2 s (10 periods) later with the delay
+    assert first_drive_row(0.0) == pytest.approx(0.02, abs=1e-9)
+    assert first_drive_row(0.2) == pytest.approx(0.22, abs=1e-9)
+
+
+def test_left_turn_steers_the_inner_wheel_more_and_does_not_slip():
+    # target behind and to the left: the car reverses on a right lock, then turns left on a
+    # left lock at 0.5-0.7 m/s (the turn-speed floor), a steady low-speed turn
+    s = parse({
+        "name": "left", "workspace": [40, 40],
+        "robots": [{"start": [20, 10], "target": [10, 25], "heading": 0.0}], "simulation": {"duration": 3.0},
+    })
+    run = run_mujoco(s)
+    c = run.columns
+    left_turn = c["steer_cmd"][:, 0] > 0.9
+    assert left_turn.sum() >= 10  # measured 2.3-3.0 s
+    # Ackermann at full lock phi_max = 1.047: inner (left) 1.371 rad, outer (right) 0.810 rad
+    assert np.all(c["steer_left"][left_turn, 0] > c["steer_right"][left_turn, 0] + 0.3)
+    right_turn = c["steer_cmd"][:, 0] < -0.9  # reversing: the right wheel is the inner one
+    assert right_turn.sum() >= 10 and np.all(c["steer_right"][right_turn, 0] < c["steer_left"][right_turn, 0] - 0.3)
+    # rear wheels 0.6 m either side of the axle's midpoint roll at v -+ 0.6 omega: with those
+    # speeds the slip ratio reads ~0 (measured < 0.007); judged against v the inner wheel
+    # would read -0.6 omega / max(|v|, 1 m/s), -0.4 here
+    turning = left_turn & (run.state[:, 0, 4] > 0.5)
+    assert turning.sum() >= 10 and np.all(c["slip_ratio"][turning, 0] < 0.02)

@@ -526,10 +526,15 @@ def test_override_bad_value_is_validated():
 
 
 def test_no_unexpected_exceptions_on_junk():
-    """Random-ish junk in every section gives ScenarioError, never another exception."""
+    """Random-ish junk in every section gives ScenarioError naming that key, never another
+    exception; the few junk values that are valid there parse."""
     junk = [None, "x", 1, -1, 0, 1.5, [], [1], [1, 2, 3], {}, {"a": 1}, True, float("nan")]
+    valid = {("name", "'x'"), ("seed", "1"), ("seed", "0"), ("vehicle", "{}"), ("landmarks", "[]"),
+             ("obstacles", "[]"), ("simulation", "{}"), ("vehicle_over", "{}")}  # repr: True is not 1
     base = yaml.safe_load(GOOD)
+    parsed = set()
     for key in list(base) + ["robots0", "obstacle0", "vehicle_over"]:
+        path = {"robots0": "robots[0].start", "obstacle0": "obstacles[0]", "vehicle_over": "robots[1].vehicle"}.get(key, key)
         for value in junk:
             data = yaml.safe_load(GOOD)
             if key == "robots0":
@@ -542,5 +547,8 @@ def test_no_unexpected_exceptions_on_junk():
                 data[key] = value
             try:
                 parse(data)
-            except ScenarioError:
-                pass
+            except ScenarioError as err:
+                assert err.problems and all(p.startswith(path) for p in err.problems), (key, value, err.problems)
+            else:
+                parsed.add((key, repr(value)))
+    assert parsed == valid

@@ -22,7 +22,7 @@ import pytest
 
 from harness import sweep as sw
 from harness.engines.results import EngineRun, RobotOutcome
-from harness.scenario import ScenarioError
+from harness.scenario import ScenarioError, parse
 from harness.sweep.report import groups, stats, wilson
 
 ME = __name__
@@ -174,7 +174,33 @@ def test_report_on_a_known_pass_rate(tmp_path):
     assert per_value["0.1"] == 0 and per_value["1"] == 1
     failed = [r for r in rows if not r["passed"]]
     assert all("robots reached target" in r["criteria_failed"] for r in failed)
-    assert rows[0]["robot0_reached"] in (True, False) and "robot0_max_path_deviation" in rows[0]
+    for r in rows:  # outcomes from the MuJoCo fake (fails below 0.3), the kinematic one beside them
+        assert r["robot0_reached"] is (r["physics.friction[0]"] >= 0.3 - 1e-12) and r["robot0_kin_reached"] is True
+        # the fake's twin bulges 0.1 / friction sideways at mid-path (0.05 m resampling)
+        assert r["robot0_max_path_deviation"] == pytest.approx(0.1 / r["physics.friction[0]"], abs=0.03)
+
+
+def test_row_fields_tell_the_engines_apart(fake):
+    # every number differs between the two runs, so a row taking any outcome from the wrong
+    # run shows it; the MuJoCo run also ends later (4 s against 2 s)
+    s = parse(TINY)
+    kin = fake.run("kinematic", [0.0, 1.0, 2.0], fake.line([0.0, 1.0, 2.0], [5, 5], [3.5, 1.5]),
+                   robots=[fake.outcome(arrival=9.0, final=0.1, clearance=2.0, collisions=0)])
+    phys = fake.run("mujoco", [0.0, 2.0, 4.0], fake.line([0.0, 2.0, 4.0], [5, 5], [1.75, 0.75]),
+                    robots=[fake.outcome(arrival=12.0, final=0.6, clearance=0.4, collisions=2)])
+    row = sw.result_row("v", 3, {}, s, {"kinematic": kin, "mujoco": phys}, None, sw.Engines())
+    assert (row["robot0_reached"], row["robot0_arrival_time"], row["robot0_final_distance"]) == (True, 12.0, 0.6)
+    assert (row["robot0_min_clearance"], row["robot0_collisions"]) == (0.4, 2)
+    assert (row["robot0_kin_reached"], row["robot0_kin_arrival_time"]) == (True, 9.0)
+    assert row["robot0_arrival_diff"] == 3.0  # mujoco - kinematic
+    assert row["simulated_time"] == 4.0
+    assert row["status"] == "failed" and row["criteria_failed"] == "mujoco: collisions"
+    # the MuJoCo car missing its target, the kinematic robot arriving
+    phys = fake.run("mujoco", phys.t, phys.state[:, :, :2], robots=[fake.outcome(reached=False, final=3.5)])
+    row = sw.result_row("v", 3, {}, s, {"kinematic": kin, "mujoco": phys}, None, sw.Engines())
+    assert (row["robot0_reached"], row["robot0_arrival_time"], row["robot0_kin_reached"]) == (False, None, True)
+    assert row["robot0_arrival_diff"] is None
+    assert "mujoco: robots reached target" in row["criteria_failed"]
 
 
 def test_heatmap_for_two_parameters(tmp_path):

@@ -35,8 +35,14 @@ def test_presets_compile(preset):
     assert m.nsite == len(s.landmarks) + 3 * s.n_robots  # landmarks, targets, ref + rear axle
     for q in range(len(s.obstacles)):
         assert m.geom(names.obstacle(q)).type[0] == mujoco.mjtGeom.mjGEOM_MESH
-    for side in names.WALL_SIDES:
-        assert m.geom(names.wall(side)).id >= 0
+    # each wall a box outside the workspace whose inner face is the workspace's side
+    eta1, eta2 = s.workspace
+    for side, axis, face in (("south", 1, 0.0), ("east", 0, eta1), ("north", 1, eta2), ("west", 0, 0.0)):
+        g = m.geom(names.wall(side))
+        assert g.type[0] == mujoco.mjtGeom.mjGEOM_BOX
+        centre, half = m.body(names.wall(side)).pos[axis], g.size[axis]
+        inner = centre - half if face > 0 else centre + half
+        assert inner == pytest.approx(face, abs=1e-9)
 
 
 @pytest.mark.parametrize("n", range(1, 9))
@@ -131,8 +137,11 @@ def test_excludes_and_geom_owners(scene):
     assert owner[m.geom(names.FLOOR).id] == -1
     floor = floor_geoms(m)
     assert floor.sum() == 1 and floor[m.geom(names.FLOOR).id]
-    # sites never collide: landmarks and targets are sites, not geoms
-    assert m.site(names.target(0)).id >= 0
+    # sites never collide: landmarks and targets are sites, not geoms; the target's site
+    # marks the target (disc of the target radius, 1 cm above the floor)
+    target = m.site(names.target(0))
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, names.target(0)) == -1
+    np.testing.assert_allclose(target.pos, [*s.robots[0].target, 0.01], atol=1e-12)
 
 
 def test_xml_deterministic_and_reloads(tiny):

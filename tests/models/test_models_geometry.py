@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from harness.scenario import load
-from models import ackermann, build_spec, car_geometry, footprint_radius, names, prism_accuracy
+from models import ackermann, build_spec, footprint_radius, names, prism_accuracy
 from models.geometry import PRISM_SIDES
 
 
@@ -50,7 +50,6 @@ def test_footprint_fits_protective_disc(preset):
         # rear tyre corner (L/2 + r, l/2) = (1.1, 0.6) -> 1.253; steered front tyres reach 1.300
         assert fp == pytest.approx(1.300, abs=1e-3)
         assert fp < robot.vehicle.protective_radius  # r_V = 1.401 with eps = (0.35, 0.2)
-        assert car_geometry(s, i).footprint_radius == fp
 
 
 def test_prism_accuracy_formula():
