@@ -75,10 +75,42 @@ def test_torque_clamped_and_integral_frozen():
     assert st.integral[0, 0] == 0.0  # anti-windup: no integration while saturated
 
 
-def test_reference_speed_leashed_to_measured():
-    p, st = params(), MappingState.start(one(5.0), one(0.0))
-    map_controls(one(-500.0), one(0.0), one(5.0), one(0.0), st, p, 0.01)
-    assert st.v_ref[0, 0] == pytest.approx(4.0)  # 5 - leash, not 5 - 500 * 0.01
+def test_reference_velocities_leashed_to_the_measured_ones():
+    # v* = 5 while the car does 3 m/s: braking hard, v* may fall to 3 - 1 (the leash), not
+    # to 5 - 500 x 0.01 = 0 and not to 5 - 1; omega* has its own leash, 0.5 rad/s here
+    p, st = params(leash=1.0, yaw_leash=0.5), MappingState.start(one(5.0), one(0.0))
+    map_controls(one(-500.0), one(100.0), one(3.0), one(0.2), st, p, 0.01)
+    assert st.v_ref[0, 0] == pytest.approx(2.0, abs=1e-12)
+    assert st.omega_ref[0, 0] == pytest.approx(0.7, abs=1e-12)  # 0.2 + 0.5, not 0 + 100 x 0.01
+    map_controls(one(500.0), one(-100.0), one(3.0), one(0.2), st, p, 0.01)
+    assert st.v_ref[0, 0] == pytest.approx(4.0, abs=1e-12)
+    assert st.omega_ref[0, 0] == pytest.approx(-0.3, abs=1e-12)
+
+
+@pytest.mark.parametrize("omega, floor", [(0.97, False), (0.98, True)])
+def test_turn_floor_engages_above_the_turnable_yaw_rate(omega, floor):
+    # at v* = 0.9 m/s the car turns at most 0.9 tan(1.0472) / 1.6 = 0.9742841 rad/s: the
+    # floor is off just below and on just above, at 1.6 x 0.98 / 1.7320606 = 0.9052801 m/s
+    p, st = params(), MappingState.start(one(0.9), one(omega))
+    cmd = map_controls(one(0.0), one(0.0), one(0.9), one(omega), st, p, 0.01)
+    assert bool(cmd.floor_active[0, 0]) is floor
+    assert cmd.v_cmd[0, 0] == pytest.approx(0.9052801 if floor else 0.9, abs=1e-7)
+
+
+def test_turn_floor_speed_capped():
+    # at rest with omega* = 1.5 rad/s (1.0 measured + the 0.5 leash): L omega* / tan(phi_max)
+    # = 1.3856 m/s, capped at turn_speed_cap = 1 m/s
+    p, st = params(yaw_leash=0.5), MappingState.start(one(0.0), one(1.5))
+    cmd = map_controls(one(0.0), one(0.0), one(0.0), one(1.0), st, p, 0.01)
+    assert cmd.floor_active[0, 0] and cmd.v_cmd[0, 0] == 1.0
+
+
+def test_turn_floor_never_slows_a_car_down():
+    # omega* = 2 rad/s at v* = 1.5 m/s cannot be turned (1.62 rad/s at most), but the floor
+    # speed is capped at 1 m/s: the car keeps its 1.5 m/s and turns at full lock
+    p, st = params(), MappingState.start(one(1.5), one(2.0))
+    cmd = map_controls(one(0.0), one(0.0), one(1.5), one(2.0), st, p, 0.01)
+    assert not cmd.floor_active[0, 0] and cmd.v_cmd[0, 0] == 1.5
 
 
 def test_turnable_yaw_rate():

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from harness.compare import metrics
-from harness.engines.rows import RISE_THRESHOLD, LyapunovRises, overlap_events
+from harness.engines.navigation import Navigator
+from harness.engines.problem import lbcs_params
+from harness.engines.rows import RISE_THRESHOLD, LyapunovRises, engine_run, overlap_events
 from harness.scenario import parse
 
 ROUNDING = 1e-12  # a few ulps of O(10) values
@@ -221,6 +223,52 @@ def test_scale_kept_per_run_of_a_batch():
     assert r.summary(0)["lyapunov_rises"] == 0 and r.summary(1)["lyapunov_rises"] == 1
     assert r.summary(0)["lyapunov_rise_threshold"] == pytest.approx(1e-3, rel=1e-12)
     assert r.summary(1)["lyapunov_rise_threshold"] == pytest.approx(1.000005e-6, rel=1e-12)  # 1e-6 x 1.000005
+
+
+# ------------------------------------------------------------ outcomes from the rows
+
+
+def outcome_of(s, nav, xy):
+    """Robot 0's outcome from rows at t = 0, 1, ... with positions ``xy`` (T, 2)."""
+    state = np.zeros((len(xy), 1, 5))
+    state[:, 0, :2] = xy
+    T = len(xy)
+    run = engine_run("kinematic", s, nav, lbcs_params(s), np.arange(float(T)), state, np.zeros((T, 1)),
+                     np.zeros((T, 1), dtype=int), {}, [], None)
+    return run.robots[0]
+
+
+def navigated():
+    """A robot from (5, 10) to (50, 10) by landmark 0 at (25, 10), in a 60 x 20 m workspace;
+    r_V = 0.5 hypot(1.6 + 0.7, 1.2 + 0.4) = 1.40089 m."""
+    s = parse({"name": "rows", "workspace": [60, 20], "landmarks": [[25, 10]], "lbcs": {"min_separation": 10.0},
+               "robots": [{"start": [5, 10], "target": [50, 10], "heading": 0.0}]})
+    return s, Navigator(s)
+
+
+def test_reached_needs_the_last_leg_and_the_target_radius():
+    s, nav = navigated()
+    assert nav.routes == ((0,),)
+    # ends at the target but never switched from the landmark: not reached
+    r = outcome_of(s, nav, [[5, 10], [30, 10], [50, 10]])
+    assert not r.reached_target and r.arrival_time is None and r.final_distance == 0.0
+    nav.update(1.0, np.array([[24.5, 10.0]]))
+    nav.update(2.0, np.array([[49.5, 10.0]]))  # arrival recorded at 2 s
+    r = outcome_of(s, nav, [[5, 10], [30, 10], [50, 10]])
+    assert r.reached_target and r.arrival_time == 2.0 and [v.landmark for v in r.visited] == [0]
+    # arrived, then left the target (1 m radius): not reached, no arrival time
+    r = outcome_of(s, nav, [[5, 10], [30, 10], [48, 10]])
+    assert not r.reached_target and r.arrival_time is None and r.final_distance == 2.0
+
+
+def test_clearance_is_the_smallest_over_the_rows_and_overlaps_count_without_contacts():
+    s, nav = navigated()
+    # a row 2 m from the lower wall: gap 2 - 1.40089 = 0.59911 m; the last row 8.59911 m clear
+    r = outcome_of(s, nav, [[5, 10], [30, 2], [50, 10]])
+    assert r.min_clearance == pytest.approx(0.59911, abs=1e-5) and r.collisions == 0
+    # 1 m from the wall (disc 0.40089 m into it) on two rows in a row: one overlap episode
+    r = outcome_of(s, nav, [[5, 10], [30, 1], [35, 1], [50, 10]])
+    assert r.min_clearance == pytest.approx(-0.40089, abs=1e-5) and r.collisions == 1
 
 
 # ------------------------------------------------------------------ overlap events
