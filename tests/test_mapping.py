@@ -65,6 +65,9 @@ def test_steer_angle_clamp_recorded():
     cmd = map_controls(one(0.0), one(1.0), one(0.1), one(1.0), st, p, 0.01)
     # atan(1.6 * 1.01 / 0.1) = 1.51 rad > phi_max: clamped and recorded
     assert cmd.at_steer_limit[0, 0]
+    for _ in range(60):  # 0.6 s at 2 rad/s: past phi_max = 1.0472, where it stays
+        cmd = map_controls(one(0.0), one(0.0), one(0.1), one(1.0), st, p, 0.01)
+    assert cmd.steer[0, 0] == PHI_MAX and cmd.at_steer_limit[0, 0] and not cmd.at_rate_limit[0, 0]
 
 
 def test_torque_clamped_and_integral_frozen():
@@ -82,9 +85,9 @@ def test_reference_velocities_leashed_to_the_measured_ones():
     map_controls(one(-500.0), one(100.0), one(3.0), one(0.2), st, p, 0.01)
     assert st.v_ref[0, 0] == pytest.approx(2.0, abs=1e-12)
     assert st.omega_ref[0, 0] == pytest.approx(0.7, abs=1e-12)  # 0.2 + 0.5, not 0 + 100 x 0.01
-    map_controls(one(500.0), one(-100.0), one(3.0), one(0.2), st, p, 0.01)
-    assert st.v_ref[0, 0] == pytest.approx(4.0, abs=1e-12)
-    assert st.omega_ref[0, 0] == pytest.approx(-0.3, abs=1e-12)
+    map_controls(one(500.0), one(-200.0), one(3.0), one(0.2), st, p, 0.01)
+    assert st.v_ref[0, 0] == pytest.approx(4.0, abs=1e-12)  # 3 + 1, not 2 + 5
+    assert st.omega_ref[0, 0] == pytest.approx(-0.3, abs=1e-12)  # 0.2 - 0.5, not 0.7 - 2
 
 
 @pytest.mark.parametrize("omega, floor", [(0.97, False), (0.98, True)])
