@@ -95,34 +95,34 @@ def twin(fake, kin_robots=None, phys_robots=None, phys_columns=None, phys_info=N
 
 def test_time_aligned_deviation_is_on_the_mujoco_rows(fake):
     kin, phys = twin(fake)
-    entry = metrics.compare(scenario(), kin, phys)["robots"][0]
+    entry = metrics.compare(scenario(), kin, phys).robots[0]
     # the MuJoCo rows t = 0..4 against the kinematic path held at (2, 1) after 2 s (see
     # above); on the kinematic rows it would be (1, 1)
-    assert entry["mean_time_aligned_deviation"] == pytest.approx(1.33005631, abs=1e-8)
-    assert entry["max_time_aligned_deviation"] == pytest.approx(2.23606798, abs=1e-8)
+    assert entry.mean_time_aligned_deviation == pytest.approx(1.33005631, abs=1e-8)
+    assert entry.max_time_aligned_deviation == pytest.approx(2.23606798, abs=1e-8)
     # path deviation of (0, 1)-(2, 1) against (0, 0)-(4, 0): the max is from (4, 0) to (2, 1)
-    assert entry["max_path_deviation"] == pytest.approx(math.sqrt(5.0), abs=ROUNDING)
+    assert entry.max_path_deviation == pytest.approx(math.sqrt(5.0), abs=ROUNDING)
 
 
 def test_signed_differences_are_mujoco_minus_kinematic(fake):
     kin, phys = twin(fake, kin_robots=[fake.outcome(arrival=10.0, final=0.2, visited=(0, 1))],
                      phys_robots=[fake.outcome(arrival=12.5, final=0.7, visited=(0, 1))])
-    entry = metrics.compare(scenario(), kin, phys)["robots"][0]
-    assert entry["arrival_time_difference"] == 2.5  # 12.5 - 10.0: MuJoCo arrives later
-    assert entry["final_distance_difference"] == pytest.approx(0.5, abs=ROUNDING)  # 0.7 - 0.2
-    assert entry["same_landmarks"] is True
+    entry = metrics.compare(scenario(), kin, phys).robots[0]
+    assert entry.arrival_time_difference == 2.5  # 12.5 - 10.0: MuJoCo arrives later
+    assert entry.final_distance_difference == pytest.approx(0.5, abs=ROUNDING)  # 0.7 - 0.2
+    assert entry.same_landmarks is True
     kin, phys = twin(fake, kin_robots=[fake.outcome(arrival=12.5, final=0.7, visited=(0, 1))],
                      phys_robots=[fake.outcome(arrival=10.0, final=0.2, visited=(1, 0))])
-    entry = metrics.compare(scenario(), kin, phys)["robots"][0]
-    assert entry["arrival_time_difference"] == -2.5
-    assert entry["final_distance_difference"] == pytest.approx(-0.5, abs=ROUNDING)
-    assert entry["same_landmarks"] is False  # the same landmarks in another order
+    entry = metrics.compare(scenario(), kin, phys).robots[0]
+    assert entry.arrival_time_difference == -2.5
+    assert entry.final_distance_difference == pytest.approx(-0.5, abs=ROUNDING)
+    assert entry.same_landmarks is False  # the same landmarks in another order
 
 
 @pytest.mark.parametrize("kin_reached, phys_reached", [(True, False), (False, True)])
 def test_arrival_difference_needs_both_arrivals(fake, kin_reached, phys_reached):
     kin, phys = twin(fake, kin_robots=[fake.outcome(reached=kin_reached)], phys_robots=[fake.outcome(reached=phys_reached)])
-    assert metrics.compare(scenario(), kin, phys)["robots"][0]["arrival_time_difference"] is None
+    assert metrics.compare(scenario(), kin, phys).robots[0].arrival_time_difference is None
 
 
 def test_mujoco_channels_summarised_by_magnitude(fake):
@@ -135,11 +135,11 @@ def test_mujoco_channels_summarised_by_magnitude(fake):
     info = {"lyapunov_rises_robot": [7], "lyapunov_largest_rise_robot": [0.25], "lyapunov_rises": 7}
     kin, phys = twin(fake, phys_columns=columns, phys_info=info)
     out = metrics.compare(scenario(), kin, phys)
-    entry = out["robots"][0]
-    assert entry["max_slip_ratio"] == 0.9 and entry["max_lateral_slip"] == 0.05
-    assert entry["fraction_at_torque_limit"] == 0.6 and entry["fraction_at_steer_limit"] == 0.2
-    assert entry["lyapunov_rises"] == 7 and entry["lyapunov_largest_rise"] == 0.25
-    assert out["lyapunov_rises"] == 7
+    entry = out.robots[0]
+    assert entry.max_slip_ratio == 0.9 and entry.max_lateral_slip == 0.05
+    assert entry.fraction_at_torque_limit == 0.6 and entry.fraction_at_steer_limit == 0.2
+    assert entry.lyapunov_rises == 7 and entry.lyapunov_largest_rise == 0.25
+    assert out.lyapunov_rises == 7
 
 
 # --------------------------------------------------------------- infeasible commands
@@ -166,9 +166,9 @@ def test_infeasible_fractions_labelled_by_engine(fake):
     kin = fake.run("kinematic", t, np.zeros((4, 2)), v=[1.6] * 4, omega=[1.8, 0.0, 0.0, 0.0])  # 1 of 4
     phys = fake.run("mujoco", t, np.zeros((4, 2)), v=[1.6] * 4, omega=[0.0] * 4,
                columns={"omega_cmd": [1.8, -1.8, 1.8, 0.0]})  # 3 of 4
-    entry = metrics.compare(s, kin, phys)["robots"][0]
-    assert entry["infeasible_omega_fraction_kinematic"] == 0.25
-    assert entry["infeasible_omega_fraction_mujoco"] == 0.75
+    entry = metrics.compare(s, kin, phys).robots[0]
+    assert entry.infeasible_omega_fraction_kinematic == 0.25
+    assert entry.infeasible_omega_fraction_mujoco == 0.75
 
 
 # ------------------------------------------------------------------ Lyapunov rises

@@ -82,7 +82,7 @@ def test_comparison_json_keys_with_mujoco_channels():
     columns = {"lateral_slip": slip, "slip_ratio": slip, "at_torque_limit": flags, "at_steer_limit": 0 * flags,
                "at_rate_limit": 0 * flags}
     info = {"lyapunov_rises": 2, "lyapunov_largest_rise": 0.5, "lyapunov_rises_robot": [2],
-            "lyapunov_largest_rise_robot": [0.5]}
+            "lyapunov_largest_rise_robot": [0.5], "lyapunov_rise_threshold": 1e-3}
     phys = line_run("mujoco", 0.0, None, columns, info)
     c = compare(SCENARIO, kin, phys).to_dict()
     r = c["robots"][0]
@@ -93,5 +93,6 @@ def test_comparison_json_keys_with_mujoco_channels():
                            "fraction_at_steer_limit", "fraction_at_rate_limit", "lyapunov_rises",
                            "lyapunov_largest_rise", "fraction_lateral_above_half_mu_g_kinematic",
                            "fraction_lateral_above_half_mu_g_mujoco"]
-    assert list(c) == ["alignment", "robots", "lyapunov_rises", "lyapunov_largest_rise"]
+    assert list(c) == ["alignment", "robots", "lyapunov_rises", "lyapunov_largest_rise", "lyapunov_rise_threshold"]
+    assert c["lyapunov_rise_threshold"] == 1e-3
     assert json.loads(json.dumps(c, allow_nan=False)) == c  # plain, finite values only

@@ -7,6 +7,7 @@ Limits are set in the scenario's ``validation`` section to values whose neighbou
 
 import pytest
 
+from harness.compare.comparison import Comparison, RobotComparison
 from harness.compare.validation import judge, table
 from harness.scenario import parse
 
@@ -32,11 +33,13 @@ def runs(fake, mujoco_robots=None, kinematic_robots=None, failure=None):
     }
 
 
-def comparison(worst: dict, best: dict | None = None) -> dict:
+def comparison(worst: dict, best: dict | None = None) -> Comparison:
     """A comparison of two robots: robot 0 ``best`` (all zero by default), robot 1 ``worst``."""
-    base = {"max_path_deviation": 0.0, "mean_path_deviation": 0.0, "arrival_time_difference": 0.0,
-            "same_landmarks": True}
-    return {"robots": [{**base, **(best or {})}, {**base, **worst}]}
+    base = {"mean_path_deviation": 0.0, "max_path_deviation": 0.0, "mean_time_aligned_deviation": 0.0,
+            "max_time_aligned_deviation": 0.0, "arrival_time_difference": 0.0, "final_distance_difference": 0.0,
+            "same_landmarks": True, "infeasible_omega_fraction_kinematic": 0.0,
+            "infeasible_omega_fraction_mujoco": 0.0}
+    return Comparison(robots=(RobotComparison(**{**base, **(best or {})}), RobotComparison(**{**base, **worst})))
 
 
 def verdict(criteria, name):

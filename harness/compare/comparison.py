@@ -46,11 +46,14 @@ class RobotComparison:
     infeasible_omega_fraction_kinematic: float  # commanded yaw rate beyond |v| tan(phi_max) / L
     infeasible_omega_fraction_mujoco: float
     max_lateral_slip: float | None = _optional()  # m/s, largest |lateral_slip|
-    max_slip_ratio: float | None = _optional()  # largest |slip_ratio| of the rear wheels
+    # largest |slip ratio| of the rear wheels: (omega r - v) / max(|v|, 1 m/s) with v the
+    # wheel centre's speed, so below 1 m/s (low speed, reversals) it is the slip speed in m/s
+    max_slip_ratio: float | None = _optional()
     fraction_at_torque_limit: float | None = _optional()
     fraction_at_steer_limit: float | None = _optional()
     fraction_at_rate_limit: float | None = _optional()
-    lyapunov_rises: int | None = _optional()  # rises of L_i between control steps (mujoco)
+    # rises of L_i between control steps (mujoco) above Comparison.lyapunov_rise_threshold
+    lyapunov_rises: int | None = _optional()
     lyapunov_largest_rise: float | None = _optional()
     time_above_traction_limit: float | None = _optional()  # s, commanded torque above mu F_z r (mujoco)
     # lateral acceleration |v omega| above 0.5 mu g: how near the grip limit a run came
@@ -65,17 +68,20 @@ class RobotComparison:
 @dataclass(frozen=True)
 class Comparison:
     """The twin comparison of one scenario: one ``RobotComparison`` per robot and the
-    MuJoCo run's Lyapunov rises over all robots (sums of L_i)."""
+    MuJoCo run's Lyapunov rises over all robots (sums of L_i), counted where L rose by
+    more than ``lyapunov_rise_threshold`` (units of L: 1e-6 of the largest L of the run,
+    ``harness.engines.rows.RISE_THRESHOLD``; below it a rise is the integrators' noise)."""
 
     robots: tuple[RobotComparison, ...]
     alignment: str = ALIGNMENT  # how the paths were aligned, in words
     lyapunov_rises: int | None = _optional()
     lyapunov_largest_rise: float | None = _optional()
+    lyapunov_rise_threshold: float | None = _optional()
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (``summary.json``: ``comparison``)."""
         out: dict[str, Any] = {"alignment": self.alignment, "robots": [r.to_dict() for r in self.robots]}
-        for key in ("lyapunov_rises", "lyapunov_largest_rise"):
+        for key in ("lyapunov_rises", "lyapunov_largest_rise", "lyapunov_rise_threshold"):
             if getattr(self, key) is not None:
                 out[key] = getattr(self, key)
         return out

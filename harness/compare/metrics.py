@@ -76,7 +76,8 @@ def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
     robots = [_compare_robot(i, kin, phys, (float(inf_kin[i]), float(inf_phys[i])), near[i])
               for i in range(s.n_robots)]
     return Comparison(robots=tuple(robots), lyapunov_rises=phys.info.get("lyapunov_rises"),
-                      lyapunov_largest_rise=phys.info.get("lyapunov_largest_rise"))
+                      lyapunov_largest_rise=phys.info.get("lyapunov_largest_rise"),
+                      lyapunov_rise_threshold=phys.info.get("lyapunov_rise_threshold"))
 
 
 def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) -> RobotComparison:

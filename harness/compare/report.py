@@ -61,7 +61,7 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
         lines.append(comparison.alignment)
         for i, entry in enumerate(comparison.robots):
             lines.append(f"robot {i}: " + ", ".join(f"{k} {_num(v)}" for k, v in entry.to_dict().items()))
-        for key in ("lyapunov_rises", "lyapunov_largest_rise"):
+        for key in ("lyapunov_rises", "lyapunov_largest_rise", "lyapunov_rise_threshold"):
             if getattr(comparison, key) is not None:
                 lines.append(f"{key}: {_num(getattr(comparison, key))}")
         lines.append("")
