@@ -152,9 +152,14 @@ def test_infeasible_fraction_against_the_turnable_yaw_rate(fake):
     v = np.array([[1.6, -0.8]] * 4)
     omega_cmd = np.array([[1.7, 0.87], [1.75, -0.87], [-1.8, 0.5], [0.0, 2.0]])
     r = fake.run("mujoco", np.arange(4.0), np.zeros((4, 2, 2)), v=v, omega=np.zeros((4, 2)),
-            columns={"omega_cmd": omega_cmd})
+                 columns={"omega_cmd": omega_cmd})
     # robot 0: 1.75 and -1.8 exceed 1.7320606 (2 of 4); robot 1: -0.87, 2.0 and 0.87 exceed 0.8660303
     np.testing.assert_array_equal(metrics.infeasible_fraction(r, s), [0.5, 0.75])
+    # exactly at the limit is feasible: 1.7320606028 is 2.4e-11 below tan(1.0472) =
+    # 1.732060602824 (the 1e-9 margin is for rounding, on the feasible side)
+    at_limit = fake.run("mujoco", np.arange(2.0), np.zeros((2, 2, 2)), v=v[:2], omega=np.zeros((2, 2)),
+                        columns={"omega_cmd": [[1.7320606028, 0.0], [-1.7320606028, 0.0]]})
+    np.testing.assert_array_equal(metrics.infeasible_fraction(at_limit, s), [0.0, 0.0])
     # without a commanded column the engine's own yaw rate is judged (the kinematic run)
     r = fake.run("kinematic", np.arange(4.0), np.zeros((4, 2, 2)), v=v, omega=omega_cmd)
     np.testing.assert_array_equal(metrics.infeasible_fraction(r, s), [0.5, 0.75])
@@ -275,6 +280,7 @@ def test_clearance_is_the_smallest_over_the_rows_and_overlaps_count_without_cont
 
 
 def test_overlap_events_count_entries_into_overlap():
-    gap = np.array([[1.0, -0.1], [-0.2, -0.1], [0.5, 0.2], [-0.1, 0.3]])
-    # robot 0 enters twice (rows 1 and 3); robot 1 starts overlapped: one episode
+    gap = np.array([[1.0, -0.1], [-0.2, -0.1], [0.5, 0.2], [-0.1, 0.3], [0.0, 0.0]])
+    # robot 0 enters twice (rows 1 and 3); robot 1 starts overlapped: one episode; touching
+    # (gap 0, the last row) is not overlapping
     np.testing.assert_array_equal(overlap_events(gap), [2, 1])
