@@ -81,7 +81,10 @@ def comparison_text(comparison: Comparison) -> str:
                 for i, r in enumerate(robots)]
         if "lyapunov_rises" in data:
             rows.append(["total L(x)", cell(data["lyapunov_rises"]), cell(data.get("lyapunov_largest_rise"))])
-        parts += ["", format_table(LYAPUNOV_HEADER, rows, "L on mujoco: per robot term L_i, then the total")]
+        caption = "L on mujoco: per robot term L_i, then the total"
+        if data.get("lyapunov_rise_threshold") is not None:
+            caption += f"; rises counted above {cell(data['lyapunov_rise_threshold'])}"
+        parts += ["", format_table(LYAPUNOV_HEADER, rows, caption)]
     return "\n".join(parts)
 
 
