@@ -14,17 +14,20 @@ from models.geometry import (
     prism_accuracy,
     turning_radius,
 )
+from models.mass import CarMass, car_mass
 from models.readers import CTRL_FIELDS, CarReader, CarState, ctrl_indices, floor_geoms, geom_robot
 
 __all__ = [
     "CTRL_FIELDS",
     "CarGeometry",
+    "CarMass",
     "CarReader",
     "CarState",
     "ackermann",
     "build_model",
     "build_spec",
     "car_geometry",
+    "car_mass",
     "compile_with_hash",
     "ctrl_indices",
     "floor_geoms",
