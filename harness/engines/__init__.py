@@ -1,14 +1,15 @@
 """The engines that run a scenario, and what they share.
 
-``kinematic`` (the paper's model (1) under the controllers (10), ``integrators``) and
-``mujoco`` (rigid-body cars through ``mapping``); both use ``problem`` (the scenario as
+``kinematic`` (the paper's model (1) under the controllers (10), ``integrators``),
+``bicycle`` and ``single-track`` (planar car models through ``mapping``, ``planar``) and
+``mujoco`` (rigid-body cars through ``mapping``); all use ``problem`` (the scenario as
 arrays), ``navigation`` (waypoints and visits), ``rows`` (logged rows, Lyapunov rises)
 and return ``results.EngineRun``.
 """
 
 from harness.engines.results import EngineKind
 
-ENGINES = tuple(EngineKind)  # ("kinematic", "mujoco"): members are equal to their names
+ENGINES = tuple(EngineKind)  # the fidelity ladder, in order; members are equal to their names
 
 
 def run_engine(s, engine: str, progress=None):
@@ -17,6 +18,10 @@ def run_engine(s, engine: str, progress=None):
         from harness.engines.kinematic import run_kinematic
 
         return run_kinematic(s, progress=progress)
+    if engine in (EngineKind.BICYCLE, EngineKind.SINGLE_TRACK):
+        from harness.engines.planar import run_planar
+
+        return run_planar(s, engine, progress=progress)
     if engine == EngineKind.MUJOCO:
         from harness.engines.mujoco import run_mujoco
 

@@ -17,9 +17,14 @@ import numpy as np
 
 
 class EngineKind(StrEnum):
-    """The engines a scenario runs on (``simulation.engines``); equal to their names."""
+    """The engines a scenario runs on (``simulation.engines``); equal to their names. In
+    the order of the fidelity ladder: each adds to the one before (the bicycle the
+    front-steer geometry and the actuators, the single-track model tyres, MuJoCo the rigid
+    body and its contacts)."""
 
     KINEMATIC = "kinematic"
+    BICYCLE = "bicycle"
+    SINGLE_TRACK = "single-track"
     MUJOCO = "mujoco"
 
 

@@ -1,0 +1,91 @@
+"""The car of the planar engines (``bicycle``, ``single-track``) as (B, n) arrays, and
+how its rear-wheel torque becomes an acceleration.
+
+Every number comes from ``models`` (``car_geometry`` for the wheels, masses and
+actuators, ``car_mass`` for the mass properties of the compiled car), so the planar
+models and the MuJoCo car are one car.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import models
+from harness.scenario import Scenario
+
+GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity (the scenes keep it) and the ST model's
+
+
+@dataclass(frozen=True)
+class PlanarCar:
+    """Per variant and robot (B, n) arrays, SI units."""
+
+    wheelbase: np.ndarray  # L
+    front: np.ndarray  # centre of mass to front axle, l_f
+    rear: np.ndarray  # centre of mass to rear axle, l_r
+    mass: np.ndarray  # kg
+    yaw_inertia: np.ndarray  # kg m^2 about the centre of mass
+    height: np.ndarray  # centre of mass above the floor
+    effective_mass: np.ndarray  # kg, mass + wheel spin inertias / r^2 (what a drive force accelerates)
+    wheel_radius: np.ndarray
+    drive_damping: np.ndarray  # N m s/rad on each rear wheel
+    friction: np.ndarray  # mu, the wheel-floor sliding friction
+    cornering_stiffness: np.ndarray  # C_S, 1/rad, the same front and rear
+    max_steer: np.ndarray  # phi_max of the bicycle angle
+    steer_rate: np.ndarray  # rad/s
+
+    @property
+    def ahead(self) -> np.ndarray:
+        """Centre of mass ahead of the reference point (midpoint between the axles)."""
+        return 0.5 * (self.rear - self.front)
+
+    @property
+    def traction_force(self) -> np.ndarray:
+        """mu F_z of the rear (driven) axle at its static load m g l_f / L, N."""
+        return self.friction * self.mass * GRAVITY * self.front / self.wheelbase
+
+
+def planar_car(variants: list[Scenario]) -> PlanarCar:
+    """The cars of ``variants`` (one compiled model per variant for the mass properties)."""
+    geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
+    mass = []
+    for v in variants:
+        compiled = models.build_model(v)
+        mass.append([models.car_mass(compiled, i) for i in range(v.n_robots)])
+
+    def per(fn):
+        return np.array([[fn(v, g, m) for g, m in zip(gs, ms, strict=True)]
+                         for v, gs, ms in zip(variants, geo, mass, strict=True)], dtype=float)
+
+    return PlanarCar(
+        wheelbase=per(lambda v, g, m: g.wheelbase),
+        front=per(lambda v, g, m: m.front),
+        rear=per(lambda v, g, m: m.rear),
+        mass=per(lambda v, g, m: m.mass),
+        yaw_inertia=per(lambda v, g, m: m.yaw_inertia),
+        height=per(lambda v, g, m: m.height),
+        effective_mass=per(lambda v, g, m: g.effective_mass),
+        wheel_radius=per(lambda v, g, m: g.wheel_radius),
+        drive_damping=per(lambda v, g, m: g.drive_damping),
+        friction=per(lambda v, g, m: v.physics.friction[0]),
+        cornering_stiffness=per(lambda v, g, m: v.physics.tyre.cornering_stiffness),
+        max_steer=per(lambda v, g, m: g.max_steer),
+        steer_rate=per(lambda v, g, m: g.steer_rate_limit),
+    )
+
+
+def drive_acceleration(torque, speed, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
+    """(acceleration m/s^2, at the traction limit) for ``torque`` N m on each rear wheel.
+
+    The two rear wheels push with F = 2 (T - d v / r) / r (d the drive damping, a
+    back-EMF style loss at the wheel speed v / r of rolling without slip), at most the
+    axle's traction mu F_z (``traction_force``) either way; F accelerates the effective
+    mass (the car and the spin of its four wheels): a = F / m_eff. Arrays broadcast.
+    """
+    r = car.wheel_radius
+    force = 2.0 * (torque - car.drive_damping * speed / r) / r
+    limited = np.abs(force) > car.traction_force
+    force = np.clip(force, -car.traction_force, car.traction_force)
+    return force / car.effective_mass, limited

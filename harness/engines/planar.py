@@ -1,0 +1,225 @@
+"""The closed loop of the planar engines, ``bicycle`` and ``single-track``: the MuJoCo
+car's loop with a single-track model in place of the rigid body.
+
+The same as ``harness.engines.mujoco`` where the two can be the same: each control period
+(``physics.control_period``, realised as ``physics.substeps`` steps of ``physics.timestep``)
+the state is measured (``physics.sensor_noise`` added to the estimate), waypoints switch on
+the estimate (``navigation``), the controller is evaluated at the measured pose with the
+reference velocities and mapped onto torque and steering (``mapping``, the same
+parameters as the MuJoCo car), and the command is applied ``physics.actuation_delay``
+later. A variant ends at rest in its targets (checked at the logged instants), at
+``simulation.duration``, or as failed when the state leaves the Lyapunov domain or turns
+non-finite. Batch first, like the MuJoCo engine: B variants of one layout at once.
+
+The plant: within a period the front-wheel angle moves at the constant rate that takes it
+to the commanded angle by the period's end (the mapping has limited that rate already;
+the model's steering constraint holds the angle limit), and the rear torque gives the
+acceleration of ``car.drive_acceleration``, held over the period (its drive damping
+taken at the period's first speed). Classical RK4 integrates the model, one step per
+period where the model has no fast mode (``bicycle``: its yaw rate turns the car by at
+most 0.03 rad per 20 ms step at the turn-speed floor, a local error of order 1e-9 m),
+shorter steps where the model's lateral modes would make h times their rate exceed
+``RK4_REACH`` (``single-track``: they grow as 1 / v). There are no contacts: a collision is an overlap of the
+protective discs (as on the kinematic engine), and an obstacle is met as the domain's
+boundary.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+import models
+from harness.engines import bicycle, single_track
+from harness.engines.car import PlanarCar, drive_acceleration, planar_car
+from harness.engines.mapping import MappingState, map_controls, turnable_yaw_rate
+from harness.engines.mujoco import _mapping_params, layout_key
+from harness.engines.navigation import Navigator
+from harness.engines.problem import initial_state, lbcs_params, targets
+from harness.engines.results import EngineRun, Event
+from harness.engines.rows import LyapunovRises, RowLog
+from harness.scenario import Scenario
+from lbcs.control import domain_violations, evaluate
+from lbcs.integrate import rk4
+from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
+from lbcs.params import Params
+
+RK4_REACH = 2.0  # h * (largest rate) at most this: RK4's real stability bound is 2.79
+CLAMPS = ("torque", "steering angle", "steering rate")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A planar model as the loop uses it (``bicycle`` or ``single_track``)."""
+
+    engine: str
+    model: ModuleType  # rhs, start, observe, lateral_slip, stiffness, STEER, SPEED
+
+    def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
+        """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
+        states and (B, n) whether the traction limit held the drive force."""
+        m = self.model
+        u_delta = (steer_to - x[..., m.STEER]) / dt
+        u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
+        n = max(1, math.ceil(dt * m.stiffness(x, car) / RK4_REACH))
+        h = dt / n
+
+        def f(y):
+            return m.rhs(y, u_delta, u_a, car)
+
+        for _ in range(n):
+            x = rk4(x, h, f(x), f)[0]
+        return x, limited
+
+
+PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}
+
+
+def run_planar(s: Scenario, engine: str, progress=None) -> EngineRun:
+    """One scenario on ``engine`` (``bicycle`` or ``single-track``), a batch of one."""
+    return run_batch([s], engine, progress=progress)[0]
+
+
+def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[EngineRun]:
+    """Variants of one layout (``mujoco.layout_key``) together on ``engine``. A variant
+    that fails ends alone, with its reason in ``EngineRun.failure``.
+
+    Longer than 60 lines: one control period's steps share a dozen arrays, and split
+    into functions they would pass them all each time (the MuJoCo loop reads the same).
+    """
+    started = time.perf_counter()
+    if len({layout_key(v) for v in variants}) != 1:
+        raise ValueError("variants of different layouts cannot share a batch")
+    plant, B, s0 = PLANTS[engine], len(variants), variants[0]
+    n = s0.n_robots
+    car = planar_car(variants)
+    geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
+    mp = _mapping_params(variants, geo)
+    params = Params.stack([lbcs_params(v) for v in variants])
+    navs = [Navigator(v) for v in variants]
+    goal = np.stack([targets(v) for v in variants])
+    radius = np.array([[r.target_radius for r in v.robots] for v in variants])
+    rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
+    noise = np.array([v.physics.sensor_noise for v in variants])
+    rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
+    ph = s0.physics
+    dt = ph.substeps * ph.timestep
+    duration_ticks = np.array([int(np.ceil(v.simulation.duration / dt - 1e-9)) for v in variants])
+    log_every = max(1, round(s0.simulation.log_interval / dt))
+    track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
+
+    x = plant.model.start(np.stack([initial_state(v) for v in variants]), car)
+    measured = plant.model.observe(x, car)
+    mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
+    pending = [deque([None] * v.physics.delay_periods) for v in variants]
+    applied = np.zeros((B, n, 2))  # steering angle, torque in force
+    logs = [RowLog() for _ in range(B)]
+    rises = LyapunovRises(n, B)
+    events: list[list[Event]] = [[] for _ in range(B)]
+    failure: list[str | None] = [None] * B
+    active = np.ones(B, dtype=bool)
+    clamp_on = (np.zeros((B, n), dtype=bool),) * 3
+    traction = np.zeros((B, n), dtype=bool)
+    wp = np.stack([nav.waypoints for nav in navs])
+    mask = np.stack([nav.point_mask for nav in navs])
+    wp_index = np.stack([nav.waypoint_index for nav in navs])
+    arrival = np.array([v.lbcs.arrival_radius for v in variants])[:, None]
+    reach = np.where(wp_index < 0, radius, arrival)  # distance at which a waypoint counts
+    steps = np.zeros(B, dtype=int)
+    k = 0
+    while True:
+        t = k * dt
+        measured = plant.model.observe(x, car)
+        estimate = measured.copy()
+        for b in np.flatnonzero(noise.max(axis=1) > 0):
+            estimate[b] += rngs[b].normal(0.0, 1.0, (n, STATE_DIM)) * noise[b]
+        # the navigators only need a call where a robot is near its current waypoint
+        near = np.hypot(estimate[..., 0] - wp[..., 0], estimate[..., 1] - wp[..., 1]) < reach
+        for b in np.flatnonzero(active & near.any(axis=1)):
+            for i, landmark in navs[b].update(t, estimate[b, :, :2]):
+                events[b].append(Event(t, i, "waypoint", f"robot {i} reached landmark {landmark}"))
+                rises.switch(b)
+            wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
+            reach[b] = np.where(wp_index[b] < 0, radius[b], arrival[b])
+        estimate[..., V], estimate[..., OMEGA] = mapping.v_ref, mapping.omega_ref
+        ev = evaluate(estimate, wp, mask, params)
+
+        failed = active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
+        for b in np.flatnonzero(failed):
+            failure[b] = _failure(b, t, measured, ev)
+            events[b].append(Event(t, None, "failure", failure[b]))
+        ending = failed | (active & (k >= duration_ticks))
+        if k % log_every == 0:
+            ending |= active & np.all(
+                (np.linalg.norm(measured[..., :2] - goal, axis=-1) < radius)
+                & (np.abs(measured[..., V]) < rest_speed) & (np.abs(mapping.v_ref) < rest_speed)
+                & (wp_index < 0), axis=1)
+
+        cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V],
+                           measured[..., OMEGA], mapping, mp, dt)
+        flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
+        for what, flag, was in zip(CLAMPS, flags, clamp_on, strict=True):
+            for b, i in np.argwhere(flag & ~was & active[:, None]):
+                events[b].append(Event(t, int(i), "clamp", f"robot {i}: {what} limit reached"))
+        clamp_on = flags
+
+        logging = active & ending if k % log_every else active
+        if logging.any():
+            steer = x[..., plant.model.STEER]
+            left, right = models.ackermann(steer, mp.wheelbase, track)
+            slip = plant.model.lateral_slip(x, car)
+        for b in np.flatnonzero(logging):
+            logs[b].add(
+                t, measured[b], ev.lyapunov[b], wp_index[b],
+                sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
+                v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
+                steer_cmd=cmd.steer[b], steer=steer[b], steer_left=left[b], steer_right=right[b],
+                torque_left=applied[b, :, 1], torque_right=applied[b, :, 1], lateral_slip=slip[b],
+                at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
+                at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
+                turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),
+                at_traction_limit=traction[b],
+            )
+        rises.add(ev.lyapunov, active)
+        steps[ending] = k * ph.substeps
+        active &= ~ending
+        if not active.any():
+            break
+
+        command = np.stack([cmd.steer, cmd.torque], axis=-1)
+        for b in np.flatnonzero(active):
+            pending[b].append(command[b])
+            now = pending[b].popleft()
+            if now is not None:
+                applied[b] = now
+        with np.errstate(all="ignore"):  # a failed variant may hold non-finite numbers
+            x_new, traction = plant.step(x, applied[..., 0], applied[..., 1], car, dt)
+        x = np.where(active[:, None, None], x_new, x)
+        k += 1
+        if progress is not None and k % 250 == 0:
+            progress(k * dt)
+
+    wall = time.perf_counter() - started
+    runs = []
+    for b, v in enumerate(variants):
+        run = logs[b].to_run(engine, v, navs[b], lbcs_params(v), events[b], failure[b])
+        run.info.update(rises.summary(b), control_period=dt, physics_steps=int(steps[b]),
+                        footprint_radius=[g.footprint_radius for g in geo[b]],
+                        protective_radius=[r.vehicle.protective_radius for r in v.robots])
+        run.wall_time = wall / B
+        runs.append(run)
+    return runs
+
+
+def _failure(b: int, t: float, measured, ev) -> str:
+    """Why variant ``b`` ends now: a non-finite state or a domain violation."""
+    if not np.all(np.isfinite(measured[b])):
+        return f"non-finite state at t = {t:.3f} s"
+    v = domain_violations(type(ev.avoidance)(*(a[b] for a in ev.avoidance)))[0]
+    return (f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} "
+            f"= {v.value:.3g}")

@@ -1,0 +1,156 @@
+"""The dynamic single-track model with tyres: the ``single-track`` engine.
+
+The CommonRoad vehicle models' ST (``vehiclemodels.vehicle_dynamics_st``), vectorised
+over any leading shape, with two changes stated here. State, reference point the centre
+of mass, in the package's order:
+
+    (x, y, delta, v, psi, psi', beta): position, front-wheel angle, speed, heading,
+    yaw rate, slip angle of the velocity against the heading
+
+Inputs: steering rate (the same constraint as ``bicycle``) and longitudinal acceleration
+(v' = u_a). Axle loads with load transfer, F_zf = m (g l_r - u_a h) / L and
+F_zr = m (g l_f + u_a h) / L; linearised slip angles, for s = sign(v),
+
+    alpha_f = s (delta - beta) - l_f psi' / |v|,   alpha_r = -s beta + l_r psi' / |v|;
+
+lateral forces F_y = mu F_z sat(C_S alpha), sat clamping to [-1, 1]; and
+
+    psi'' = (l_f F_yf - l_r F_yr) / I,   beta' = (F_yf + F_yr) / (m v) - psi',
+    x' = v cos(psi + beta), y' = v sin(psi + beta), psi' as the state.
+
+For v > 0 and |C_S alpha| < 1 this is the package's ST exactly (its tyre force is
+mu C_S F_z alpha, C_S = -p_ky1 / p_dy1, mu = p_dy1). The changes:
+
+1. **Saturation** at mu F_z per axle (the package's ST is linear without bound), and on
+   the driven rear axle a friction circle: its lateral force is at most
+   sqrt((mu F_zr)^2 - (m u_a)^2), so a rear axle that transmits the whole traction has
+   no lateral grip left.
+2. **Reversing.** With v < 0 the package's slip angles -beta + l_r psi' / v turn the
+   lateral force into positive feedback (the slip grows at mu g C_S / |v|, hundreds
+   per second); the slip angle of a tyre is measured against its rolling direction,
+   which the sign s and |v| above express. The controller reverses at times.
+
+Below |v| = 0.1 m/s the model is the package's kinematic single-track about the centre
+of mass (its switch, kept as it is).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.engines.bicycle import steering_rate
+from harness.engines.car import GRAVITY, PlanarCar
+from lbcs.model import OMEGA, STATE_DIM, THETA, V, X, Y
+
+X_C, Y_C, STEER, SPEED, YAW, YAW_RATE, SLIP = 0, 1, 2, 3, 4, 5, 6
+DIM = 7
+KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
+
+
+def axle_loads(u_a, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
+    """(F_zf, F_zr), N: static loads with the load transfer of the acceleration u_a."""
+    m, L, h = car.mass, car.wheelbase, car.height
+    return m * (GRAVITY * car.rear - u_a * h) / L, m * (GRAVITY * car.front + u_a * h) / L
+
+
+def slip_angles(x, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
+    """Linearised (alpha_f, alpha_r), rad, measured against each tyre's rolling direction."""
+    v, r, beta = x[..., SPEED], x[..., YAW_RATE], x[..., SLIP]
+    s = np.where(v < 0, -1.0, 1.0)
+    speed = np.maximum(np.abs(v), KINEMATIC_BELOW)  # the dynamic branch only runs above it
+    return s * (x[..., STEER] - beta) - car.front * r / speed, -s * beta + car.rear * r / speed
+
+
+def lateral_forces(x, u_a, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
+    """(F_yf, F_yr), N: linear in the slip angle up to mu F_z, the rear within the
+    friction circle left by its longitudinal force m u_a."""
+    f_zf, f_zr = axle_loads(u_a, car)
+    alpha_f, alpha_r = slip_angles(x, car)
+    mu, c = car.friction, car.cornering_stiffness
+    grip_f, grip_r = mu * f_zf, mu * f_zr
+    cap_r = np.sqrt(np.maximum(grip_r * grip_r - (car.mass * u_a) ** 2, 0.0))
+    f_yf = np.minimum(np.maximum(grip_f * c * alpha_f, -grip_f), grip_f)
+    f_yr = np.minimum(np.maximum(grip_r * c * alpha_r, -cap_r), cap_r)
+    return f_yf, f_yr
+
+
+def rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
+    """dx/dt for states ``x`` (..., 7), inputs ``u_delta``, ``u_a`` (...)."""
+    out = np.empty_like(x)
+    v, psi, r, beta, delta = x[..., SPEED], x[..., YAW], x[..., YAW_RATE], x[..., SLIP], x[..., STEER]
+    u_delta = steering_rate(delta, u_delta, car.max_steer, car.steer_rate)
+    f_yf, f_yr = lateral_forces(x, u_a, car)
+    out[..., X_C] = v * np.cos(psi + beta)
+    out[..., Y_C] = v * np.sin(psi + beta)
+    out[..., STEER] = u_delta
+    out[..., SPEED] = u_a
+    out[..., YAW] = r
+    out[..., YAW_RATE] = (car.front * f_yf - car.rear * f_yr) / car.yaw_inertia
+    slow = np.abs(v) < KINEMATIC_BELOW
+    with np.errstate(divide="ignore", invalid="ignore"):  # v = 0 is slow: replaced below
+        out[..., SLIP] = (f_yf + f_yr) / (car.mass * v) - r
+    if slow.any():
+        kinematic = _kinematic_rhs(x, u_delta, u_a, car)
+        out[slow] = kinematic[slow]
+    return out
+
+
+def _kinematic_rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
+    """The package's kinematic model about the centre of mass, with its derivatives of the
+    slip angle and the yaw rate (``u_delta`` already constrained)."""
+    out = np.empty(np.broadcast_shapes(x.shape, np.shape(car.wheelbase) + (DIM,)))
+    v, psi, beta, delta = x[..., SPEED], x[..., YAW], x[..., SLIP], x[..., STEER]
+    L, lr = car.wheelbase, car.rear
+    tan_d = np.tan(delta)
+    beta_k = np.arctan(tan_d * lr / L)
+    slip_rate = lr * u_delta / (L * np.cos(delta) ** 2 * (1.0 + (tan_d ** 2 * lr / L) ** 2))
+    out[..., X_C] = v * np.cos(beta_k + psi)
+    out[..., Y_C] = v * np.sin(beta_k + psi)
+    out[..., STEER] = u_delta
+    out[..., SPEED] = u_a
+    out[..., YAW] = v * np.cos(beta_k) * tan_d / L
+    out[..., YAW_RATE] = (u_a * np.cos(beta) * tan_d - v * np.sin(beta) * slip_rate * tan_d
+                          + v * np.cos(beta) * u_delta / np.cos(delta) ** 2) / L
+    out[..., SLIP] = slip_rate
+    return out
+
+
+def stiffness(x, car: PlanarCar) -> float:
+    """A bound (1/s) on the rates of the lateral modes at ``x``: the row sums of their
+    linear-range matrix, mu g C_S / |v| times max(1, m l_f l_r / I), plus 1, with 25 %
+    for load transfer (the rate grows as 1 / v; above it RK4 is unstable)."""
+    speed = np.maximum(np.abs(x[..., SPEED]), KINEMATIC_BELOW)
+    lateral = car.friction * GRAVITY * car.cornering_stiffness / speed
+    lateral = lateral * np.maximum(1.0, car.mass * car.front * car.rear / car.yaw_inertia)
+    return float(np.max(1.25 * lateral + 1.0))
+
+
+def start(state: np.ndarray, car: PlanarCar) -> np.ndarray:
+    """ST states (..., 7) from harness states (..., 5): rolling straight, no slip."""
+    x = np.zeros(state.shape[:-1] + (DIM,))
+    theta = state[..., THETA]
+    x[..., X_C] = state[..., X] + car.ahead * np.cos(theta)
+    x[..., Y_C] = state[..., Y] + car.ahead * np.sin(theta)
+    x[..., SPEED] = state[..., V]
+    x[..., YAW] = theta
+    x[..., YAW_RATE] = state[..., OMEGA]
+    return x
+
+
+def observe(x: np.ndarray, car: PlanarCar) -> np.ndarray:
+    """Harness states (..., 5): the reference point (``car.ahead`` behind the centre of
+    mass), heading, the longitudinal speed v cos(beta) (the same at every point of the
+    body, so the rear axle's), yaw rate."""
+    state = np.empty(x.shape[:-1] + (STATE_DIM,))
+    psi = x[..., YAW]
+    state[..., X] = x[..., X_C] - car.ahead * np.cos(psi)
+    state[..., Y] = x[..., Y_C] - car.ahead * np.sin(psi)
+    state[..., THETA] = psi
+    state[..., V] = x[..., SPEED] * np.cos(x[..., SLIP])
+    state[..., OMEGA] = x[..., YAW_RATE]
+    return state
+
+
+def lateral_slip(x: np.ndarray, car: PlanarCar) -> np.ndarray:
+    """Lateral velocity of the rear-axle midpoint in the car frame, m/s: v sin(beta) - l_r psi'."""
+    return x[..., SPEED] * np.sin(x[..., SLIP]) - car.rear * x[..., YAW_RATE]
