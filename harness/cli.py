@@ -59,13 +59,17 @@ class Progress:
 
 
 def _engines(value: str) -> tuple[str, ...]:
+    """A comma-separated subset of the engines, or ``both`` (kinematic and mujoco) or
+    ``ladder`` (all of them); in ladder order."""
     from harness.engines import ENGINES
 
-    names = ENGINES if value == "both" else tuple(value.split(","))
+    names = {"both": ("kinematic", "mujoco"), "ladder": ENGINES}.get(value) or tuple(value.split(","))
     bad = [n for n in names if n not in ENGINES]
     if bad:
-        raise argparse.ArgumentTypeError(f"unknown engine {bad[0]!r}, expected kinematic, mujoco or both")
-    return names
+        raise argparse.ArgumentTypeError(
+            f"unknown engine {bad[0]!r}, expected a comma-separated subset of {', '.join(ENGINES)}, "
+            "both (kinematic,mujoco) or ladder (all)")
+    return tuple(e for e in ENGINES if e in names)
 
 
 def _default_out(scenario) -> Path:
@@ -211,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "paths.png and run.rrd into the run folder.")
     _scenario_arg(p)
     p.add_argument("--engine", type=_engines, default=None,
-                   help="kinematic, mujoco or both (default: the scenario's simulation.engines)")
+                   help="comma-separated engines of kinematic, bicycle, single-track, mujoco; both "
+                   "(kinematic,mujoco) or ladder (all four) (default: the scenario's simulation.engines)")
     p.add_argument("--out", help="run folder (default: logs/<scenario name>)")
     p.add_argument("--duration", type=float, help="override simulation.duration (s)")
     p.add_argument("--no-record", action="store_true", help="do not write run.rrd")

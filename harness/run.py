@@ -54,7 +54,8 @@ def run_scenario(
     runs = {}
     for name in engines:
         runs[name] = run_engine(s, name, progress=(lambda t, n=name: progress(n, t)) if progress else None)
-    comparison = metrics.compare(s, runs["kinematic"], runs["mujoco"]) if len(runs) == 2 else None
+    comparison = (metrics.compare(s, runs["kinematic"], runs["mujoco"])
+                  if "kinematic" in runs and "mujoco" in runs else None)
     criteria = validation.judge(s, runs, comparison)
     result = RunResult(s, runs, comparison, criteria, out)
     if out is not None:

@@ -31,14 +31,14 @@ def car(**over) -> PlanarCar:
 
 
 def inputs(seed: int, steps: int, shape, steer_scale: float, accel_scale: float, accel_offset: float = 0.0):
-    """Piecewise constant inputs (one per 20 ms period): steering rate, acceleration."""
+    """Piecewise constant inputs (one per 20 ms, the control period): steering rate, acceleration."""
     rng = np.random.default_rng(seed)
     u_delta = steer_scale * np.sin(np.linspace(0, 6, steps)[:, None, None] + rng.uniform(0, 6, shape))
     u_a = accel_offset + accel_scale * np.cos(np.linspace(0, 4, steps)[:, None, None] + rng.uniform(0, 6, shape))
     return u_delta, u_a
 
 
-def integrate(f, x, u_delta, u_a, h=0.005, per_input=4):
+def integrate(f, x, u_delta, u_a, h=0.01, per_input=2):
     """RK4 with ``per_input`` steps of ``h`` per input; returns the states after each input."""
     out = []
     for ud, ua in zip(u_delta, u_a, strict=True):
@@ -118,7 +118,8 @@ def test_single_track_steady_rear_slip_angle():
             steer_rate=2.0)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 5.0, 0.02
-    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(400), np.zeros(400))
+    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(400), np.zeros(400), h=0.02,
+                     per_input=1)
     x = traj[-1]
     assert x[single_track.YAW_RATE] == pytest.approx(0.0625, abs=1e-9)
     alpha_r = single_track.slip_angles(x, c)[1]
@@ -135,8 +136,8 @@ def test_single_track_saturates_at_mu_g():
             steer_rate=2.0)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 6.0, 1.0
-    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(300), np.zeros(300), h=0.002,
-                     per_input=10)
+    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(150), np.zeros(150), h=0.02,
+                     per_input=1)
     a_y = traj[-1, single_track.SPEED] * traj[-1, single_track.YAW_RATE]
     assert 0.98 * 0.5 * 9.81 < a_y <= 0.5 * 9.81 + 1e-9
 
@@ -150,7 +151,8 @@ def test_single_track_reversing_is_stable():
             steer_rate=2.0)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = -2.0, 0.05
-    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(250), np.zeros(250))
+    traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(250), np.zeros(250), h=0.02,
+                     per_input=1)
     assert np.abs(traj[:, single_track.SLIP]).max() < 0.05
     assert traj[-1, single_track.YAW_RATE] == pytest.approx(-0.0625, rel=1e-6)
 

@@ -23,6 +23,8 @@ torque, traction), without tyres.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from harness.engines.car import PlanarCar
@@ -40,14 +42,33 @@ def steering_rate(delta, u_delta, max_steer, steer_rate):
     return np.where(held, 0.0, rate) if held.any() else rate
 
 
+@dataclass(frozen=True)
+class Held:
+    """Inputs held over an integration step: the constrained steering rate (at the step's
+    start: within a step of the engine the angle moves between two angles inside the
+    limits) and the acceleration."""
+
+    u_delta: np.ndarray
+    u_a: np.ndarray
+
+
+def hold(x, u_delta, u_a, car: PlanarCar) -> Held:
+    return Held(steering_rate(x[..., STEER], u_delta, car.max_steer, car.steer_rate), u_a)
+
+
 def rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
     """dx/dt of KS for states ``x`` (..., 5), inputs ``u_delta``, ``u_a`` (...)."""
+    return flow(x, hold(x, u_delta, u_a, car), car)
+
+
+def flow(x, held: Held, car: PlanarCar) -> np.ndarray:
+    """dx/dt of KS for states ``x`` (..., 5) under ``held`` inputs."""
     out = np.empty_like(x)
     v, psi = x[..., SPEED], x[..., YAW]
     out[..., X_R] = v * np.cos(psi)
     out[..., Y_R] = v * np.sin(psi)
-    out[..., STEER] = steering_rate(x[..., STEER], u_delta, car.max_steer, car.steer_rate)
-    out[..., SPEED] = u_a
+    out[..., STEER] = held.u_delta
+    out[..., SPEED] = held.u_a
     out[..., YAW] = v * np.tan(x[..., STEER]) / car.wheelbase
     return out
 
@@ -82,6 +103,11 @@ def lateral_slip(x: np.ndarray, car: PlanarCar) -> np.ndarray:
     return np.zeros(x.shape[:-1])
 
 
-def stiffness(x: np.ndarray, car: PlanarCar) -> float:
+def slip_ratio(x: np.ndarray, car: PlanarCar) -> np.ndarray:
+    """Longitudinal slip of the rear wheels: 0 (they roll without slip)."""
+    return np.zeros(x.shape[:-1])
+
+
+def stiffness(x: np.ndarray, u_a, dt: float, car: PlanarCar) -> float:
     """The largest rate (1/s) of the model's modes: KS has none but the inputs' (0)."""
     return 0.0

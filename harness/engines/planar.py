@@ -49,7 +49,7 @@ from lbcs.integrate import rk4
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
 
-RK4_REACH = 2.0  # h * (largest rate) at most this: RK4's real stability bound is 2.79
+RK4_REACH = 2.5  # h * (largest rate) at most this: RK4's real stability bound is 2.79
 CLAMPS = ("torque", "steering angle", "steering rate")
 
 
@@ -58,7 +58,7 @@ class Plant:
     """A planar model as the loop uses it (``bicycle`` or ``single_track``)."""
 
     engine: str
-    model: ModuleType  # rhs, start, observe, lateral_slip, stiffness, STEER, SPEED
+    model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, STEER, SPEED
 
     def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
         """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
@@ -66,11 +66,12 @@ class Plant:
         m = self.model
         u_delta = (steer_to - x[..., m.STEER]) / dt
         u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
-        n = max(1, math.ceil(dt * m.stiffness(x, car) / RK4_REACH))
+        n = max(1, math.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH))
         h = dt / n
+        held = m.hold(x, u_delta, u_a, car)
 
         def f(y):
-            return m.rhs(y, u_delta, u_a, car)
+            return m.flow(y, held, car)
 
         for _ in range(n):
             x = rk4(x, h, f(x), f)[0]
@@ -172,14 +173,14 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
         if logging.any():
             steer = x[..., plant.model.STEER]
             left, right = models.ackermann(steer, mp.wheelbase, track)
-            slip = plant.model.lateral_slip(x, car)
+            slip, spin = plant.model.lateral_slip(x, car), plant.model.slip_ratio(x, car)
         for b in np.flatnonzero(logging):
             logs[b].add(
                 t, measured[b], ev.lyapunov[b], wp_index[b],
                 sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
                 v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
                 steer_cmd=cmd.steer[b], steer=steer[b], steer_left=left[b], steer_right=right[b],
-                torque_left=applied[b, :, 1], torque_right=applied[b, :, 1], lateral_slip=slip[b],
+                torque_left=applied[b, :, 1], torque_right=applied[b, :, 1], lateral_slip=slip[b], slip_ratio=spin[b],
                 at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
                 at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
                 turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),

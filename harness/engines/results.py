@@ -15,6 +15,15 @@ from typing import Any
 
 import numpy as np
 
+# The per-robot channels of every engine's ``<engine>.parquet``, after t, robot, the state,
+# lyapunov and waypoint; NaN where an engine has no such quantity (the kinematic robot has
+# no steering, the single-track model no wheel spin).
+COLUMNS = (
+    "sigma1", "sigma2", "v_ref", "omega_cmd", "v_cmd", "steer_cmd", "steer", "steer_left", "steer_right",
+    "torque_left", "torque_right", "lateral_slip", "slip_ratio", "at_torque_limit", "at_steer_limit",
+    "at_rate_limit", "at_traction_limit", "turn_floor", "turnable", "clearance",
+)
+
 
 class EngineKind(StrEnum):
     """The engines a scenario runs on (``simulation.engines``); equal to their names. In

@@ -8,7 +8,7 @@ from collections import defaultdict
 import numpy as np
 
 from harness.engines.navigation import TARGET, Navigator
-from harness.engines.results import EngineKind, EngineRun, Event, RobotOutcome
+from harness.engines.results import COLUMNS, EngineKind, EngineRun, Event, RobotOutcome
 from harness.scenario import Scenario
 from lbcs.clearance import clearance
 from lbcs.model import positions
@@ -56,7 +56,10 @@ def engine_run(
     clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
     ``wall_time`` (s), ``info`` and ``bodies`` as in ``EngineRun``."""
     gap = clearance(positions(state), params)  # (T, n)
-    columns = {**columns, "clearance": gap}
+    given = {**columns, "clearance": gap}
+    missing = np.full(gap.shape, np.nan)
+    columns = {name: given.get(name, missing) for name in COLUMNS}
+    columns.update((name, value) for name, value in given.items() if name not in columns)
     overlaps = overlap_events(gap)
     robots = []
     for i, r in enumerate(s.robots):

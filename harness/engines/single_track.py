@@ -36,6 +36,8 @@ of mass (its switch, kept as it is).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from harness.engines.bicycle import steering_rate
@@ -61,36 +63,65 @@ def slip_angles(x, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
     return s * (x[..., STEER] - beta) - car.front * r / speed, -s * beta + car.rear * r / speed
 
 
-def lateral_forces(x, u_a, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
-    """(F_yf, F_yr), N: linear in the slip angle up to mu F_z, the rear within the
-    friction circle left by its longitudinal force m u_a."""
+@dataclass(frozen=True)
+class Held:
+    """Inputs held over an integration step, with what follows from them alone: the
+    constrained steering rate, the axles' linear stiffness mu C_S F_z (N/rad) and their
+    lateral force limits (N)."""
+
+    u_delta: np.ndarray
+    u_a: np.ndarray
+    stiff_f: np.ndarray
+    stiff_r: np.ndarray
+    grip_f: np.ndarray
+    cap_r: np.ndarray
+
+
+def hold(x, u_delta, u_a, car: PlanarCar) -> Held:
+    """``Held`` for inputs ``u_delta``, ``u_a`` at states ``x``: the steering constraint at
+    x's angle (within a step of the engine the angle moves between two angles inside the
+    limits, so the constraint at the step's start holds throughout), the axle loads with
+    the load transfer of ``u_a``, the rear's friction circle left by its force m u_a."""
     f_zf, f_zr = axle_loads(u_a, car)
-    alpha_f, alpha_r = slip_angles(x, car)
     mu, c = car.friction, car.cornering_stiffness
     grip_f, grip_r = mu * f_zf, mu * f_zr
-    cap_r = np.sqrt(np.maximum(grip_r * grip_r - (car.mass * u_a) ** 2, 0.0))
-    f_yf = np.minimum(np.maximum(grip_f * c * alpha_f, -grip_f), grip_f)
-    f_yr = np.minimum(np.maximum(grip_r * c * alpha_r, -cap_r), cap_r)
+    return Held(
+        u_delta=steering_rate(x[..., STEER], u_delta, car.max_steer, car.steer_rate),
+        u_a=np.broadcast_to(u_a, np.shape(grip_f)), stiff_f=c * grip_f, stiff_r=c * grip_r, grip_f=grip_f,
+        cap_r=np.sqrt(np.maximum(grip_r * grip_r - (car.mass * u_a) ** 2, 0.0)),
+    )
+
+
+def lateral_forces(x, held: Held, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
+    """(F_yf, F_yr), N: linear in the slip angle up to mu F_z, the rear within its
+    friction circle."""
+    alpha_f, alpha_r = slip_angles(x, car)
+    f_yf = np.minimum(np.maximum(held.stiff_f * alpha_f, -held.grip_f), held.grip_f)
+    f_yr = np.minimum(np.maximum(held.stiff_r * alpha_r, -held.cap_r), held.cap_r)
     return f_yf, f_yr
 
 
 def rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
     """dx/dt for states ``x`` (..., 7), inputs ``u_delta``, ``u_a`` (...)."""
+    return flow(x, hold(x, u_delta, u_a, car), car)
+
+
+def flow(x, held: Held, car: PlanarCar) -> np.ndarray:
+    """dx/dt for states ``x`` (..., 7) under ``held`` inputs."""
     out = np.empty_like(x)
-    v, psi, r, beta, delta = x[..., SPEED], x[..., YAW], x[..., YAW_RATE], x[..., SLIP], x[..., STEER]
-    u_delta = steering_rate(delta, u_delta, car.max_steer, car.steer_rate)
-    f_yf, f_yr = lateral_forces(x, u_a, car)
+    v, psi, r, beta = x[..., SPEED], x[..., YAW], x[..., YAW_RATE], x[..., SLIP]
+    f_yf, f_yr = lateral_forces(x, held, car)
     out[..., X_C] = v * np.cos(psi + beta)
     out[..., Y_C] = v * np.sin(psi + beta)
-    out[..., STEER] = u_delta
-    out[..., SPEED] = u_a
+    out[..., STEER] = held.u_delta
+    out[..., SPEED] = held.u_a
     out[..., YAW] = r
     out[..., YAW_RATE] = (car.front * f_yf - car.rear * f_yr) / car.yaw_inertia
     slow = np.abs(v) < KINEMATIC_BELOW
     with np.errstate(divide="ignore", invalid="ignore"):  # v = 0 is slow: replaced below
         out[..., SLIP] = (f_yf + f_yr) / (car.mass * v) - r
     if slow.any():
-        kinematic = _kinematic_rhs(x, u_delta, u_a, car)
+        kinematic = _kinematic_rhs(x, held.u_delta, held.u_a, car)
         out[slow] = kinematic[slow]
     return out
 
@@ -115,14 +146,18 @@ def _kinematic_rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
     return out
 
 
-def stiffness(x, car: PlanarCar) -> float:
-    """A bound (1/s) on the rates of the lateral modes at ``x``: the row sums of their
-    linear-range matrix, mu g C_S / |v| times max(1, m l_f l_r / I), plus 1, with 25 %
-    for load transfer (the rate grows as 1 / v; above it RK4 is unstable)."""
-    speed = np.maximum(np.abs(x[..., SPEED]), KINEMATIC_BELOW)
-    lateral = car.friction * GRAVITY * car.cornering_stiffness / speed
+def stiffness(x, u_a, dt: float, car: PlanarCar) -> float:
+    """A bound (1/s) on the rates of the lateral modes over the next ``dt`` seconds at
+    acceleration ``u_a``: the row sums of their linear-range matrix,
+    mu g C_S / |v| max(1, m l_f l_r / I) + 1, with 25 % for load transfer, at the lowest
+    speed a car can reach within ``dt`` while in the dynamic branch (the rates grow as
+    1 / v; cars below the switch all period have no fast mode)."""
+    speed = np.abs(x[..., SPEED])
+    lowest = np.maximum(speed - np.abs(u_a) * dt, KINEMATIC_BELOW)
+    dynamic = speed + np.abs(u_a) * dt >= KINEMATIC_BELOW
+    lateral = car.friction * GRAVITY * car.cornering_stiffness / lowest
     lateral = lateral * np.maximum(1.0, car.mass * car.front * car.rear / car.yaw_inertia)
-    return float(np.max(1.25 * lateral + 1.0))
+    return float(np.max(np.where(dynamic, 1.25 * lateral + 1.0, 0.0), initial=0.0))
 
 
 def start(state: np.ndarray, car: PlanarCar) -> np.ndarray:
@@ -149,6 +184,11 @@ def observe(x: np.ndarray, car: PlanarCar) -> np.ndarray:
     state[..., V] = x[..., SPEED] * np.cos(x[..., SLIP])
     state[..., OMEGA] = x[..., YAW_RATE]
     return state
+
+
+def slip_ratio(x: np.ndarray, car: PlanarCar) -> np.ndarray:
+    """Longitudinal slip of the rear wheels: NaN (the model has no wheel spin)."""
+    return np.full(x.shape[:-1], np.nan)
 
 
 def lateral_slip(x: np.ndarray, car: PlanarCar) -> np.ndarray:

@@ -73,10 +73,12 @@ def geometry_problems(s: Scenario) -> list[str]:
             errors.append(f"landmarks[{q}]: found {list(p)}, expected inside the workspace")
         for o in np.flatnonzero(inside_obstacles(p, s.obstacles)):
             errors.append(f"landmarks[{q}]: found {list(p)}, expected a point outside obstacles[{o}]")
+    from harness.engines import ENGINES  # the names only: no engine is imported
+
     engines = set(s.simulation.engines)
-    if not engines or not engines <= {"kinematic", "mujoco"}:
+    if not engines or not engines <= set(ENGINES):
         errors.append(
             f"simulation.engines: found {list(s.simulation.engines)}, expected a non-empty "
-            "subset of ['kinematic', 'mujoco']"
+            f"subset of {list(ENGINES)}"
         )
     return errors
