@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 from harness import runfolder
-from harness.compare import metrics, report, validation
+from harness.compare import ladder, metrics, report, validation
 from harness.compare.comparison import Comparison
 from harness.engines import run_engine
 from harness.engines.results import EngineRun
@@ -56,7 +57,10 @@ def run_scenario(
         runs[name] = run_engine(s, name, progress=(lambda t, n=name: progress(n, t)) if progress else None)
     comparison = (metrics.compare(s, runs["kinematic"], runs["mujoco"])
                   if "kinematic" in runs and "mujoco" in runs else None)
-    criteria = validation.judge(s, runs, comparison)
+    steps = ladder.ladder(runs)
+    if steps is not None:  # the ladder table, also where kinematic or mujoco did not run
+        comparison = dataclasses.replace(comparison or Comparison(robots=()), ladder=steps)
+    criteria = validation.judge(s, runs)
     result = RunResult(s, runs, comparison, criteria, out)
     if out is not None:
         out = Path(out)
@@ -66,7 +70,7 @@ def run_scenario(
 
             cars = stated_cars(s)
         runfolder.write_run_folder(out, summary(s, runs, comparison, criteria, cars), runs)
-        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars))
+        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars, steps))
         from harness.engines.navigation import Navigator
 
         report.plot_paths(s, runs, out / "paths.png", routes=Navigator(s).routes)

@@ -9,7 +9,10 @@ what they are computed from) are left out when None.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from harness.compare.ladder import Ladder
 
 ALIGNMENT = (
     "path deviation: arc-length resampled paths (0.05 m), nearest-point distances both ways "
@@ -67,10 +70,11 @@ class Comparison:
     """The twin comparison of one scenario: one ``RobotComparison`` per robot and the
     MuJoCo run's Lyapunov rises over all robots (sums of L_i)."""
 
-    robots: tuple[RobotComparison, ...]
+    robots: tuple[RobotComparison, ...]  # empty where kinematic or mujoco did not run
     alignment: str = ALIGNMENT  # how the paths were aligned, in words
     lyapunov_rises: int | None = _optional()
     lyapunov_largest_rise: float | None = _optional()
+    ladder: Ladder | None = _optional()  # the fidelity ladder of every engine that ran
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (``summary.json``: ``comparison``)."""
@@ -78,4 +82,6 @@ class Comparison:
         for key in ("lyapunov_rises", "lyapunov_largest_rise"):
             if getattr(self, key) is not None:
                 out[key] = getattr(self, key)
+        if self.ladder is not None:
+            out["ladder"] = self.ladder.to_dict()
         return out

@@ -8,10 +8,14 @@ from pathlib import Path
 import numpy as np
 
 from harness.compare.comparison import Comparison
+from harness.compare.ladder import Ladder, text_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
+# one line style per engine in paths.png (matplotlib styles and their words)
+ENGINE_STYLES = {"kinematic": "--", "bicycle": ":", "single-track": "-.", "mujoco": "-"}
+ENGINE_LINES = {"kinematic": "dashed", "bicycle": "dotted", "single-track": "dash-dot", "mujoco": "solid"}
 ROBOT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
 
 
@@ -37,9 +41,10 @@ def _num(x, unit="") -> str:
 
 
 def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
-                criteria: list[Criterion], cars: list[dict] | None = None) -> str:
+                criteria: list[Criterion], cars: list[dict] | None = None, steps: Ladder | None = None) -> str:
     """report.txt: the cars (``cars``: ``harness.card.stated.stated_cars``), each engine's
-    outcomes per robot, the comparison, the verdicts."""
+    outcomes per robot, the comparison, the fidelity ladder (``steps``, with three engines
+    or more), the verdicts."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
     if cars:
         from harness.card.stated import car_lines
@@ -56,7 +61,7 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
                 f"{_num(r.min_clearance):<12} {r.collisions}"
             )
         lines.append("")
-    if comparison:
+    if comparison is not None and comparison.robots:
         lines.append("## comparison (mujoco against kinematic)")
         lines.append(comparison.alignment)
         for i, entry in enumerate(comparison.robots):
@@ -65,9 +70,11 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
             if getattr(comparison, key) is not None:
                 lines.append(f"{key}: {_num(getattr(comparison, key))}")
         lines.append("")
+    if steps is not None and len(steps.engines) > 2:
+        lines += ["## fidelity ladder (each step: the upper engine against the lower)", text_table(steps), ""]
     lines.append(table(criteria, "## validation"))
     lines.append("")
-    lines.append("Plot: paths.png (solid: mujoco, dashed: kinematic).")
+    lines.append("Plot: paths.png (" + ", ".join(f"{ENGINE_LINES.get(e, '-')}: {e}" for e in runs) + ").")
     return "\n".join(lines) + "\n"
 
 
@@ -95,7 +102,7 @@ def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None)
             sel = np.array([s.landmarks[k] for k in routes[i]])
             ax.plot(sel[:, 0], sel[:, 1], "^", color=col, ms=8)
         for name, run in runs.items():
-            style = "--" if name == "kinematic" else "-"
+            style = ENGINE_STYLES.get(name, "-")
             ax.plot(run.state[:, i, 0], run.state[:, i, 1], style, color=col, lw=1.2,
                     label=f"robot {i} {name}")
     ax.set_xlim(-1, s.workspace[0] + 1)
@@ -103,7 +110,7 @@ def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{s.name}: dashed kinematic, solid mujoco")
+    ax.set_title(f"{s.name}: " + ", ".join(f"{ENGINE_LINES.get(e, '-')} {e}" for e in runs))
     ax.legend(fontsize=6, loc="best")
     fig.tight_layout()
     fig.savefig(path)

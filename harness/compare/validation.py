@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
-from harness.compare.comparison import Comparison
+from harness.compare.ladder import compare_pair
 from harness.engines.results import EngineKind, EngineRun
 from harness.scenario import Scenario
 
@@ -33,9 +33,8 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def judge(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None) -> list[Criterion]:
-    """The criteria of ``s.validation`` against ``runs`` (engine -> run) and, with two
-    engines, their ``comparison``."""
+def judge(s: Scenario, runs: dict[str, EngineRun]) -> list[Criterion]:
+    """The criteria of ``s.validation`` on ``runs``: per engine, then per pair of ``pairs``."""
     v = s.validation
     out: list[Criterion] = []
     for name, run in runs.items():
@@ -50,25 +49,32 @@ def judge(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None
     if EngineKind.MUJOCO in runs:
         gap = min(r.min_clearance for r in runs[EngineKind.MUJOCO].robots)
         out.append(Criterion("mujoco: min clearance (m)", gap, f">= {v.min_clearance}", gap >= v.min_clearance))
-    if comparison:
-        robots = comparison.robots
-        worst = max(r.max_path_deviation for r in robots)
-        out.append(Criterion("max path deviation (m)", worst, f"<= {v.max_path_deviation}",
-                             worst <= v.max_path_deviation))
-        mean = max(r.mean_path_deviation for r in robots)
-        out.append(Criterion("mean path deviation (m)", mean, f"<= {v.max_mean_path_deviation}",
-                             mean <= v.max_mean_path_deviation))
-        diffs = [r.arrival_time_difference for r in robots]
-        known = [abs(d) for d in diffs if d is not None]
-        worst_dt = max(known) if len(known) == len(diffs) else None
-        out.append(Criterion(
-            "arrival time difference (s)", "n/a (a robot did not arrive)" if worst_dt is None else worst_dt,
-            f"<= {v.max_arrival_time_difference}",
-            worst_dt is not None and worst_dt <= v.max_arrival_time_difference,
-        ))
-        if v.require_same_landmarks:
-            same = sum(r.same_landmarks for r in robots)
-            out.append(Criterion("same landmarks in same order", same, len(robots), same == len(robots)))
+    for lower, upper in v.pairs:
+        if lower in runs and upper in runs:
+            out += _pair_criteria(v, compare_pair(runs[lower], runs[upper]))
+    return out
+
+
+def _pair_criteria(v, step) -> list[Criterion]:
+    """The deviation, arrival and landmark bounds on one pair's ``ladder.Step``; named
+    without a prefix for kinematic -> mujoco, with the pair's name otherwise."""
+    prefix = "" if (step.lower, step.upper) == ("kinematic", "mujoco") else f"{step.name}: "
+    worst = step.worst("max_path_deviation")
+    out = [Criterion(f"{prefix}max path deviation (m)", worst, f"<= {v.max_path_deviation}",
+                     worst <= v.max_path_deviation)]
+    mean = step.worst("mean_path_deviation")
+    out.append(Criterion(f"{prefix}mean path deviation (m)", mean, f"<= {v.max_mean_path_deviation}",
+                         mean <= v.max_mean_path_deviation))
+    worst_dt = step.arrival_time_difference
+    out.append(Criterion(
+        f"{prefix}arrival time difference (s)", "n/a (a robot did not arrive)" if worst_dt is None else worst_dt,
+        f"<= {v.max_arrival_time_difference}",
+        worst_dt is not None and worst_dt <= v.max_arrival_time_difference,
+    ))
+    if v.require_same_landmarks:
+        same = sum(r.same_landmarks for r in step.robots)
+        out.append(Criterion(f"{prefix}same landmarks in same order", same, len(step.robots),
+                             same == len(step.robots)))
     return out
 
 

@@ -108,6 +108,7 @@ def slip_ratio(x: np.ndarray, car: PlanarCar) -> np.ndarray:
     return np.zeros(x.shape[:-1])
 
 
-def stiffness(x: np.ndarray, u_a, dt: float, car: PlanarCar) -> float:
-    """The largest rate (1/s) of the model's modes: KS has none but the inputs' (0)."""
-    return 0.0
+def stiffness(x: np.ndarray, u_a, dt: float, car: PlanarCar) -> np.ndarray:
+    """(B,) for states (B, n, 5): the largest rate (1/s) of the model's modes per variant;
+    KS has none but the inputs' (0)."""
+    return np.zeros(x.shape[0])

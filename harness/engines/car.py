@@ -8,6 +8,7 @@ models and the MuJoCo car are one car.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,10 @@ class PlanarCar:
     cornering_stiffness: np.ndarray  # C_S, 1/rad, the same front and rear
     max_steer: np.ndarray  # phi_max of the bicycle angle
     steer_rate: np.ndarray  # rad/s
+
+    def take(self, rows) -> PlanarCar:
+        """The cars of the variants ``rows`` (an index into the first axis)."""
+        return dataclasses.replace(self, **{f.name: getattr(self, f.name)[rows] for f in dataclasses.fields(self)})
 
     @property
     def ahead(self) -> np.ndarray:

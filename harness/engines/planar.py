@@ -26,7 +26,6 @@ boundary.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -62,12 +61,23 @@ class Plant:
 
     def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
         """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
-        states and (B, n) whether the traction limit held the drive force."""
+        states and (B, n) whether the traction limit held the drive force. Each variant
+        takes the steps its own state needs, so a batch gives each variant's numbers alone."""
         m = self.model
         u_delta = (steer_to - x[..., m.STEER]) / dt
         u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
-        n = max(1, math.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH))
-        h = dt / n
+        counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(int)
+        if (counts == counts[0]).all():
+            return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited
+        out = np.empty_like(x)
+        for n in np.unique(counts):
+            rows = np.flatnonzero(counts == n)
+            out[rows] = self._advance(x[rows], u_delta[rows], u_a[rows], car.take(rows), dt, int(n))
+        return out, limited
+
+    def _advance(self, x, u_delta, u_a, car: PlanarCar, dt: float, n: int):
+        """``n`` RK4 steps of dt / n under inputs held over the period."""
+        m, h = self.model, dt / n
         held = m.hold(x, u_delta, u_a, car)
 
         def f(y):
@@ -75,7 +85,7 @@ class Plant:
 
         for _ in range(n):
             x = rk4(x, h, f(x), f)[0]
-        return x, limited
+        return x
 
 
 PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}

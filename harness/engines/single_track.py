@@ -146,8 +146,8 @@ def _kinematic_rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
     return out
 
 
-def stiffness(x, u_a, dt: float, car: PlanarCar) -> float:
-    """A bound (1/s) on the rates of the lateral modes over the next ``dt`` seconds at
+def stiffness(x, u_a, dt: float, car: PlanarCar) -> np.ndarray:
+    """(B,) for states (B, n, 7): per variant a bound (1/s) on the rates of the lateral modes over the next ``dt`` seconds at
     acceleration ``u_a``: the row sums of their linear-range matrix,
     mu g C_S / |v| max(1, m l_f l_r / I) + 1, with 25 % for load transfer, at the lowest
     speed a car can reach within ``dt`` while in the dynamic branch (the rates grow as
@@ -157,7 +157,7 @@ def stiffness(x, u_a, dt: float, car: PlanarCar) -> float:
     dynamic = speed + np.abs(u_a) * dt >= KINEMATIC_BELOW
     lateral = car.friction * GRAVITY * car.cornering_stiffness / lowest
     lateral = lateral * np.maximum(1.0, car.mass * car.front * car.rear / car.yaw_inertia)
-    return float(np.max(np.where(dynamic, 1.25 * lateral + 1.0, 0.0), initial=0.0))
+    return np.max(np.where(dynamic, 1.25 * lateral + 1.0, 0.0), axis=-1, initial=0.0)
 
 
 def start(state: np.ndarray, car: PlanarCar) -> np.ndarray:

@@ -81,4 +81,8 @@ def geometry_problems(s: Scenario) -> list[str]:
             f"simulation.engines: found {list(s.simulation.engines)}, expected a non-empty "
             f"subset of {list(ENGINES)}"
         )
+    for k, pair in enumerate(s.validation.pairs):
+        if not set(pair) <= set(ENGINES) or pair[0] == pair[1]:
+            errors.append(f"validation.pairs[{k}]: found {list(pair)}, expected two different engines of "
+                          f"{list(ENGINES)}")
     return errors

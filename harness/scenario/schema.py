@@ -224,6 +224,9 @@ class Validation:
     max_mean_path_deviation: float = _f(0.5, lo=0)  # m, max over robots of the mean deviation
     max_arrival_time_difference: float = _f(10.0, lo=0)  # s
     require_same_landmarks: bool = True
+    # The pairs of engines (lower, upper) that the deviation, arrival and landmark bounds
+    # above judge, each pair that ran; any two engines, e.g. [[kinematic, bicycle]].
+    pairs: tuple[tuple[str, str], ...] = (("kinematic", "mujoco"),)
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict
     try:
         if "kinematic" in runs and "mujoco" in runs:
             comparison = resolve(engines.compare)(s, runs["kinematic"], runs["mujoco"])
-        criteria = resolve(engines.judge)(s, runs, comparison)
+        criteria = resolve(engines.judge)(s, runs)
     except Exception as err:  # a comparison or judge fault is this variant's
         row["failure"] = reason or "judging raised " + error_text(err)
         _metrics(row, s, runs, None)
@@ -66,6 +66,25 @@ def _f(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _ladder_metrics(row: dict, runs: dict[str, EngineRun]) -> None:
+    """Per planar engine (``bicycle``, ``single-track``; ``single_track`` in the column
+    names) and robot: reached, arrival time, and the max path deviation from kinematic."""
+    from harness.compare.ladder import compare_pair
+
+    for engine in ("bicycle", "single-track"):
+        run = runs.get(engine)
+        if run is None:
+            continue
+        key = engine.replace("-", "_")
+        step = compare_pair(runs["kinematic"], run) if "kinematic" in runs else None
+        for i, r in enumerate(run.robots):
+            p = f"robot{i}_{key}_"
+            row[p + "reached"] = bool(r.reached_target)
+            row[p + "arrival_time"] = _f(r.arrival_time)
+            if step is not None:
+                row[p + "max_path_deviation"] = _f(step.robots[i].max_path_deviation)
+
+
 def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None) -> None:
     main = runs.get("mujoco") or runs.get("kinematic")
     for i in range(s.n_robots):
@@ -90,5 +109,6 @@ def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: Com
             for name, value in c.to_dict().items():
                 if name.startswith(("max_lateral_slip", "max_slip_ratio", "fraction_at_")):
                     row[p + name] = _f(value)
+    _ladder_metrics(row, runs)
     if "mujoco" in runs:
         row["simulated_time"] = _f(runs["mujoco"].t[-1]) if len(runs["mujoco"].t) else None

@@ -45,12 +45,39 @@ def _mujoco_runs(items, engines: Engines, nthread: int, single: bool) -> tuple[d
     return out, fallback
 
 
+def _planar_runs(items, engine: str) -> dict:
+    """variant id -> EngineRun or an error text for the planar ``engine``: a batch per
+    layout, one at a time for a batch that raises (the error is then each variant's own)."""
+    from harness.engines import planar
+    from harness.engines.mujoco import layout_key
+
+    groups: dict[str, list] = {}
+    for vid, s in items:
+        if engine in s.simulation.engines:
+            groups.setdefault(layout_key(s), []).append((vid, s))
+    out: dict[str, EngineRun | str] = {}
+    for todo in groups.values():
+        try:
+            runs = planar.run_batch([s for _, s in todo], engine)
+            out.update(zip([vid for vid, _ in todo], runs, strict=True))
+            continue
+        except Exception as err:  # a batch fault: one at a time finds whose
+            batch_error = error_text(err)
+        for vid, s in todo:
+            try:
+                out[vid] = planar.run_planar(s, engine)
+            except Exception as err:  # recorded per variant
+                out[vid] = f"{engine} raised " + error_text(err) + f" (its batch: {batch_error})"
+    return out
+
+
 def chunk_task(items: list[tuple[str, int, dict, Scenario]], kin_runs: dict, engines: Engines,
                nthread: int = 1, single: bool = False) -> list[dict]:
     """Run one chunk (variants of one layout) and return its result rows; never raises
     for a variant's fault.  ``kin_runs``: kinematic key -> EngineRun or an error text."""
     started = time.perf_counter()
     phys, fallback = _mujoco_runs([(vid, s) for vid, _, _, s in items], engines, nthread, single)
+    planar = {e: _planar_runs([(vid, s) for vid, _, _, s in items], e) for e in ("bicycle", "single-track")}
     share = (time.perf_counter() - started) / max(1, len(items))
     rows = []
     for vid, seed, params, s in items:
@@ -62,6 +89,13 @@ def chunk_task(items: list[tuple[str, int, dict, Scenario]], kin_runs: dict, eng
                 reason = kin
             else:
                 runs["kinematic"] = kin
+        for engine, done in planar.items():
+            if engine in s.simulation.engines:
+                run = done.get(vid, f"{engine} run missing")
+                if isinstance(run, str):
+                    reason = reason or run
+                else:
+                    runs[engine] = run
         if "mujoco" in s.simulation.engines:
             run = phys.get(vid, "mujoco run missing")
             if isinstance(run, str):

@@ -1,0 +1,201 @@
+"""The fidelity ladder: where the idealised behaviour is lost, step by step.
+
+The engines, in order of fidelity: ``kinematic`` (the paper's model (1)), ``bicycle``
+(adds the nonholonomic constraint of a front-steer car and the actuators), ``single-track``
+(adds tyres), ``mujoco`` (adds the rigid body and its contacts). For each adjacent pair of
+the engines that ran (a missing rung is skipped) and for each engine against
+``kinematic``, per robot: path deviation (arc-length resampled, nearest points both
+ways; max = Hausdorff) and time-aligned deviation (the upper engine's rows against the
+lower engine's path at the same t, a finished run holding its last position), each as
+mean and max; the arrival difference (upper minus lower, s); whether the landmarks were
+visited in the same order; and each engine's Lyapunov rises.
+
+How the steps relate to the end-to-end gap: both max deviations obey the triangle
+inequality (the Hausdorff distance between paths, and the distance at each instant), so
+kinematic -> mujoco is at most the sum of the steps' max deviations (up to the
+interpolation of the time-aligned rows). The steps do not add up: ``step_sum`` is that
+bound, and end-to-end / step_sum is how far the steps' effects line up (1: all in one
+direction; well below 1: they partly cancel, or are different parts of the path).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from harness.compare.metrics import path_deviation, time_aligned_deviation
+from harness.engines import ENGINES
+from harness.engines.results import EngineRun
+
+BASE = "kinematic"
+DEVIATIONS = ("max_path_deviation", "mean_path_deviation", "max_time_aligned_deviation",
+              "mean_time_aligned_deviation")
+
+
+@dataclass(frozen=True)
+class RobotStep:
+    """One robot from the ``lower`` engine's run to the ``upper`` one's (m, s)."""
+
+    max_path_deviation: float
+    mean_path_deviation: float
+    max_time_aligned_deviation: float
+    mean_time_aligned_deviation: float
+    arrival_time_difference: float | None  # upper minus lower; None if either did not arrive
+    same_landmarks: bool
+    lyapunov_rises: tuple[int, int]  # (lower, upper): control steps at which L rose
+
+
+@dataclass(frozen=True)
+class Step:
+    """Two engines' runs compared, per robot and for the run (worst robot)."""
+
+    lower: str
+    upper: str
+    robots: tuple[RobotStep, ...]
+
+    @property
+    def name(self) -> str:
+        return f"{self.lower} -> {self.upper}"
+
+    def worst(self, key: str) -> float:
+        """The largest of ``key`` over the robots."""
+        return max(getattr(r, key) for r in self.robots)
+
+    @property
+    def arrival_time_difference(self) -> float | None:
+        """The largest |difference| over the robots; None if a robot did not arrive."""
+        diffs = [r.arrival_time_difference for r in self.robots]
+        return None if None in diffs else max(abs(d) for d in diffs)
+
+    @property
+    def same_landmarks(self) -> bool:
+        return all(r.same_landmarks for r in self.robots)
+
+    @property
+    def lyapunov_rises(self) -> tuple[int, int]:
+        return (sum(r.lyapunov_rises[0] for r in self.robots), sum(r.lyapunov_rises[1] for r in self.robots))
+
+    def to_dict(self) -> dict:
+        run = {key: self.worst(key) for key in DEVIATIONS}
+        run.update(arrival_time_difference=self.arrival_time_difference, same_landmarks=self.same_landmarks,
+                   lyapunov_rises=list(self.lyapunov_rises))
+        return {"lower": self.lower, "upper": self.upper, "run": run,
+                "robots": [{**asdict(r), "lyapunov_rises": list(r.lyapunov_rises)} for r in self.robots]}
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """``steps``: adjacent engines in ladder order; ``from_kinematic``: every engine
+    above ``kinematic`` against it (the last is the end-to-end gap)."""
+
+    engines: tuple[str, ...]
+    steps: tuple[Step, ...]
+    from_kinematic: tuple[Step, ...]
+
+    @property
+    def end_to_end(self) -> Step | None:
+        return self.from_kinematic[-1] if self.from_kinematic else None
+
+    def step_sum(self, key: str, robot: int | None = None) -> float:
+        """The sum over the adjacent steps of ``key`` (a max deviation), of one robot or
+        of the run's worst robot per step: the triangle-inequality bound of the end to end."""
+        if robot is None:
+            return sum(step.worst(key) for step in self.steps)
+        return sum(getattr(step.robots[robot], key) for step in self.steps)
+
+    def to_dict(self) -> dict:
+        out = {"engines": list(self.engines), "steps": [s.to_dict() for s in self.steps],
+               "from_kinematic": [s.to_dict() for s in self.from_kinematic]}
+        end = self.end_to_end
+        if end is not None and len(self.steps) > 1:
+            n = len(end.robots)
+            out["step_sum"] = {
+                key: {"end_to_end": end.worst(key), "sum_of_steps": self.step_sum(key),
+                      "robots": [{"end_to_end": getattr(end.robots[i], key),
+                                  "sum_of_steps": self.step_sum(key, i)} for i in range(n)]}
+                for key in ("max_path_deviation", "max_time_aligned_deviation")}
+        return out
+
+
+def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:
+    """The ``upper`` run against the ``lower`` one, robot by robot."""
+    robots = []
+    for i in range(lower.n_robots):
+        a, b = lower.robots[i], upper.robots[i]
+        mean_p, max_p = path_deviation(lower.state[:, i, :2], upper.state[:, i, :2])
+        mean_t, max_t = time_aligned_deviation(upper.t, upper.state[:, i, :2], lower.t, lower.state[:, i, :2])
+        arrival = (b.arrival_time - a.arrival_time
+                   if a.arrival_time is not None and b.arrival_time is not None else None)
+        rises = tuple(int(run.info.get("lyapunov_rises_robot", [0] * lower.n_robots)[i]) for run in (lower, upper))
+        robots.append(RobotStep(
+            max_path_deviation=max_p, mean_path_deviation=mean_p, max_time_aligned_deviation=max_t,
+            mean_time_aligned_deviation=mean_t, arrival_time_difference=arrival,
+            same_landmarks=[v.landmark for v in a.visited] == [v.landmark for v in b.visited],
+            lyapunov_rises=rises,
+        ))
+    return Step(lower.engine, upper.engine, tuple(robots))
+
+
+def ladder(runs: dict[str, EngineRun]) -> Ladder | None:
+    """The ladder of the engines in ``runs`` (None with fewer than two)."""
+    present = [e for e in ENGINES if e in runs]
+    if len(present) < 2:
+        return None
+    steps = tuple(compare_pair(runs[a], runs[b]) for a, b in zip(present, present[1:]))
+    base = tuple(compare_pair(runs[BASE], runs[e]) for e in present[1:]) if BASE in runs else ()
+    return Ladder(tuple(present), steps, base)
+
+
+def _cell(x) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, tuple):
+        return "/".join(str(v) for v in x)
+    return f"{x:.3g}"
+
+
+HEADER = ("step", "robot", "max_path_m", "mean_path_m", "max_timed_m", "mean_timed_m", "arrival_s",
+          "same_landmarks", "L_rises")
+
+
+def rows(lad: Ladder) -> list[tuple[str, ...]]:
+    """Table rows (cells as text) per step and robot, then the run's row ("all")."""
+    out = []
+    for step in lad.steps + tuple(s for s in lad.from_kinematic if s.name not in {t.name for t in lad.steps}):
+        for i, r in enumerate(step.robots):
+            out.append((step.name, str(i), *(_cell(getattr(r, k)) for k in DEVIATIONS),
+                        _cell(r.arrival_time_difference), _cell(r.same_landmarks), _cell(r.lyapunov_rises)))
+        out.append((step.name, "all", *(_cell(step.worst(k)) for k in DEVIATIONS),
+                    _cell(step.arrival_time_difference), _cell(step.same_landmarks), _cell(step.lyapunov_rises)))
+    return out
+
+
+def sum_lines(lad: Ladder) -> list[str]:
+    """The end-to-end max deviations beside the sums of the steps' (see the module)."""
+    end = lad.end_to_end
+    if end is None or len(lad.steps) < 2:
+        return []
+    lines = []
+    for key, label in (("max_path_deviation", "max path deviation"),
+                       ("max_time_aligned_deviation", "max time-aligned deviation")):
+        total = lad.step_sum(key)
+        lines.append(f"{label}: end to end ({end.name}) {end.worst(key):.3g} m, sum of the "
+                     f"{len(lad.steps)} steps {total:.3g} m (the end to end is at most the sum)")
+    return lines
+
+
+def text_table(lad: Ladder) -> str:
+    """The ladder as aligned plain text (report.txt)."""
+    table = [HEADER] + rows(lad)
+    widths = [max(len(r[k]) for r in table) for k in range(len(HEADER))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines + [""] + sum_lines(lad))
+
+
+def markdown_table(lad: Ladder) -> str:
+    """The ladder as a Markdown table (report.md, the recording's properties)."""
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows(lad)]
+    return "\n".join(lines + [""] + [f"- {line}" for line in sum_lines(lad)])

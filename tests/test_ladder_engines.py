@@ -1,0 +1,90 @@
+"""The planar engines of the fidelity ladder in closed loop, and the ladder table."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from harness.compare import ladder
+from harness.engines.kinematic import run_kinematic
+from harness.engines.planar import run_batch, run_planar
+from harness.scenario import parse
+from lbcs.model import OMEGA, THETA, V, Y
+
+
+def one_robot(heading: float, target=(25.0, 10.0), duration: float = 30.0, **extra):
+    """One robot, nothing in the way; a 2 m target radius: arrival without the slow creep
+    of the last metre."""
+    data = {
+        "name": "one", "workspace": [40, 20],
+        "robots": [{"start": [5, 10], "target": list(target), "heading": heading, "speed": 0.0,
+                    "target_radius": 2.0}],
+        "simulation": {"duration": duration},
+    }
+    data.update(extra)
+    return parse(data)
+
+
+@pytest.fixture(scope="module")
+def straight_runs():
+    s = one_robot(0.0, duration=15.0)
+    return s, run_kinematic(s), run_planar(s, "bicycle"), run_planar(s, "single-track")
+
+
+def test_straight_line_equals_kinematic(straight_runs):
+    """Target straight ahead: the steering stays at 0, so both planar cars keep to the
+    line y = 10 and the heading 0 exactly, like the kinematic robot, and move along it as
+    it does but for the speed loop's lag at the start (time-aligned max 0.23 m measured,
+    0.5 m bound; 15 s on, 0.034 m apart, 0.1 m bound). Without steering the single-track
+    model's tyres carry no force: it equals the bicycle to round-off."""
+    s, kin, bic, single = straight_runs
+    for run in (kin, bic, single):
+        assert run.failure is None
+        assert np.all(run.state[:, 0, Y] == 10.0)
+        assert np.all(run.state[:, 0, THETA] == 0.0)
+        assert np.all(run.state[:, 0, OMEGA] == 0.0)
+    step = ladder.compare_pair(kin, bic).robots[0]
+    assert step.max_time_aligned_deviation < 0.5
+    assert abs(kin.state[-1, 0, 0] - bic.state[-1, 0, 0]) < 0.1
+    assert bic.state[-1, 0, 0] > 15.0  # it drove 10 m and more
+    assert ladder.compare_pair(bic, single).robots[0].max_time_aligned_deviation < 1e-9
+
+
+def test_bicycle_yaw_rate_within_what_a_front_steer_car_can_turn():
+    """Facing away from its target (2.5 rad off) the robot turns at the turn-speed floor: the
+    bicycle's yaw rate reaches the bound |v| tan(phi_max) / L (ratio above 0.99: the test
+    is not vacuous) and never exceeds it, to float tolerance."""
+    s = one_robot(2.5, duration=20.0)
+    run = run_planar(s, "bicycle")
+    veh = s.robots[0].vehicle
+    bound = np.abs(run.state[:, 0, V]) * math.tan(veh.max_steer) / veh.wheelbase
+    omega = np.abs(run.state[:, 0, OMEGA])
+    assert np.all(omega <= bound * (1 + 1e-12) + 1e-15)
+    moving = bound > 0.05
+    assert (omega[moving] / bound[moving]).max() > 0.99
+    assert run.robots[0].final_distance < 10.0  # turned round and drove (from 20 m)
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_batch_equals_one_at_a_time(engine):
+    """Two variants (different friction, so different cars) in one batch give bitwise the
+    rows of each run alone."""
+    a = one_robot(0.5, duration=6.0)
+    b = one_robot(0.5, duration=6.0, physics={"friction": [0.4, 0.005, 0.0001]})
+    together = run_batch([a, b], engine)
+    for s, run in zip((a, b), together, strict=True):
+        alone = run_planar(s, engine)
+        np.testing.assert_array_equal(run.state, alone.state)
+        np.testing.assert_array_equal(run.lyapunov, alone.lyapunov)
+
+
+def test_ladder_table_of_identical_runs_is_zero(straight_runs):
+    """A run against itself: every deviation 0, arrival difference 0, same landmarks."""
+    s, kin, bic, _ = straight_runs
+    table = ladder.ladder({"kinematic": kin, "bicycle": bic})
+    assert [st.name for st in table.steps] == ["kinematic -> bicycle"]
+    same = ladder.compare_pair(bic, bic).robots[0]
+    assert same.max_path_deviation == 0.0 and same.mean_time_aligned_deviation == 0.0
+    assert same.arrival_time_difference == 0.0 and same.same_landmarks
