@@ -88,3 +88,37 @@ def test_ladder_table_of_identical_runs_is_zero(straight_runs):
     same = ladder.compare_pair(bic, bic).robots[0]
     assert same.max_path_deviation == 0.0 and same.mean_time_aligned_deviation == 0.0
     assert same.arrival_time_difference == 0.0 and same.same_landmarks
+
+
+def test_run_folder_of_the_ladder(tmp_path):
+    """All four engines on a short turning run: summary.json has engines.<name> for each
+    and the ladder (3 steps, 3 engines against kinematic, the sum of the steps beside the
+    end to end); every parquet has the same columns; report.txt shows the table; the
+    recording has world/<engine>/robot0 for each engine and the ladder property."""
+    import json
+
+    import pyarrow.parquet as pq
+    from rerun.chunk import RrdReader
+
+    from harness.run import run_scenario
+
+    s = one_robot(0.5, duration=4.0)
+    result = run_scenario(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), out=tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert list(summary["engines"]) == ["kinematic", "bicycle", "single-track", "mujoco"]
+    lad = summary["comparison"]["ladder"]
+    assert [(st["lower"], st["upper"]) for st in lad["steps"]] == [
+        ("kinematic", "bicycle"), ("bicycle", "single-track"), ("single-track", "mujoco")]
+    assert [st["upper"] for st in lad["from_kinematic"]] == ["bicycle", "single-track", "mujoco"]
+    bound = lad["step_sum"]["max_path_deviation"]
+    assert bound["end_to_end"] <= bound["sum_of_steps"] + 1e-9  # triangle inequality of the Hausdorff distance
+    assert bound["end_to_end"] == lad["from_kinematic"][-1]["run"]["max_path_deviation"]
+    columns = {e: pq.read_schema(tmp_path / f"{e}.parquet").names for e in summary["engines"]}
+    assert all(names == columns["mujoco"] for names in columns.values())
+    report = (tmp_path / "report.txt").read_text()
+    assert "fidelity ladder" in report and "single-track -> mujoco" in report
+    paths = {c.entity_path for c in RrdReader(tmp_path / "run.rrd").store().stream().to_chunks()}
+    for engine in summary["engines"]:
+        assert f"/world/{engine}/robot0/pose" in paths
+    assert "/__properties/ladder" in paths
+    assert result.comparison.ladder.end_to_end.name == "kinematic -> mujoco"

@@ -40,7 +40,7 @@ from harness.engines.mapping import MappingState, map_controls, turnable_yaw_rat
 from harness.engines.mujoco import _mapping_params, layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import initial_state, lbcs_params, targets
-from harness.engines.results import EngineRun, Event
+from harness.engines.results import EngineRun, Event, EventKind
 from harness.engines.rows import LyapunovRises, RowLog
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate
@@ -153,7 +153,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
         near = np.hypot(estimate[..., 0] - wp[..., 0], estimate[..., 1] - wp[..., 1]) < reach
         for b in np.flatnonzero(active & near.any(axis=1)):
             for i, landmark in navs[b].update(t, estimate[b, :, :2]):
-                events[b].append(Event(t, i, "waypoint", f"robot {i} reached landmark {landmark}"))
+                events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                 rises.switch(b)
             wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
             reach[b] = np.where(wp_index[b] < 0, radius[b], arrival[b])
@@ -163,7 +163,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
         failed = active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(failed):
             failure[b] = _failure(b, t, measured, ev)
-            events[b].append(Event(t, None, "failure", failure[b]))
+            events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
         ending = failed | (active & (k >= duration_ticks))
         if k % log_every == 0:
             ending |= active & np.all(
@@ -176,7 +176,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
         flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
         for what, flag, was in zip(CLAMPS, flags, clamp_on, strict=True):
             for b, i in np.argwhere(flag & ~was & active[:, None]):
-                events[b].append(Event(t, int(i), "clamp", f"robot {i}: {what} limit reached"))
+                events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         clamp_on = flags
 
         logging = active & ending if k % log_every else active
@@ -218,12 +218,11 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     wall = time.perf_counter() - started
     runs = []
     for b, v in enumerate(variants):
-        run = logs[b].to_run(engine, v, navs[b], lbcs_params(v), events[b], failure[b])
-        run.info.update(rises.summary(b), control_period=dt, physics_steps=int(steps[b]),
-                        footprint_radius=[g.footprint_radius for g in geo[b]],
-                        protective_radius=[r.vehicle.protective_radius for r in v.robots])
-        run.wall_time = wall / B
-        runs.append(run)
+        info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]),
+                "footprint_radius": [g.footprint_radius for g in geo[b]],
+                "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
+        runs.append(logs[b].to_run(engine, v, navs[b], lbcs_params(v), events[b], failure[b],
+                                   wall_time=wall / B, info=info))
     return runs
 
 

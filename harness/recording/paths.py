@@ -35,6 +35,7 @@ STATIC_PATHS = {
     "scene_targets": f"{SCENE}/targets",
     "scenario": f"{INFO}/scenario",
     "comparison": f"{INFO}/comparison",
+    "ladder": f"{INFO}/ladder",
 }
 
 

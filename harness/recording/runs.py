@@ -277,8 +277,9 @@ def _any_values(data: dict) -> rr.AnyValues | None:
 
 def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, EngineRun],
                     comparison: Comparison | None) -> None:
-    """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``
-    (``__properties/<name>`` in the store); the comparison also as JSON text."""
+    """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``, ``ladder``
+    (``__properties/<name>`` in the store); the comparison also as JSON text, the ladder
+    table as Markdown."""
     import json
 
     rec.send_property("scenario", rr.AnyValues(name=s.name, seed=s.seed, robots=s.n_robots,
@@ -296,3 +297,9 @@ def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, Eng
             rec.send_property("comparison", values)
         text = json.dumps(data, indent=2, default=lambda o: o.item() if isinstance(o, np.generic) else str(o))
         rec.log(STATIC_PATHS["comparison"], rr.TextDocument(text, media_type="text/plain"), static=True)
+    if comparison is not None and comparison.ladder is not None:
+        from harness.compare.ladder import markdown_table
+
+        table = markdown_table(comparison.ladder)
+        rec.send_property("ladder", rr.AnyValues(table=table))
+        rec.log(STATIC_PATHS["ladder"], rr.TextDocument(table, media_type="text/markdown"), static=True)

@@ -15,8 +15,9 @@ PALETTE = np.array(
 )
 
 
-#: alpha per engine: the kinematic car is a ghost over the physics car
-ENGINE_ALPHA = {"kinematic": 110, "mujoco": 255}
+#: alpha per engine: the lower a rung of the fidelity ladder, the fainter its ghost over
+#: the physics car
+ENGINE_ALPHA = {"kinematic": 110, "bicycle": 150, "single-track": 200, "mujoco": 255}
 
 
 GREY = [120, 120, 120, 255]
