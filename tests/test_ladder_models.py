@@ -23,6 +23,7 @@ def car(**over) -> PlanarCar:
         wheel_radius=[[0.3] * 3] * 2, drive_damping=[[1.0] * 3] * 2, friction=[[1.0, 0.5, 0.8], [1.0, 0.3, 0.6]],
         cornering_stiffness=[[20.0, 15.0, 25.0], [10.0, 20.0, 30.0]], max_steer=[[1.0472] * 3] * 2,
         steer_rate=[[2.0, 1.0, 2.0], [2.0, 2.0, 0.5]],
+        kinematic_below=[[0.1] * 3] * 2,  # the package's switch to its kinematic model
     )
     base.update(over)
     arrays = {k: np.array(v, dtype=float) for k, v in base.items()}
@@ -115,7 +116,7 @@ def test_single_track_steady_rear_slip_angle():
     lateral modes (time constants below 0.1 s) to far below the 1e-9 tolerance."""
     c = car(wheelbase=1.6, front=0.7, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
             wheel_radius=0.3, drive_damping=1.0, friction=0.8, cornering_stiffness=20.0, max_steer=1.0,
-            steer_rate=2.0)
+            steer_rate=2.0, kinematic_below=0.1)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 5.0, 0.02
     traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(400), np.zeros(400), h=0.02,
@@ -133,7 +134,7 @@ def test_single_track_saturates_at_mu_g():
     front saturates, the rear holds its share)."""
     c = car(wheelbase=1.6, front=0.8, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
             wheel_radius=0.3, drive_damping=1.0, friction=0.5, cornering_stiffness=20.0, max_steer=1.0,
-            steer_rate=2.0)
+            steer_rate=2.0, kinematic_below=0.1)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 6.0, 1.0
     traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(150), np.zeros(150), h=0.02,
@@ -148,7 +149,7 @@ def test_single_track_reversing_is_stable():
     kinematic one reversing, psi' = v delta / L = -2 * 0.05 / 1.6 = -0.0625 rad/s."""
     c = car(wheelbase=1.6, front=0.8, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
             wheel_radius=0.3, drive_damping=1.0, friction=1.0, cornering_stiffness=20.0, max_steer=1.0,
-            steer_rate=2.0)
+            steer_rate=2.0, kinematic_below=0.1)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = -2.0, 0.05
     traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(250), np.zeros(250), h=0.02,
@@ -200,7 +201,7 @@ def test_drive_acceleration_through_effective_mass_and_traction():
     wheel speed 10 rad/s), a = 0.761905 m/s^2, not limited."""
     c = car(wheelbase=1.6, front=0.7, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
             wheel_radius=0.3, drive_damping=1.0, friction=[[1.0, 0.5, 1.0]], cornering_stiffness=20.0,
-            max_steer=1.0, steer_rate=2.0)
+            max_steer=1.0, steer_rate=2.0, kinematic_below=0.1)
     a, limited = drive_acceleration(np.array([[200.0, 200.0, 50.0]]), np.array([[0.0, 0.0, 3.0]]), c)
     np.testing.assert_allclose(a, [[3.67875, 1.839375, 0.761905]], rtol=1e-5)
     assert limited.tolist() == [[True, True, False]]

@@ -36,6 +36,8 @@ class PlanarCar:
     cornering_stiffness: np.ndarray  # C_S, 1/rad, the same front and rear
     max_steer: np.ndarray  # phi_max of the bicycle angle
     steer_rate: np.ndarray  # rad/s
+    # m/s: the single-track model is kinematic below this speed (single_track.switch_speed)
+    kinematic_below: np.ndarray
 
     def take(self, rows) -> PlanarCar:
         """The cars of the variants ``rows`` (an index into the first axis)."""
@@ -54,6 +56,8 @@ class PlanarCar:
 
 def planar_car(variants: list[Scenario]) -> PlanarCar:
     """The cars of ``variants`` (one compiled model per variant for the mass properties)."""
+    from harness.engines.single_track import switch_speed
+
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
     mass = []
     for v in variants:
@@ -78,6 +82,7 @@ def planar_car(variants: list[Scenario]) -> PlanarCar:
         cornering_stiffness=per(lambda v, g, m: v.physics.tyre.cornering_stiffness),
         max_steer=per(lambda v, g, m: g.max_steer),
         steer_rate=per(lambda v, g, m: g.steer_rate_limit),
+        kinematic_below=per(lambda v, g, m: switch_speed(v.physics.friction[0], v.physics.tyre.cornering_stiffness)),
     )
 
 

@@ -30,8 +30,8 @@ mu C_S F_z alpha, C_S = -p_ky1 / p_dy1, mu = p_dy1). The changes:
    per second); the slip angle of a tyre is measured against its rolling direction,
    which the sign s and |v| above express. The controller reverses at times.
 
-Below |v| = 0.1 m/s the model is the package's kinematic single-track about the centre
-of mass (its switch, kept as it is).
+Below |v| = ``car.kinematic_below`` the model is the package's kinematic single-track about
+the centre of mass: the package switches at 0.1 m/s; the engine at ``switch_speed``.
 """
 
 from __future__ import annotations
@@ -47,6 +47,24 @@ from lbcs.model import OMEGA, STATE_DIM, THETA, V, X, Y
 X_C, Y_C, STEER, SPEED, YAW, YAW_RATE, SLIP = 0, 1, 2, 3, 4, 5, 6
 DIM = 7
 KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
+# s: the engine switches to the kinematic model where the tyres' lateral slip settles
+# faster than this (see ``switch_speed``): an eighth of the default control period
+SETTLE_TIME = 0.0025
+
+
+def switch_speed(friction, cornering_stiffness):
+    """Speed (m/s) below which the engine runs the kinematic model: the package's 0.1 m/s,
+    or mu g C_S SETTLE_TIME where that is higher (0.49 m/s at mu 1, C_S 20).
+
+    Below it the lateral slip relaxes at mu g C_S / |v| > 1 / SETTLE_TIME (400 /s), so it
+    sits at its steady value within a fraction of a control period, and that value is
+    small: the rear slip angle (a_y / g) / (mu C_S), with a_y = v psi' at most
+    v^2 tan(phi_max) / L = 0.27 m/s^2 at 0.49 m/s (1.4 mrad at mu 1), and neither axle
+    can saturate (a_y < mu g). Resolving those modes with RK4 would take up to ten steps
+    per millisecond of settling at the controller's crawling speeds; the kinematic model
+    gives the same path. The package's own switch (0.1 m/s) is kept for the comparison
+    with it (``PlanarCar.kinematic_below``)."""
+    return np.maximum(KINEMATIC_BELOW, friction * GRAVITY * cornering_stiffness * SETTLE_TIME)
 
 
 def axle_loads(u_a, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
@@ -59,7 +77,7 @@ def slip_angles(x, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
     """Linearised (alpha_f, alpha_r), rad, measured against each tyre's rolling direction."""
     v, r, beta = x[..., SPEED], x[..., YAW_RATE], x[..., SLIP]
     s = np.where(v < 0, -1.0, 1.0)
-    speed = np.maximum(np.abs(v), KINEMATIC_BELOW)  # the dynamic branch only runs above it
+    speed = np.maximum(np.abs(v), car.kinematic_below)  # the dynamic branch only runs above it
     return s * (x[..., STEER] - beta) - car.front * r / speed, -s * beta + car.rear * r / speed
 
 
@@ -117,7 +135,7 @@ def flow(x, held: Held, car: PlanarCar) -> np.ndarray:
     out[..., SPEED] = held.u_a
     out[..., YAW] = r
     out[..., YAW_RATE] = (car.front * f_yf - car.rear * f_yr) / car.yaw_inertia
-    slow = np.abs(v) < KINEMATIC_BELOW
+    slow = np.abs(v) < car.kinematic_below
     with np.errstate(divide="ignore", invalid="ignore"):  # v = 0 is slow: replaced below
         out[..., SLIP] = (f_yf + f_yr) / (car.mass * v) - r
     if slow.any():
@@ -153,8 +171,8 @@ def stiffness(x, u_a, dt: float, car: PlanarCar) -> np.ndarray:
     speed a car can reach within ``dt`` while in the dynamic branch (the rates grow as
     1 / v; cars below the switch all period have no fast mode)."""
     speed = np.abs(x[..., SPEED])
-    lowest = np.maximum(speed - np.abs(u_a) * dt, KINEMATIC_BELOW)
-    dynamic = speed + np.abs(u_a) * dt >= KINEMATIC_BELOW
+    lowest = np.maximum(speed - np.abs(u_a) * dt, car.kinematic_below)
+    dynamic = speed + np.abs(u_a) * dt >= car.kinematic_below
     lateral = car.friction * GRAVITY * car.cornering_stiffness / lowest
     lateral = lateral * np.maximum(1.0, car.mass * car.front * car.rear / car.yaw_inertia)
     return np.max(np.where(dynamic, 1.25 * lateral + 1.0, 0.0), axis=-1, initial=0.0)
