@@ -95,8 +95,52 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False) -> list[dict]:
         rec = recording.record_run(Path(tmp) / "bench.rrd", phys_s, runs, None)
     rows.append(_row("recording cost / run time (both engines)",
                      100.0 * rec.seconds / (kin_same.wall_time + phys.wall_time), "%", "<= 5"))
+    rows.extend(ladder_rows(phys_s, kin_same, phys))
     rows.extend(sweep_rows(scenario, quick, bare))
     return rows
+
+
+def ladder_rows(s, kin, phys) -> list[dict]:
+    """Each engine of the fidelity ladder in simulated s per wall s on the same scenario
+    (the kinematic and MuJoCo runs are the ones above), and the cost of one evaluation of
+    a planar model per car: the reference package's scalar function against the
+    vectorised one the engines use."""
+    from harness.engines.planar import run_planar
+
+    runs = {"kinematic": kin, "bicycle": run_planar(s, "bicycle"), "single-track": run_planar(s, "single-track"),
+            "mujoco": phys}
+    rows = [_row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "simulated s / wall s")
+            for name, run in runs.items()]
+    return rows + model_cost_rows(s)
+
+
+def model_cost_rows(s, number: int = 200) -> list[dict]:
+    """us per car of one right-hand side of KS and ST: the package's (one call per car),
+    ours for the scenario's robots and for 8 variants of them in one call."""
+    from harness.engines import bicycle, single_track
+    from harness.engines.car import planar_car
+
+    car1 = planar_car([s])
+    out = []
+    try:
+        from harness.engines.reference import package_parameters, package_rhs
+    except ImportError:  # the optional extra 'vehicle' is not installed
+        package_parameters = None
+    for label, module, code in (("KS", bicycle, "ks"), ("ST", single_track, "st")):
+        x1 = np.zeros((1, s.n_robots, module.DIM))
+        x1[..., module.SPEED] = 3.0
+        if package_parameters is not None:
+            p = package_parameters(car1, (0, 0))
+            cost = timeit.timeit(lambda c=code, x=x1[0, 0], p=p: package_rhs(c, x, 0.1, 0.2, p),
+                                 number=number) / number
+            out.append(_row(f"{label} model per car: vehiclemodels, one call per car", 1e6 * cost, "us"))
+        for batch in (1, 8):
+            car = car1.take(np.zeros(batch, dtype=int))
+            x = np.repeat(x1, batch, axis=0)
+            cost = timeit.timeit(lambda m=module, x=x, car=car: m.rhs(x, 0.1, 0.2, car), number=number) / number
+            out.append(_row(f"{label} model per car: vectorised, {batch} x {s.n_robots} cars in one call",
+                            1e6 * cost / (batch * s.n_robots), "us"))
+    return out
 
 
 def sweep_rows(scenario: str, quick: bool, bare_rate: float) -> list[dict]:

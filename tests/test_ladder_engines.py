@@ -122,3 +122,33 @@ def test_run_folder_of_the_ladder(tmp_path):
         assert f"/world/{engine}/robot0/pose" in paths
     assert "/__properties/ladder" in paths
     assert result.comparison.ladder.end_to_end.name == "kinematic -> mujoco"
+
+
+@pytest.mark.slow
+def test_paper_fig5_ladder(tmp_path):
+    """paper-fig5 at default physics on the whole ladder: every engine brings every robot
+    to its target through the same landmarks, the ladder table is in summary.json and
+    report.txt, and the end-to-end max deviation (kinematic -> mujoco) is reported beside
+    the sum of the three steps', which bounds it (triangle inequality; they need not add
+    up: on this run most of the gap is already in kinematic -> bicycle)."""
+    import json
+
+    from harness.run import run_scenario
+    from harness.scenario import load
+
+    s = load("paper-fig5")
+    result = run_scenario(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), out=tmp_path, record=False)
+    for engine, run in result.runs.items():
+        assert run.failure is None, engine
+        for i, r in enumerate(run.robots):
+            assert r.reached_target, f"{engine}: robot {i} stopped {r.final_distance:.2f} m short"
+            assert [v.landmark for v in r.visited] == r.selected_landmarks
+    lad = json.loads((tmp_path / "summary.json").read_text())["comparison"]["ladder"]
+    assert len(lad["steps"]) == 3 and len(lad["from_kinematic"]) == 3
+    for key in ("max_path_deviation", "max_time_aligned_deviation"):
+        both = lad["step_sum"][key]
+        assert 0 < both["end_to_end"] <= both["sum_of_steps"] * (1 + 1e-6)
+        for robot in both["robots"]:
+            assert robot["end_to_end"] <= robot["sum_of_steps"] * (1 + 1e-6) + 0.01  # interpolation of timed rows
+    report = (tmp_path / "report.txt").read_text()
+    assert "sum of the 3 steps" in report and "kinematic -> bicycle" in report
