@@ -238,6 +238,8 @@ def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
             continue  # not a (T, n) channel
         group = channel_group(name)
         for i in range(values.shape[1]):
+            if np.isnan(values[:, i]).all():
+                continue  # a quantity this engine's model does not have
             _series(log, plot_path(group, name, engine, i), t, values[:, i], robot_color(i, engine),
                     f"{name} robot{i} {engine}", width)
 
