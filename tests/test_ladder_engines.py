@@ -142,7 +142,7 @@ def test_paper_fig5_ladder(tmp_path):
         assert run.failure is None, engine
         for i, r in enumerate(run.robots):
             assert r.reached_target, f"{engine}: robot {i} stopped {r.final_distance:.2f} m short"
-            assert [v.landmark for v in r.visited] == r.selected_landmarks
+            assert tuple(v.landmark for v in r.visited) == r.selected_landmarks
     lad = json.loads((tmp_path / "summary.json").read_text())["comparison"]["ladder"]
     assert len(lad["steps"]) == 3 and len(lad["from_kinematic"]) == 3
     for key in ("max_path_deviation", "max_time_aligned_deviation"):
