@@ -124,7 +124,7 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
     out = []
     try:
         from harness.engines.reference import package_parameters, package_rhs
-    except ImportError:  # the optional extra 'vehicle' is not installed
+    except ImportError:  # the optional extra 'card' is not installed
         package_parameters = None
     for label, module, code in (("KS", bicycle, "ks"), ("ST", single_track, "st")):
         x1 = np.zeros((1, s.n_robots, module.DIM))

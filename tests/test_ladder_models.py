@@ -28,6 +28,8 @@ def car(**over) -> PlanarCar:
     base.update(over)
     arrays = {k: np.array(v, dtype=float) for k, v in base.items()}
     arrays["rear"] = arrays["wheelbase"] - arrays["front"]
+    if "traction_force" not in arrays:  # mu m g l_f / L: the rear axle's static traction
+        arrays["traction_force"] = arrays["friction"] * arrays["mass"] * 9.81 * arrays["front"] / arrays["wheelbase"]
     return PlanarCar(**arrays)
 
 
@@ -201,7 +203,7 @@ def test_drive_acceleration_through_effective_mass_and_traction():
     wheel speed 10 rad/s), a = 0.761905 m/s^2, not limited."""
     c = car(wheelbase=1.6, front=0.7, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
             wheel_radius=0.3, drive_damping=1.0, friction=[[1.0, 0.5, 1.0]], cornering_stiffness=20.0,
-            max_steer=1.0, steer_rate=2.0, kinematic_below=0.1)
+            max_steer=1.0, steer_rate=2.0, kinematic_below=0.1, traction_force=[[1287.5625, 643.78125, 1287.5625]])
     a, limited = drive_acceleration(np.array([[200.0, 200.0, 50.0]]), np.array([[0.0, 0.0, 3.0]]), c)
     np.testing.assert_allclose(a, [[3.67875, 1.839375, 0.761905]], rtol=1e-5)
     assert limited.tolist() == [[True, True, False]]

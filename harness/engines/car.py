@@ -36,6 +36,8 @@ class PlanarCar:
     cornering_stiffness: np.ndarray  # C_S, 1/rad, the same front and rear
     max_steer: np.ndarray  # phi_max of the bicycle angle
     steer_rate: np.ndarray  # rad/s
+    # N: mu F_z of the rear (driven) axle at its static load, 2 traction_torque / r
+    traction_force: np.ndarray
     # m/s: the single-track model is kinematic below this speed (single_track.switch_speed)
     kinematic_below: np.ndarray
 
@@ -48,10 +50,6 @@ class PlanarCar:
         """Centre of mass ahead of the reference point (midpoint between the axles)."""
         return 0.5 * (self.rear - self.front)
 
-    @property
-    def traction_force(self) -> np.ndarray:
-        """mu F_z of the rear (driven) axle at its static load m g l_f / L, N."""
-        return self.friction * self.mass * GRAVITY * self.front / self.wheelbase
 
 
 def planar_car(variants: list[Scenario]) -> PlanarCar:
@@ -82,6 +80,7 @@ def planar_car(variants: list[Scenario]) -> PlanarCar:
         cornering_stiffness=per(lambda v, g, m: v.physics.tyre.cornering_stiffness),
         max_steer=per(lambda v, g, m: g.max_steer),
         steer_rate=per(lambda v, g, m: g.steer_rate_limit),
+        traction_force=per(lambda v, g, m: 2.0 * g.traction_torque(v.physics.friction[0]) / g.wheel_radius),
         kinematic_below=per(lambda v, g, m: switch_speed(v.physics.friction[0], v.physics.tyre.cornering_stiffness)),
     )
 

@@ -136,6 +136,8 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     active = np.ones(B, dtype=bool)
     clamp_on = (np.zeros((B, n), dtype=bool),) * 3
     traction = np.zeros((B, n), dtype=bool)
+    traction_torque = 0.5 * car.traction_force * car.wheel_radius  # mu F_z r per rear wheel
+    above_traction = np.zeros((B, n))  # s, commanded torque above it
     wp = np.stack([nav.waypoints for nav in navs])
     mask = np.stack([nav.point_mask for nav in navs])
     wp_index = np.stack([nav.waypoint_index for nav in navs])
@@ -197,6 +199,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
                 at_traction_limit=traction[b],
             )
         rises.add(ev.lyapunov, active)
+        above_traction[active] += dt * (np.abs(cmd.torque[active]) > traction_torque[active])
         steps[ending] = k * ph.substeps
         active &= ~ending
         if not active.any():
@@ -219,6 +222,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     runs = []
     for b, v in enumerate(variants):
         info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]),
+                "traction_torque": traction_torque[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
                 "footprint_radius": [g.footprint_radius for g in geo[b]],
                 "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
         runs.append(logs[b].to_run(engine, v, navs[b], lbcs_params(v), events[b], failure[b],

@@ -1,6 +1,6 @@
 """The reference the planar models are checked against: the CommonRoad vehicle models
 (package ``commonroad-vehicle-models``, import ``vehiclemodels``; the optional extra
-``vehicle``), given one robot's car of a ``PlanarCar``.
+``card``), given one robot's car of a ``PlanarCar``.
 
 The package's functions take one state of one car (Python lists and an OmegaConf
 parameter object) per call; ``harness.bench`` measures them against the vectorised
