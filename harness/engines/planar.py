@@ -22,6 +22,15 @@ shorter steps where the model's lateral modes would make h times their rate exce
 ``RK4_REACH`` (``single-track``: they grow as 1 / v). There are no contacts: a collision is an overlap of the
 protective discs (as on the kinematic engine), and an obstacle is met as the domain's
 boundary.
+
+The models are the project's vectorised ones, not the reference package's functions: the
+package's ST has no tyre saturation and diverges backwards (``single_track``), it is an
+optional extra, and it evaluates one car per call. Measured (``bench``, a loaded 2-core
+machine): the package's KS 12 us and ST 149 us per car and call; the vectorised ones 94
+and 387 us per car for the 3 cars of a paper preset in one call, 15 and 46 us per car for
+8 variants of them. So for a single run the package's scalar calls would be the cheaper
+physics (the controller and the bookkeeping cost more per control period than either);
+from a batch of a few variants the vectorised ones are.
 """
 
 from __future__ import annotations
