@@ -152,3 +152,26 @@ def test_paper_fig5_ladder(tmp_path):
             assert robot["end_to_end"] <= robot["sum_of_steps"] * (1 + 1e-6) + 0.01  # interpolation of timed rows
     report = (tmp_path / "report.txt").read_text()
     assert "sum of the 3 steps" in report and "kinematic -> bicycle" in report
+
+
+def test_validation_pairs_name_any_two_engines(straight_runs):
+    """validation.pairs judges the named pairs that ran: bicycle -> single-track on the
+    straight runs (identical paths: every bound holds), prefixed with the pair's name; a
+    pair that did not run is not judged."""
+    from harness.compare.validation import judge
+
+    s, kin, bic, single = straight_runs
+    s = s.replace(validation=s.validation.__class__(pairs=(("bicycle", "single-track"), ("kinematic", "mujoco"))))
+    criteria = {c.name: c for c in judge(s, {"kinematic": kin, "bicycle": bic, "single-track": single})}
+    assert criteria["bicycle -> single-track: max path deviation (m)"].passed
+    assert criteria["bicycle -> single-track: max path deviation (m)"].actual < 1e-9
+    assert not any(name.startswith("max path deviation") for name in criteria)  # kinematic -> mujoco did not run
+
+
+@pytest.mark.parametrize("pair", [["kinematic", "warp-drive"], ["bicycle", "bicycle"]])
+def test_validation_pair_of_unknown_or_equal_engines_is_refused(pair):
+    from harness.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError) as err:
+        one_robot(0.0, validation={"pairs": [pair]})
+    assert any(p.startswith("validation.pairs[0]: found") for p in err.value.problems)
