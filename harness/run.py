@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 from harness import runfolder
-from harness.compare import metrics, plot, report, validation
+from harness.compare import ladder, metrics, plot, report, validation
 from harness.compare.comparison import Comparison
 from harness.engines import run_engine
 from harness.engines.results import EngineRun
@@ -72,8 +73,12 @@ def run_scenario(
         if progress is not None and len(runs[name].t):
             progress(name, float(runs[name].t[-1]))  # where it ended
     phase(PHASES[0])
-    comparison = metrics.compare(s, runs["kinematic"], runs["mujoco"]) if len(runs) == 2 else None
-    criteria = validation.judge(s, runs, comparison)
+    comparison = (metrics.compare(s, runs["kinematic"], runs["mujoco"])
+                  if "kinematic" in runs and "mujoco" in runs else None)
+    steps = ladder.ladder(runs)
+    if steps is not None:  # the ladder table, also where kinematic or mujoco did not run
+        comparison = dataclasses.replace(comparison or Comparison(robots=()), ladder=steps)
+    criteria = validation.judge(s, runs)
     result = RunResult(s, runs, comparison, criteria, out)
     if out is not None:
         out = Path(out)
@@ -84,7 +89,7 @@ def run_scenario(
 
             cars = stated_cars(s)
         runfolder.write_run_folder(out, summary(s, runs, comparison, criteria, cars), runs)
-        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars))
+        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars, steps))
         from harness.engines.navigation import Navigator
 
         phase(PHASES[2])

@@ -14,7 +14,8 @@ from harness.scenario import Scenario
 ROBOT_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                  "#bcbd22", "#17becf"]
 #: engine -> (matplotlib line style, the word for it)
-ENGINE_LINES = {"kinematic": ("--", "dashed"), "mujoco": ("-", "solid")}
+ENGINE_LINES = {"kinematic": ("--", "dashed"), "bicycle": (":", "dotted"), "single-track": ("-.", "dash-dot"),
+                "mujoco": ("-", "solid")}
 DPI = 160
 GREY, OBSTACLE_GREY = "0.3", "0.65"
 #: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from harness.compare.comparison import Comparison
+from harness.compare.ladder import Ladder, text_table
 from harness.compare.tables import cell, format_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
@@ -89,9 +90,10 @@ def comparison_text(comparison: Comparison) -> str:
 
 
 def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
-                criteria: list[Criterion], cars: list[dict] | None = None) -> str:
-    """``report.txt``: the cars (``cars``: ``harness.card.stated.stated_cars``), per engine
-    the outcomes, the comparison (with both engines) and the validation table."""
+                criteria: list[Criterion], cars: list[dict] | None = None, steps: Ladder | None = None) -> str:
+    """report.txt: the cars (``cars``: ``harness.card.stated.stated_cars``), each engine's
+    outcomes per robot, the comparison, the fidelity ladder (``steps``, with three engines
+    or more), the verdicts."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
     if cars:
         from harness.card.stated import car_lines
@@ -99,8 +101,10 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
         lines += ["## the car (measured alone on its floor)", *car_lines(cars), ""]
     for name, run in runs.items():
         lines += [_outcomes(name, run), ""]
-    if comparison:
+    if comparison is not None and comparison.robots:
         lines += [comparison_text(comparison), ""]
+    if steps is not None and len(steps.engines) > 2:
+        lines += ["## fidelity ladder (each step: the upper engine against the lower)", text_table(steps), ""]
     lines += [table(criteria, "## validation"), ""]
     from harness.compare.plot import line_style
 

@@ -239,6 +239,8 @@ def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
             continue  # not a (T, n) channel
         group = channel_group(name)
         for i in range(values.shape[1]):
+            if np.isnan(values[:, i]).all():
+                continue  # a quantity this engine's model does not have
             _series(log, plot_path(group, name, engine, i), t, values[:, i], robot_color(i, engine),
                     f"{name} robot{i} {engine}", width)
 
@@ -278,8 +280,9 @@ def _any_values(data: dict) -> rr.AnyValues | None:
 
 def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, EngineRun],
                     comparison: Comparison | None) -> None:
-    """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``
-    (``__properties/<name>`` in the store); the comparison also as JSON text."""
+    """Recording properties: ``scenario``, ``outcome_<engine>``, ``comparison``, ``ladder``
+    (``__properties/<name>`` in the store); the comparison also as JSON text, the ladder
+    table as Markdown."""
     import json
 
     rec.send_property("scenario", rr.AnyValues(name=s.name, seed=s.seed, robots=s.n_robots,
@@ -297,3 +300,9 @@ def _log_properties(rec: rr.RecordingStream, s: Scenario, runs: Mapping[str, Eng
             rec.send_property("comparison", values)
         text = json.dumps(data, indent=2, default=lambda o: o.item() if isinstance(o, np.generic) else str(o))
         rec.log(STATIC_PATHS["comparison"], rr.TextDocument(text, media_type="text/plain"), static=True)
+    if comparison is not None and comparison.ladder is not None:
+        from harness.compare.ladder import markdown_table
+
+        table = markdown_table(comparison.ladder)
+        rec.send_property("ladder", rr.AnyValues(table=table))
+        rec.log(STATIC_PATHS["ladder"], rr.TextDocument(table, media_type="text/markdown"), static=True)

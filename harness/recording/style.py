@@ -11,8 +11,9 @@ from harness.engines.results import EventKind
 PALETTE = np.array([[int(h[k:k + 2], 16) for k in (1, 3, 5)] for h in ROBOT_COLOURS], dtype=np.uint8)
 
 
-#: alpha per engine: the kinematic car is a ghost over the physics car
-ENGINE_ALPHA = {"kinematic": 110, "mujoco": 255}
+#: alpha per engine: the lower a rung of the fidelity ladder, the fainter its ghost over
+#: the physics car
+ENGINE_ALPHA = {"kinematic": 110, "bicycle": 150, "single-track": 200, "mujoco": 255}
 
 
 GREY = [120, 120, 120, 255]
