@@ -57,7 +57,7 @@ def scenario_keys() -> dict[str, object]:
 
 
 def _plain(value):
-    return list(value) if isinstance(value, tuple) else value
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
 
 
 def _cell(text: str):
