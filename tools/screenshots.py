@@ -29,6 +29,7 @@ TIMEOUT = 300  # s per screenshot
 
 def run_views(run_folder: Path) -> dict:
     """The views of the run's stored layout, from its summary and parquet columns."""
+    import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
     from harness.recording import default_views
@@ -38,8 +39,11 @@ def run_views(run_folder: Path) -> dict:
     s = parse(summary["resolved_scenario"], str(run_folder / "summary.json"))
     engines = list(summary["engines"])
     fixed = {"t", "robot", "x", "y", "theta", "v", "omega", "lyapunov", "waypoint"}
-    channels = [name for e in engines for name in pq.read_schema(run_folder / f"{e}.parquet").names
-                if name not in fixed]
+    channels = []  # the channels with a value somewhere (a model without a quantity logs NaN)
+    for e in engines:
+        table = pq.read_table(run_folder / f"{e}.parquet")
+        channels += [name for name in table.column_names if name not in fixed
+                     and pc.any(pc.is_finite(pc.cast(table[name], "float64"))).as_py()]
     return default_views(s, engines, list(dict.fromkeys(channels)), has_bodies="mujoco" in engines)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 import rerun.blueprint as rrb
 
 from harness.engines.results import EngineRun
@@ -74,8 +75,10 @@ def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -
 
 
 def run_channels(runs: Mapping[str, EngineRun]) -> list[str]:
-    """The further columns of ``runs`` (every engine's), in first-seen order."""
-    return list(dict.fromkeys(name for run in runs.values() for name in run.columns))
+    """The further columns of ``runs`` (every engine's) that hold a value somewhere, in
+    first-seen order: a model without a quantity logs it as NaN and gets no plot for it."""
+    return list(dict.fromkeys(name for run in runs.values() for name, values in run.columns.items()
+                              if np.isfinite(np.asarray(values, dtype=float)).any()))
 
 
 def build_blueprint(s: Scenario, runs: Mapping[str, EngineRun], *, has_bodies: bool = False) -> rrb.Blueprint:
