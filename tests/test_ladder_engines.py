@@ -81,13 +81,15 @@ def test_batch_equals_one_at_a_time(engine):
 
 
 def test_ladder_table_of_identical_runs_is_zero(straight_runs):
-    """A run against itself: every deviation 0, arrival difference 0, same landmarks."""
+    """A run against itself: every deviation 0, same landmarks; the 15 s run ends before
+    arriving, so there is no arrival difference (None, not 0)."""
     s, kin, bic, _ = straight_runs
     table = ladder.ladder({"kinematic": kin, "bicycle": bic})
     assert [st.name for st in table.steps] == ["kinematic -> bicycle"]
     same = ladder.compare_pair(bic, bic).robots[0]
     assert same.max_path_deviation == 0.0 and same.mean_time_aligned_deviation == 0.0
-    assert same.arrival_time_difference == 0.0 and same.same_landmarks
+    assert bic.robots[0].arrival_time is None and same.arrival_time_difference is None
+    assert same.same_landmarks
 
 
 def test_run_folder_of_the_ladder(tmp_path):
