@@ -1,0 +1,187 @@
+"""``lbcs-harness bench --profile``: where a control period and a study spend their time.
+
+The MuJoCo engine runs unchanged while the functions it calls are wrapped by timers
+(``Timers``): each wrapper adds the CPU time of this process (``time.process_time``:
+all threads, so that other work on the machine counts less than in wall time) spent
+in the call to its category, unless an outer wrapped call is running (a piece is
+counted once). The categories of a control period:
+
+- physics: ``mujoco.batch.Batch.step`` (the physics steps of one period in C);
+- tyre schedule: ``TyreSchedule.apply`` (the compliant tyre's damping, per period);
+- sensor gather: ``CarReader.essentials`` (the state the loop needs, every period);
+- controller: ``lbcs.control.evaluate`` as the engine calls it;
+- mapping: ``map_controls`` and ``models.ackermann``;
+- logging: ``CarReader.read`` and ``RowLog.add`` (at the logged instants);
+- checks and bookkeeping: the rest of the loop (waypoints, collisions, failures,
+  clamps, Lyapunov rises, ctrl writes), the loop's time less the above.
+
+A run's time outside the loop is split into start-up (from the call to the first
+sensor gather: model compile, batch, navigators) and finish (from the last timed
+call of the loop to the return: rows into ``EngineRun``, clearance).
+
+``study_profile`` runs a small study in this process the same way and splits its
+time into the process pool's start-up (measured apart: spawn a pool, one trivial
+task), model start-up, kinematic runs, physics and the rest.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import tempfile
+import time
+from pathlib import Path
+
+from mujoco.batch import Batch
+
+import models
+from harness.engines import kinematic as kinematic_engine
+from harness.engines import mujoco as mujoco_engine
+from harness.engines import rows, tyres
+from harness.scenario import Scenario, load, override
+
+PERIOD_PARTS = ("physics", "tyre schedule", "sensor gather", "controller", "mapping", "logging",
+                "checks and bookkeeping")
+
+
+class Timers:
+    """CPU seconds per category of the wrapped calls, outermost calls only."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self.first: float | None = None  # CPU time at the first and after the last loop call
+        self.last: float | None = None
+        self._depth = 0
+
+    def wrap(self, category: str, fn, loop: bool = True):
+        @functools.wraps(fn)
+        def timed(*args, **kwargs):
+            if self._depth:
+                return fn(*args, **kwargs)
+            self._depth += 1
+            started = time.process_time()
+            if loop and self.first is None:
+                self.first = started
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                now = time.process_time()
+                self._depth -= 1
+                self.seconds[category] = self.seconds.get(category, 0.0) + now - started
+                self.calls[category] = self.calls.get(category, 0) + 1
+                if loop:
+                    self.last = now
+        return timed
+
+
+@contextlib.contextmanager
+def timed_engine(timers: Timers):
+    """Wrap what the MuJoCo engine calls (see the module docstring); undone on exit."""
+    targets = [
+        (Batch, "step", "physics"),
+        (tyres.TyreSchedule, "apply", "tyre schedule"),
+        (models.CarReader, "essentials", "sensor gather"),
+        (mujoco_engine, "evaluate", "controller"),
+        (mujoco_engine, "map_controls", "mapping"),
+        (models, "ackermann", "mapping"),
+        (models.CarReader, "read", "logging"),
+        (rows.RowLog, "add", "logging"),
+        (kinematic_engine, "run_kinematic", "kinematic runs"),
+    ]
+    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in targets]
+    try:
+        for obj, name, category in targets:
+            setattr(obj, name, timers.wrap(category, getattr(obj, name), loop=category != "kinematic runs"))
+        yield timers
+    finally:
+        for obj, name, fn in saved:
+            setattr(obj, name, fn)
+
+
+def period_profile(s: Scenario, batch: int, duration: float = 20.0) -> dict:
+    """One ``run_batch`` of ``batch`` variants of ``s`` (friction 1.0 down to 0.93, one
+    MuJoCo thread), ``duration`` s each: CPU microseconds per control period per part
+    (``PERIOD_PARTS``), their fractions of the loop, and start-up and finish in s."""
+    base = override(s, "simulation.duration", duration)
+    variants = [override(base, "physics.friction[0]", round(1.0 - 0.01 * b, 6)) for b in range(batch)]
+    timers = Timers()
+    with timed_engine(timers):
+        started = time.process_time()
+        mujoco_engine.run_batch(variants, nthread=1)
+        ended = time.process_time()
+    periods = timers.calls["physics"]
+    loop = timers.last - timers.first
+    parts = {k: timers.seconds.get(k, 0.0) for k in PERIOD_PARTS[:-1]}
+    parts["checks and bookkeeping"] = loop - sum(parts.values())
+    return {
+        "variants": batch, "periods": periods,
+        "us_per_period": {k: 1e6 * v / periods for k, v in parts.items()},
+        "fraction_of_loop": {k: v / loop for k, v in parts.items()},
+        "physics_share": parts["physics"] / loop,
+        "startup_s": timers.first - started, "finish_s": ended - timers.last, "loop_s": loop,
+    }
+
+
+def pool_startup(jobs: int = 2) -> float:
+    """Wall seconds to spawn a process pool of ``jobs`` workers and get one trivial
+    result back from each (imports of the harness in the workers included)."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    started = time.perf_counter()
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_import_harness, range(jobs)))
+    return time.perf_counter() - started
+
+
+def _import_harness(_):
+    import harness.engines.mujoco  # noqa: F401  what a sweep worker imports first
+
+    return True
+
+
+def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: float | None = None) -> dict:
+    """A study of ``variants`` variants (friction 1.0 down to 0.93) in this process, one
+    chunk: its CPU seconds as pool start-up (wall, measured apart), model start-up,
+    kinematic runs, physics and the rest (sweep planning, comparison, judging, rows,
+    report)."""
+    from harness.sweep import sweep
+
+    vary = [("physics.friction[0]", f"lin:{1.0 - 0.01 * (variants - 1):g}:1.0:{variants}")]
+    if duration is not None:
+        vary.append(("simulation.duration", f"{duration:g}"))
+    timers = Timers()
+    with tempfile.TemporaryDirectory() as tmp, timed_engine(timers):
+        wrapped_start = mujoco_engine._start_batch
+        mujoco_engine._start_batch = timers.wrap("model start-up", wrapped_start, loop=False)
+        try:
+            started = time.process_time()
+            sweep(load(scenario), vary, out=Path(tmp) / "study", jobs=1, chunk_size=variants)
+            total = time.process_time() - started
+        finally:
+            mujoco_engine._start_batch = wrapped_start
+    parts = {k: timers.seconds.get(k, 0.0) for k in ("model start-up", "kinematic runs", "physics")}
+    parts["rest"] = total - sum(parts.values())
+    return {"variants": variants, "total_cpu_s": total, "cpu_s": parts,
+            "fraction": {k: v / total for k, v in parts.items()}, "pool_startup_wall_s": pool_startup()}
+
+
+def format_profile(profiles: list[dict], study: dict | None) -> str:
+    """The tables of ``period_profile`` results (one column per batch size) and of
+    ``study_profile``, as text."""
+    lines = ["CPU us per control period (per variant in brackets), share of the loop"]
+    head = "".join(f"{'B = ' + str(p['variants']):>28}" for p in profiles)
+    lines.append(f"{'part':<24}{head}")
+    for k in PERIOD_PARTS:
+        cells = "".join(f"{p['us_per_period'][k]:>10.0f} ({p['us_per_period'][k] / p['variants']:>6.0f}) "
+                        f"{100 * p['fraction_of_loop'][k]:>5.1f} %" for p in profiles)
+        lines.append(f"{k:<24}{cells}")
+    lines.append(f"{'start-up / finish, s':<24}" + "".join(
+        f"{p['startup_s']:>14.2f} / {p['finish_s']:<11.2f}" for p in profiles))
+    if study is not None:
+        lines.append(f"\nstudy of {study['variants']} variants in one process: {study['total_cpu_s']:.1f} CPU s "
+                     f"(+ {study['pool_startup_wall_s']:.1f} s wall to start a 2-process pool)")
+        for k, v in study["cpu_s"].items():
+            lines.append(f"  {k:<22}{v:>8.1f} s {100 * study['fraction'][k]:>6.1f} %")
+    return "\n".join(lines)
