@@ -4,19 +4,24 @@ Rows are ``{name, value, unit, target, result}``; the target is a string such as
 ``">= 200"`` (or ``"-"``: none) and the result ``pass``, ``miss`` or ``-``. Nothing here
 is asserted by the tests: the numbers depend on the machine (``bench --check`` turns a
 miss into exit status 1 for a machine whose targets are known).
+Rates that are compared with each other are in CPU time of this process where the
+machine may be shared (other work slows wall time, less so CPU time); what a user waits
+for (sweep speed-ups, recording share) in wall time. ``bench --profile``
+(``harness.bench_profile``) prints where a control period and a study spend their time.
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 import timeit
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-import models
+from harness.bench_scaling import growth, scaling_table
+from harness.bench_sweep import against_bare, full_length, variants_of
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_mujoco
 from harness.engines.navigation import Navigator
@@ -43,17 +48,6 @@ def _row(name, value, unit, target="-"):
             "result": "-" if ok is None else ("pass" if ok else "miss")}
 
 
-def bare_mj_step_rate(s, steps: int) -> float:
-    """Physics steps per second of ``mj_step`` in C on the compiled scene, cars driving."""
-    m = models.build_model(s)
-    d = mujoco.MjData(m)
-    models.initial_state(m, d, s)
-    mujoco.mj_step(m, d, nstep=10)  # warm up
-    started = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=steps)
-    return steps / (time.perf_counter() - started)
-
-
 def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     """Seconds of one ``lbcs.control.evaluate`` of all robots (and ``batch`` variants)."""
     p = lbcs_params(s)
@@ -69,12 +63,16 @@ def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     return timeit.timeit(lambda: evaluate(x, wp, mask, p), number=number) / number
 
 
-def run_bench(scenario: str = "paper-fig4", quick: bool = False) -> list[dict]:
+def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = False,
+              scaling: bool = False) -> list[dict]:
+    """The bench rows; ``long`` adds the full-length sweep rows (``bench_sweep.full_length``,
+    minutes), ``scaling`` the cost table against robots and obstacles (``bench_scaling``)."""
     s = load(scenario)
     rows = []
+    started = time.process_time()
     kin = run_kinematic(s)
-    rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / kin.wall_time,
-                     "simulated s / wall s", ">= 200"))
+    rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / (time.process_time() - started),
+                     "simulated s / CPU s", ">= 200"))
     cost = controller_cost(s)
     rows.append(_row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
     cost8 = controller_cost(s, batch=8)
@@ -82,17 +80,21 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False) -> list[dict]:
                      1e6 * cost8 / (8 * s.n_robots), "us"))
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
+    one = against_bare([phys_s], nthread=1)
+    period = f"{phys_s.physics.control_period * 1e3:g} ms control period"
+    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
+                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; bare "
+                     f"before and after differ by {100 * one['bare_spread']:.0f} %)", ">= 0.85"))
+    slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
+    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
+                     "ratio of steps per CPU s", "-"))
+    batch_s = override(s, "simulation.duration", 5.0 if quick else 15.0)
+    cores = os.cpu_count() or 1
+    eight = against_bare(variants_of(batch_s, 8), nthread=cores)
+    rows.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
+                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}, {cores} threads)",
+                     ">= 0.9"))
     phys = run_mujoco(phys_s)
-    engine_rate = phys.info["physics_steps"] / phys.wall_time
-    bare = bare_mj_step_rate(phys_s, phys.info["physics_steps"])
-    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", engine_rate / bare,
-                     f"ratio ({engine_rate:.0f} / {bare:.0f} steps/s, {phys_s.physics.control_period * 1e3:g} ms "
-                     "control period)", ">= 0.7"))
-    slow_control = override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)
-    phys2 = run_mujoco(slow_control)
-    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2",
-                     phys2.info["physics_steps"] / phys2.wall_time / bare,
-                     f"ratio ({slow_control.physics.control_period * 1e3:g} ms control period)", ">= 0.7"))
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
     phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
     compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
@@ -112,7 +114,10 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False) -> list[dict]:
     rows.append(_row("recording cost / run time (both engines)",
                      100.0 * rec.seconds / (kin_same.wall_time + phys.wall_time), "%", "<= 5"))
     rows.extend(ladder_rows(phys_s, kin_same, phys))
-    rows.extend(sweep_rows(scenario, quick, bare))
+    if long:
+        rows.extend(long_rows())
+    if scaling:
+        rows.extend(scaling_rows(2.0 if quick else 10.0))
     return rows
 
 
@@ -159,20 +164,27 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
     return out
 
 
-def sweep_rows(scenario: str, quick: bool, bare_rate: float) -> list[dict]:
-    """Batched sweep against one-at-a-time runs of the same variants (friction varied)."""
-    import os
-
-    from harness.sweep import throughput
-
-    duration = "5" if quick else "15"
-    vary = [("physics.friction[0]", "lin:0.3:1.0:8"), ("simulation.duration", duration)]
-    tp = throughput(scenario, vary)
-    cores = os.cpu_count() or 1
-    per_core = tp["physics_steps"] / tp["batched_s"] / cores
+def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:
+    """Full-length variants batched against one at a time and a process pool (wall time)."""
+    fl = full_length(scenario, count)
+    unit = f"ratio of wall s ({count} full-length {scenario} variants, {fl['cores']} cores"
     return [
-        _row(f"sweep: batched / one-at-a-time variants per minute ({tp['variants']} variants)",
-             tp["speedup"], f"ratio ({tp['batched_per_min']:.0f} / {tp['single_per_min']:.0f} per min)", ">= 2"),
-        _row("sweep: physics steps per second per core / bare mj_step", per_core / bare_rate,
-             f"ratio ({per_core:.0f} / {bare_rate:.0f} steps/s, {cores} cores)", "-"),
+        _row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
+             f"{unit}: {fl['single_s']:.0f} / {fl['batched_s']:.0f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),
+        _row(f"sweep: batched / process pool one-at-a-time, {count} full-length {scenario}",
+             fl["pool_s"] / fl["batched_s"], f"{unit}: {fl['pool_s']:.0f} / {fl['batched_s']:.0f} s)", "-"),
     ]
+
+
+def scaling_rows(duration: float) -> list[dict]:
+    """CPU cost per simulated second against robots and obstacles, both engines, and the
+    exponent of its growth with the number of robots."""
+    table = scaling_table(duration)
+    rows = [_row(f"scaling: {e['engine']}, {e['robots']} robots, {e['obstacles']} obstacles", e["cpu_per_sim_s"],
+                 f"CPU s / simulated s ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot"
+                 + (f"; ended early: {e['failure']})" if e["failure"] else ")"))
+            for e in table]
+    rows += [_row(f"scaling exponent: {g['engine']}, {g['obstacles']} obstacles, robots {g['robots'][0]} -> "
+                  f"{g['robots'][1]}", g["exponent"], "d log cost / d log robots (1 linear, 2 quadratic)")
+             for g in growth(table)]
+    return rows

@@ -216,7 +216,9 @@ def cmd_characterize(args) -> int:
 def cmd_bench(args) -> int:
     from harness.bench import run_bench
 
-    rows = run_bench(args.scenario, quick=args.quick)
+    if args.profile:
+        return _bench_profile(args)
+    rows = run_bench(args.scenario, quick=args.quick, long=args.long, scaling=args.scaling)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -226,6 +228,18 @@ def cmd_bench(args) -> int:
     if args.check and missed:
         print(f"lbcs-harness bench: {len(missed)} target(s) missed: {'; '.join(missed)}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _bench_profile(args) -> int:
+    from harness.bench_profile import format_profile, period_profile, study_profile
+
+    s = load(args.scenario)
+    duration = 5.0 if args.quick else 20.0
+    profiles = [period_profile(s, b, duration) for b in (1, 8)]
+    study = study_profile("paper-fig5", 8, 15.0 if args.quick else None)
+    print(json.dumps({"periods": profiles, "study": study}, indent=2) if args.json
+          else format_profile(profiles, study))
     return 0
 
 
@@ -330,6 +344,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="rows as a JSON list of {name, value, unit, target, result}")
     p.add_argument("--check", action="store_true", help="exit 1 when a row misses its target")
     p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
+    p.add_argument("--long", action="store_true",
+                   help="also 8 full-length paper-fig5 variants batched, one at a time and in a process pool "
+                   "(tens of minutes)")
+    p.add_argument("--scaling", action="store_true",
+                   help="also the cost against 3-24 robots and 15 or 60 obstacles on both engines (minutes)")
+    p.add_argument("--profile", action="store_true",
+                   help="instead of the rows: where a control period (1 and 8 variants) and a study of 8 "
+                   "paper-fig5 variants spend their CPU time")
     p.set_defaults(func=cmd_bench)
 
     return parser

@@ -1,0 +1,92 @@
+"""Sweep rows of ``lbcs-harness bench``: batches against bare physics and against
+one-at-a-time runs.
+
+``batched_per_core``: one ``run_batch`` of 8 variants with one MuJoCo thread per core;
+its physics steps per CPU second of this process (all threads) against bare ``mj_step``
+per CPU second on the same scene, measured just before and just after. CPU time makes
+the ratio a per-core figure that other work on the machine disturbs less than wall
+time would.
+
+``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
+time, (a) batched in this process (``run_batch``, chunks of ``CHUNK_PER_CORE`` per core,
+one thread per core), (b) one at a time in this process, (c) one at a time in a
+process pool of one worker per core; and whether (a) and (b) agree bit for bit.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import time
+
+import mujoco
+
+import models
+from harness.engines.mujoco import run_batch, run_mujoco
+from harness.scenario import Scenario, load, override
+
+# friction 1.0 down to 0.93: variants that all drive the whole course on both presets
+FRICTIONS = tuple(round(1.0 - 0.01 * b, 6) for b in range(8))
+
+
+def variants_of(s: Scenario, count: int = len(FRICTIONS)) -> list[Scenario]:
+    """``count`` variants of ``s`` differing in the floor's friction (1.0, 0.99, ...)."""
+    return [override(s, "physics.friction[0]", round(1.0 - 0.01 * b, 6)) for b in range(count)]
+
+
+def bare_cpu_rate(s: Scenario, steps: int) -> float:
+    """Physics steps per CPU second of ``mj_step`` in C on the compiled scene, the cars
+    driving off at their start speeds."""
+    m = models.build_model(s)
+    d = mujoco.MjData(m)
+    models.initial_state(m, d, s)
+    mujoco.mj_step(m, d, nstep=10)  # warm up
+    started = time.process_time()
+    mujoco.mj_step(m, d, nstep=steps)
+    return steps / (time.process_time() - started)
+
+
+def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int]:
+    """Physics steps per CPU second (all threads) of one ``run_batch``, and its steps."""
+    started = time.process_time()
+    runs = run_batch(variants, nthread=nthread)
+    seconds = time.process_time() - started
+    steps = sum(int(r.info["physics_steps"]) for r in runs)
+    return steps / seconds, steps
+
+
+def against_bare(variants: list[Scenario], nthread: int) -> dict:
+    """The engine's CPU rate over bare ``mj_step``'s, the bare rate measured on the first
+    variant before and after the engine run (their mean, and both for the spread)."""
+    probe = max(2000, int(variants[0].simulation.duration / variants[0].physics.timestep) // 4)
+    before = bare_cpu_rate(variants[0], probe)
+    engine, steps = engine_cpu_rate(variants, nthread)
+    after = bare_cpu_rate(variants[0], probe)
+    bare = 0.5 * (before + after)
+    return {"ratio": engine / bare, "engine": engine, "bare": bare, "bare_spread": abs(before - after) / bare,
+            "steps": steps}
+
+
+def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None = None) -> dict:
+    """Wall seconds of ``count`` full-length variants batched, one at a time, and one at
+    a time in a process pool; see the module docstring."""
+    from harness.sweep.executors import CHUNK_PER_CORE
+    from harness.sweep.extras import runs_agree
+
+    cores = cores or os.cpu_count() or 1
+    variants = variants_of(load(scenario), count)
+    size = CHUNK_PER_CORE * cores
+    started = time.perf_counter()
+    batched = [r for k in range(0, count, size) for r in run_batch(variants[k:k + size], nthread=cores)]
+    t_batched = time.perf_counter() - started
+    started = time.perf_counter()
+    single = [run_mujoco(v) for v in variants]
+    t_single = time.perf_counter() - started
+    started = time.perf_counter()
+    with cf.ProcessPoolExecutor(max_workers=cores, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(run_mujoco, variants))
+    t_pool = time.perf_counter() - started
+    return {"variants": count, "cores": cores, "batched_s": t_batched, "single_s": t_single, "pool_s": t_pool,
+            "bitwise": all(runs_agree(a, b)[0] for a, b in zip(batched, single, strict=True)),
+            "simulated_s": sum(float(r.t[-1]) for r in batched)}
