@@ -21,7 +21,7 @@ call of the loop to the return: rows into ``EngineRun``, clearance).
 
 ``study_profile`` runs a small study in this process the same way and splits its
 time into the process pool's start-up (measured apart: spawn a pool, one trivial
-task), model start-up, kinematic runs, physics and the rest.
+task), model start-up, kinematic runs, physics, the rest of the closed loop and the rest.
 """
 
 from __future__ import annotations
@@ -144,24 +144,27 @@ def _import_harness(_):
 def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: float | None = None) -> dict:
     """A study of ``variants`` variants (friction 1.0 down to 0.93) in this process, one
     chunk: its CPU seconds as pool start-up (wall, measured apart), model start-up,
-    kinematic runs, physics and the rest (sweep planning, comparison, judging, rows,
+    kinematic runs, physics, the rest of the MuJoCo runs (controller, mapping, checks,
+    logging, building the runs) and the rest (planning, comparison, judging, rows,
     report)."""
     from harness.sweep import sweep
 
     vary = [("physics.friction[0]", f"lin:{1.0 - 0.01 * (variants - 1):g}:1.0:{variants}")]
     if duration is not None:
         vary.append(("simulation.duration", f"{duration:g}"))
-    timers = Timers()
+    timers, outer = Timers(), Timers()  # the engine's calls; the MuJoCo runs around them
     with tempfile.TemporaryDirectory() as tmp, timed_engine(timers):
-        wrapped_start = mujoco_engine._start_batch
-        mujoco_engine._start_batch = timers.wrap("model start-up", wrapped_start, loop=False)
+        saved = mujoco_engine._start_batch, mujoco_engine.run_batch
+        mujoco_engine._start_batch = timers.wrap("model start-up", saved[0], loop=False)
+        mujoco_engine.run_batch = outer.wrap("mujoco runs", saved[1], loop=False)
         try:
             started = time.process_time()
             sweep(load(scenario), vary, out=Path(tmp) / "study", jobs=1, chunk_size=variants)
             total = time.process_time() - started
         finally:
-            mujoco_engine._start_batch = wrapped_start
+            mujoco_engine._start_batch, mujoco_engine.run_batch = saved
     parts = {k: timers.seconds.get(k, 0.0) for k in ("model start-up", "kinematic runs", "physics")}
+    parts["closed loop but physics"] = outer.seconds.get("mujoco runs", 0.0) - parts["model start-up"] - parts["physics"]
     parts["rest"] = total - sum(parts.values())
     return {"variants": variants, "total_cpu_s": total, "cpu_s": parts,
             "fraction": {k: v / total for k, v in parts.items()}, "pool_startup_wall_s": pool_startup()}
