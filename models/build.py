@@ -8,7 +8,7 @@ one rear-drive, front-steer car per robot (``_add_car``).  Every name comes from
 
 Physics options and why (measured on this project's scenes):
 
-- ``timestep`` / ``integrator`` from the scenario (default 2 ms, implicitfast: it
+- ``timestep`` / ``integrator`` from the scenario (default 5 ms, implicitfast: it
   integrates joint damping and the servos' kv implicitly; RK4 was 3.5x slower for
   nothing).
 - elliptic friction cone, sparse jacobian (40 % faster at 6 cars).

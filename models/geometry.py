@@ -26,7 +26,7 @@ PRISM_SIDES = 64
 # Height of walls and obstacle prisms: above the chassis top (wheel_radius + h/2).
 WALL_HEIGHT = 1.0
 # Walls are this thick (outside the workspace): thick walls stop a car at 10 m/s in a
-# 2 ms step even without speculative contacts (it moves 2 cm per step).
+# 5 ms step even without speculative contacts (it moves 5 cm per step).
 WALL_THICKNESS = 1.0
 
 

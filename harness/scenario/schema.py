@@ -152,7 +152,8 @@ class Tyre:
     model: Literal["compliant", "rigid"] = "compliant"
     # C_S, 1/rad, the CommonRoad single-track convention (C_S = -p_ky1 / p_dy1): in the
     # linear range an axle's lateral force is mu C_S F_z alpha. Up to 100: above, the
-    # speed below which the damping is held (mu g C_S h dmax / d0, models.tyre) passes 2 m/s.
+    # speed below which the damping is held (mu g C_S h dmax / d0, models.tyre) passes 2 m/s
+    # at a 2 ms step (at the default 5 ms step it passes 2 m/s from C_S = 38.6).
     cornering_stiffness: float = _f(20.9, lo=0, hi=100, lo_open=True)
 
 
@@ -160,7 +161,11 @@ class Tyre:
 class Physics:
     """MuJoCo parameters. Defaults chosen so that a paper preset drives well."""
 
-    timestep: float = _f(0.002, lo=0, lo_open=True)
+    # s; 5 ms (tools/timestep_study.py): paper-fig4/5 arrive within 0.12 s of their runs at
+    # 2 ms and deviate from them by at most 0.05 m, and bare physics runs 2.4x faster; 10,
+    # 20 and 40 ms control periods are whole multiples. With the compliant tyre the speed
+    # below which its damping is held is mu g C_S h dmax / d0: 1.08 m/s at C_S = 20.9
+    timestep: float = _f(0.005, lo=0, lo_open=True)
     integrator: Literal["implicitfast", "euler", "implicit", "rk4"] = "implicitfast"
     wheel_radius: float = _f(0.3, lo=0, lo_open=True)
     wheel_width: float = _f(0.2, lo=0, lo_open=True)

@@ -26,13 +26,13 @@ def scene(robots=None, obstacles=(), landmarks=(), workspace=(200.0, 200.0), phy
     return parse(data)
 
 
-def settled(s, steps=250):
-    """Model and data of scenario ``s`` after ``steps`` steps at rest (0.5 s at 2 ms: the
-    contact transient of a drop from zero penetration has died out by then)."""
+def settled(s, seconds=0.5):
+    """Model and data of scenario ``s`` after ``seconds`` at rest (by 0.5 s the contact
+    transient of a drop from zero penetration has died out)."""
     m = build_model(s)
     d = mujoco.MjData(m)
     initial_state(m, d, s)
-    mujoco.mj_step(m, d, nstep=steps)
+    mujoco.mj_step(m, d, nstep=round(seconds / s.physics.timestep))
     return m, d
 
 

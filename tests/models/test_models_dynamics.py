@@ -11,9 +11,6 @@ import pytest
 
 from models import CarReader, ackermann, build_model, car_geometry, initial_state, names, turning_radius
 
-DT = 0.002  # default timestep of the physics section
-
-
 def _run(m, d, reader, steps, ctrl=None):
     """Step ``steps`` times, returning the state after each step (ctrl: callable)."""
     out = []
@@ -27,7 +24,7 @@ def _run(m, d, reader, steps, ctrl=None):
 
 def test_rests_on_four_wheels(scene, settled):
     s = scene()
-    m, d = settled(s, steps=1000)
+    m, d = settled(s, seconds=2.0)
     tyres = {m.geom(names.wheel_geom(0, side)).id for side in names.WHEEL_SIDES}
     floor = m.geom(names.FLOOR).id
     pairs = {frozenset((int(c.geom1), int(c.geom2))) for c in d.contact[: d.ncon]}
@@ -48,9 +45,10 @@ def test_straight_drive_acceleration(scene, settled, torque):
     geo = car_geometry(s, 0)
     p0 = np.array([reader(d).x[0], reader(d).y[0]])
     d.ctrl[:2] = torque
-    states = _run(m, d, reader, 1000)  # 2 s
+    h = s.physics.timestep
+    states = _run(m, d, reader, round(2.0 / h))  # 2 s
     v = np.array([st.v[0] for st in states])
-    t = DT * np.arange(1, len(v) + 1)
+    t = h * np.arange(1, len(v) + 1)
     a_measured = np.polyfit(t, v, 1)[0]
     a_expected = 2.0 * torque / (geo.wheel_radius * geo.effective_mass)
     # measured 0.07 % low (contact compliance, the tyres' small slip); 1 % leaves margin
@@ -69,7 +67,7 @@ def test_drive_damping_is_back_emf(scene, settled):
     reader = CarReader(m)
     geo = car_geometry(s, 0)
     d.ctrl[:2] = 30.0
-    states = _run(m, d, reader, 1000)
+    states = _run(m, d, reader, round(2.0 / s.physics.timestep))  # 2 s
     r, me = geo.wheel_radius, geo.effective_mass
     k = 2.0 * geo.drive_damping / (r * r * me)
     v_expected = 2.0 * 30.0 / (r * me) / k * (1.0 - math.exp(-k * 2.0))
@@ -87,7 +85,8 @@ def test_turning_radius_and_ackermann(scene, settled, phi):
     def speed_loop(d, st):  # hold 0.5 m/s at the rear axle: slow, so no cornering slip
         d.ctrl[:2] = np.clip(80.0 * (0.5 - st.v[0]), -60.0, 60.0)
 
-    states = _run(m, d, reader, 5000, speed_loop)[2500:]  # after 5 s the turn is steady
+    h = s.physics.timestep
+    states = _run(m, d, reader, round(10.0 / h), speed_loop)[round(5.0 / h):]  # after 5 s the turn is steady
     xy = np.array([[st.x[0], st.y[0]] for st in states])
     A = np.column_stack([2.0 * xy, np.ones(len(xy))])
     cx, cy, c = np.linalg.lstsq(A, (xy**2).sum(axis=1), rcond=None)[0]
@@ -109,7 +108,8 @@ def test_friction_decides_wheel_spin(scene, settled, mu, spins):
     m, d = settled(s)
     reader = CarReader(m)
     d.ctrl[:2] = 150.0
-    states = _run(m, d, reader, 500)[100:]
+    h = s.physics.timestep
+    states = _run(m, d, reader, round(1.0 / h))[round(0.2 / h):]  # 0.2 s to 1 s
     slip = np.array([st.slip_ratio[0] for st in states])
     if spins:
         # measured 13.6: the wheels spin almost freely (rims at 5-21 m/s while the car
@@ -129,7 +129,7 @@ def test_no_tunnelling_at_top_speed(scene, kind):
     initial_state(m, d, s)
     reader = CarReader(m)
     d.ctrl[:2] = 60.0  # full torque: it hits at about 11 m/s
-    states = _run(m, d, reader, 2000)
+    states = _run(m, d, reader, round(4.0 / s.physics.timestep))  # 4 s
     x = np.array([st.x[0] for st in states])
     # the front tyres (y = 20 +- l/2) meet the ellipse x = 30 - sqrt(1 - (0.6 / 1.5)^2)
     face = 30.0 - math.sqrt(1.0 - (0.6 / 1.5) ** 2) if kind == "obstacle" else 40.0

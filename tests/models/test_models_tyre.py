@@ -68,8 +68,10 @@ def test_compliant_pairs_and_collision_bits(scene):
     assert m.geom_contype[chassis] & m.geom_conaffinity[floor]
     # the gain carries the pair's friction: 0.7 * 207.1 = 144.97
     np.testing.assert_allclose(layout.gain, 144.97, atol=1e-9)
-    # built at the at-rest damping k / 0.5 = 289.94
-    np.testing.assert_allclose(m.pair_solreffriction[layout.pairs[0]], [[0.0, -289.94]] * 4, atol=1e-9)
+    # built at the at-rest damping k / v_min; at the default 5 ms step k h = 0.72485 > 0.5,
+    # so v_min = k h and the damping is 1 / h = 200 (at 2 ms it would be k / 0.5 = 289.94)
+    assert m.opt.timestep == 0.005
+    np.testing.assert_allclose(m.pair_solreffriction[layout.pairs[0]], [[0.0, -200.0]] * 4, atol=1e-9)
 
 
 def test_rigid_keeps_the_scene_contacts(scene):

@@ -1,7 +1,7 @@
 <mujoco model="lbcs_test">
   <compiler angle="radian"/>
 
-  <option integrator="implicitfast" cone="elliptic" jacobian="sparse">
+  <option timestep="0.005" integrator="implicitfast" cone="elliptic" jacobian="sparse">
     <flag speculative="enable"/>
   </option>
 
@@ -67,10 +67,10 @@
   </worldbody>
 
   <contact>
-    <pair geom1="floor" geom2="car0_rear_left_tyre" name="car0_rear_left_road" solreffriction="0 -432.839"/>
-    <pair geom1="floor" geom2="car0_rear_right_tyre" name="car0_rear_right_road" solreffriction="0 -432.839"/>
-    <pair geom1="floor" geom2="car0_front_left_tyre" name="car0_front_left_road" solreffriction="0 -432.839"/>
-    <pair geom1="floor" geom2="car0_front_right_tyre" name="car0_front_right_road" solreffriction="0 -432.839"/>
+    <pair geom1="floor" geom2="car0_rear_left_tyre" name="car0_rear_left_road" solreffriction="0 -200"/>
+    <pair geom1="floor" geom2="car0_rear_right_tyre" name="car0_rear_right_road" solreffriction="0 -200"/>
+    <pair geom1="floor" geom2="car0_front_left_tyre" name="car0_front_left_road" solreffriction="0 -200"/>
+    <pair geom1="floor" geom2="car0_front_right_tyre" name="car0_front_right_road" solreffriction="0 -200"/>
     <exclude body1="car0" body2="car0_front_left_wheel"/>
     <exclude body1="car0" body2="car0_front_right_wheel"/>
   </contact>
