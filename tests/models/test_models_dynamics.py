@@ -11,6 +11,7 @@ import pytest
 
 from models import CarReader, ackermann, build_model, car_geometry, initial_state, names, turning_radius
 
+
 def _run(m, d, reader, steps, ctrl=None):
     """Step ``steps`` times, returning the state after each step (ctrl: callable)."""
     out = []
