@@ -100,11 +100,16 @@ def test_spawn_times_out_and_stops_a_viewer_that_never_listens(tmp_path):
 
 def test_spawn_returns_once_the_viewer_listens(tmp_path):
     # the fake listens, accepts the readiness probe and exits
-    exe = fake_viewer(tmp_path, "s = socket.socket(); s.bind(('127.0.0.1', port)); s.listen()\n"
+    pid_file = tmp_path / "pid"
+    exe = fake_viewer(tmp_path, f"open({str(pid_file)!r}, 'w').write(str(os.getpid()))\n"
+                                "s = socket.socket(); s.bind(('127.0.0.1', port)); s.listen()\n"
                                 "s.settimeout(20); c, _ = s.accept(); c.close(); s.close()")
     port = free_port()
     assert viewer.spawn_viewer(port, timeout=20.0, executable=exe, environ={"DISPLAY": ":0"},
                                platform="linux") == viewer.viewer_url(port)
+    # the viewer is left running for its user; this fake one has exited: reap it here, so
+    # that no other test's os.waitpid(-1) meets a child it did not start
+    os.waitpid(int(pid_file.read_text()), 0)
 
 
 TINY = "name: tiny\nworkspace: [30, 20]\nrobots: [{start: [5, 5], target: [12, 8]}]\nsimulation: {duration: 2}\n"
