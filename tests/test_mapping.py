@@ -208,7 +208,7 @@ def test_constant_sigma1_reaches_expected_speed():
 
 def test_feed_forward_alone_accelerates_the_car_at_sigma1():
     # no PI (kp = ki = 0) and no drive damping: 0.5 m_eff r sigma_1 on each rear wheel must
-    # give the car sigma_1 = 1 m/s^2: 1.98 m/s at the last reading, 1.98 s (measured 1.9785:
+    # give the car sigma_1 = 1 m/s^2: 1.98 m/s at the last reading, 1.98 s (measured 1.9756:
     # tyre compliance and rolling resistance); the torque of one wheel for each of the two,
     # or half of it, would give 3.96 or 0.99 m/s: 1 %
     s = car_scenario(drive_damping=0.0)

@@ -165,13 +165,13 @@ def test_left_turn_steers_the_inner_wheel_more_and_does_not_slip():
     run = run_mujoco(s)
     c = run.columns
     left_turn = c["steer_cmd"][:, 0] > 0.9
-    assert left_turn.sum() >= 10  # measured 2.3-3.0 s
+    assert left_turn.sum() >= 10  # measured 2.28-3.0 s
     # Ackermann at full lock phi_max = 1.047: inner (left) 1.371 rad, outer (right) 0.810 rad
     assert np.all(c["steer_left"][left_turn, 0] > c["steer_right"][left_turn, 0] + 0.3)
     right_turn = c["steer_cmd"][:, 0] < -0.9  # reversing: the right wheel is the inner one
     assert right_turn.sum() >= 10 and np.all(c["steer_right"][right_turn, 0] < c["steer_left"][right_turn, 0] - 0.3)
     # rear wheels 0.6 m either side of the axle's midpoint roll at v -+ 0.6 omega: with those
-    # speeds the slip ratio reads ~0 (measured < 0.007); judged against v the inner wheel
+    # speeds the slip ratio reads ~0 (measured < 0.002); judged against v the inner wheel
     # would read -0.6 omega / max(|v|, 1 m/s), -0.4 here
     turning = left_turn & (run.state[:, 0, 4] > 0.5)
     assert turning.sum() >= 10 and np.all(c["slip_ratio"][turning, 0] < 0.02)

@@ -113,11 +113,11 @@ def test_friction_decides_wheel_spin(scene, settled, mu, spins):
     states = _run(m, d, reader, round(1.0 / h))[round(0.2 / h):]  # 0.2 s to 1 s
     slip = np.array([st.slip_ratio[0] for st in states])
     if spins:
-        # measured 13.6: the wheels spin almost freely (rims at 5-21 m/s while the car
+        # measured 13.5: the wheels spin almost freely (rims at 5-21 m/s while the car
         # creeps at 0.1-0.5 m/s; below 1 m/s the ratio reads the slip speed in m/s)
         assert slip.mean() > 5.0
     else:
-        assert np.abs(slip).mean() < 0.02  # measured 0.003: rolling, the tyres' compliance
+        assert np.abs(slip).mean() < 0.02  # measured 0.002: rolling, the tyres' compliance
 
 
 @pytest.mark.parametrize("kind", ["wall", "obstacle"])
