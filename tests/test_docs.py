@@ -118,7 +118,7 @@ FACTS = {
     "name": "paper-figX", "robots": 3, "reached": (3, 2), "same_landmarks": 2, "collisions": 1,
     "max_path_deviation": 2.314, "mean_path_deviation": 0.2281, "arrival_time_difference": 5.28,
     "sigma1_start": -73.4, "rises_kinematic": 0, "rises_mujoco": 26, "control_periods": 8430,
-    "largest_rise": 0.6412, "rises_robot": [27, 1994, 16],
+    "largest_rise": 0.6412, "rises_robot": [27, 1994, 16], "rise_threshold": 2.971e-3, "rise_threshold_relative": 1e-6,
 }
 
 
@@ -127,8 +127,9 @@ def test_results_section_format():
     lines = text.splitlines()
     assert lines[2] == "| paper-figX | 3/3 / 2/3 | 2/3 | 1 | 2.31 | 0.23 | 5.3 | -73 |"
     assert lines[1] == "|---|---|---|---|---|---|---|---|"
-    assert ("- paper-figX: L(x) rose in 26 of 8,430 MuJoCo control periods (largest rise 0.641; "
-            "per robot term L_i: 27 / 1,994 / 16), and in 0 evaluations of the kinematic run.") in lines
+    assert ("- paper-figX: L(x) rose by more than 0.00297 (1e-06 of its largest value) in 26 of 8,430 MuJoCo "
+            "control periods (largest rise 0.641; per robot term L_i: 27 / 1,994 / 16), and in 0 evaluations "
+            "of the kinematic run.") in lines
     assert lines[-1] == "Measured with lbcs-harness 9.9, mujoco 4.0.1."
 
 

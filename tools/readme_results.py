@@ -45,6 +45,8 @@ def facts(result) -> dict:
         "control_periods": int(periods),
         "largest_rise": float(phys.info["lyapunov_largest_rise"]),
         "rises_robot": list(phys.info["lyapunov_rises_robot"]),
+        "rise_threshold": float(phys.info["lyapunov_rise_threshold"]),
+        "rise_threshold_relative": float(phys.info["lyapunov_rise_threshold_relative"]),
     }
 
 
@@ -65,7 +67,8 @@ def render(rows: list[dict], versions: dict[str, str]) -> str:
     for f in rows:
         per_robot = " / ".join(f"{k:,}" for k in f["rises_robot"])
         lines.append(
-            f"- {f['name']}: L(x) rose in {f['rises_mujoco']:,} of {f['control_periods']:,} MuJoCo control "
+            f"- {f['name']}: L(x) rose by more than {f['rise_threshold']:.3g} ({f['rise_threshold_relative']:g} of "
+            f"its largest value) in {f['rises_mujoco']:,} of {f['control_periods']:,} MuJoCo control "
             f"periods (largest rise {f['largest_rise']:.3g}; per robot term L_i: {per_robot}), and in "
             f"{f['rises_kinematic']} evaluations of the kinematic run."
         )
