@@ -91,8 +91,9 @@ def overlap_events(gap: np.ndarray) -> np.ndarray:
 
 # A rise of L counts when it exceeds this fraction of the scale of L (the largest total L
 # the run has had so far). Measured on the paper presets: the integrators' noise stays
-# below 2e-9 of the scale on the kinematic engine and 1e-7 per robot on MuJoCo (robots
-# resting in their targets); the rises of the rigid-body runs start at 1.3e-6.
+# below 2e-9 of the scale on the kinematic engine, a MuJoCo robot's term below 2.5e-7
+# (paper-fig5, where the uncounted rises were 1,972 on one robot resting in its target);
+# of paper-fig4's 26 rises of the total on MuJoCo 25 lie above (from 1.0e-6), one at 1.9e-7.
 RISE_THRESHOLD = 1e-6
 
 
