@@ -113,7 +113,7 @@ def test_unknown_scenario(arg, text, capsys, tmp_path, monkeypatch):
 
 def test_folder_and_binary_file(tmp_path, capsys):
     assert main(["check", str(tmp_path)]) == 2
-    assert "cannot read file" in capsys.readouterr().err
+    assert "found a directory, expected a regular YAML file" in capsys.readouterr().err
     p = tmp_path / "binary.yaml"
     p.write_bytes(b"name: \xff\xfe\x00\x01\n")
     assert main(["check", str(p)]) == 2

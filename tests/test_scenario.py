@@ -418,7 +418,7 @@ def test_load_paths(tmp_path):
     assert "cannot read file" in info.value.report()
     with pytest.raises(ScenarioError) as info:
         load(tmp_path)  # a folder
-    assert "cannot read file" in info.value.report()
+    assert "found a directory, expected a regular YAML file" in info.value.report()
     with pytest.raises(ScenarioError) as info:
         load("no-such-preset")
     assert "paper-fig4" in info.value.report()
@@ -490,7 +490,8 @@ def test_override():
     t = override(s, "robots[1].speed", 2.0)
     assert t.robots[1].speed == 2.0 and t.robots[0].speed == s.robots[0].speed
     assert override(s, "lbcs.gains.walls", 0.1).lbcs.gains.walls == 0.1
-    assert override(s, "robots[-1].speed", 1.0).robots[2].speed == 1.0
+    with pytest.raises(ScenarioError, match=r"robots\[-1\]\.speed: found no such key"):
+        override(s, "robots[-1].speed", 1.0)  # a negative index is refused, not the last robot
     assert t.obstacles == s.obstacles and t.landmarks == s.landmarks
     assert s.physics.friction[0] != 0.3  # the original is untouched
 

@@ -4,11 +4,12 @@ Modules, one job each: ``schema`` (the dataclasses: where a key is added), ``wal
 (types, ranges and unknown keys against the schema), ``generate`` (seeded obstacle and
 landmark generators), ``checks`` (geometric checks), ``parse`` (the three passes
 together), ``files`` (presets and YAML files), ``keys`` (dotted key paths and
-``override``).
+``override``), ``limits`` (counts and costs against the scenario's ``limits`` section).
 
 Loading goes in three passes:
 
-1. ``yaml.safe_load`` (syntax errors carry their line number);
+1. ``files.load_yaml`` (a safe loader with bounded size, depth and alias expansion, and
+   no duplicate keys; syntax errors carry their line number);
 2. a schema walk over the dataclasses (unknown keys, types, finiteness, ranges),
    collecting every problem as ``ScenarioError.problems``;
 3. generators for ``{generate: ...}`` lists, then geometric checks (starts and targets
@@ -19,7 +20,7 @@ Loading goes in three passes:
 
 from harness.scenario.checks import geometry_problems, inside_obstacles
 from harness.scenario.errors import ScenarioError
-from harness.scenario.files import PRESETS, load, loads, preset_names, read_text
+from harness.scenario.files import PRESETS, load, load_yaml, loads, preset_names, read_text
 from harness.scenario.generate import generate_landmarks, generate_obstacles
 from harness.scenario.keys import override, split_key
 from harness.scenario.parse import parse
@@ -28,6 +29,7 @@ from harness.scenario.schema import (
     Gains,
     LandmarkGenerator,
     Lbcs,
+    Limits,
     Obstacle,
     ObstacleGenerator,
     Physics,
@@ -40,8 +42,8 @@ from harness.scenario.schema import (
 )
 
 __all__ = [
-    "PRESETS", "Control", "Gains", "LandmarkGenerator", "Lbcs", "Obstacle", "ObstacleGenerator",
+    "PRESETS", "Control", "Gains", "LandmarkGenerator", "Lbcs", "Limits", "Obstacle", "ObstacleGenerator",
     "Physics", "Robot", "Scenario", "ScenarioError", "Simulation", "Tyre", "Validation", "Vehicle",
     "generate_landmarks", "generate_obstacles", "geometry_problems", "inside_obstacles", "load",
-    "loads", "override", "parse", "preset_names", "read_text", "split_key",
+    "load_yaml", "loads", "override", "parse", "preset_names", "read_text", "split_key",
 ]

@@ -24,15 +24,40 @@ def inside_obstacles(p, obstacles, grow: float = 0.0) -> np.ndarray:
     return fo[0] <= 0.0
 
 
+MAX_NAME = 100  # characters; the name is a folder name, a JUnit suite and an MJCF model name
+
+
+def name_problems(name: str) -> list[str]:
+    """``name`` is used in file names, JUnit XML and MJCF: one line of printable text."""
+    if not isinstance(name, str) or not name:
+        return []  # the schema walk reports it
+    plain = (name.isprintable() and name.strip() == name and name.strip(".") != ""
+             and not any(c in name for c in "/\\") and len(name) <= MAX_NAME)
+    if plain:
+        return []
+    return [f"name: found {describe(name)}, expected a name usable in file names: one line of printable "
+            f"text, at most {MAX_NAME} characters, no '/' or '\\', no leading or trailing spaces, not only dots"]
+
+
+def timing_problems(s: Scenario) -> list[str]:
+    """Intervals that cannot be longer than the run they divide."""
+    duration = s.simulation.duration
+    errors = []
+    for key, value in (("simulation.log_interval", s.simulation.log_interval),
+                       ("physics.control_period", s.physics.control_period),
+                       ("physics.timestep", s.physics.timestep),
+                       ("physics.actuation_delay", s.physics.actuation_delay)):
+        if value > duration:
+            errors.append(f"{key}: found {value:g} s, expected at most simulation.duration = {duration:g} s")
+    return errors
+
+
 def geometry_problems(s: Scenario) -> list[str]:
-    """Starts and targets inside the shrunk workspace and outside obstacles; start
-    discs apart; obstacle centres and landmarks inside the workspace, landmarks outside
-    obstacles; the name usable in file names. Field ranges are checked by the schema walk."""
+    """Starts and targets inside the shrunk workspace and outside obstacles; start and
+    target discs apart; obstacle centres and landmarks inside the workspace, landmarks outside
+    obstacles. Field ranges are checked by the schema walk."""
     errors = []
     eta = s.workspace
-    if any(c in s.name for c in '/\\\0') or s.name.strip(".") == "":
-        errors.append(f"name: found {describe(s.name)}, expected a name usable in file names "
-                      "(no '/', '\\' or NUL, not only dots)")
     for k, r in enumerate(s.robots):
         r_v = r.vehicle.protective_radius
         for key in ("start", "target"):
@@ -64,6 +89,13 @@ def geometry_problems(s: Scenario) -> list[str]:
                 errors.append(
                     f"robots[{j}].start: found {list(b.start)}, {gap:.3f} m from robots[{i}].start, "
                     f"expected more than {need:.3f} m (the two protective discs overlap)"
+                )
+            gap = math.dist(a.target, b.target)
+            if gap <= need:
+                errors.append(
+                    f"robots[{j}].target: found {list(b.target)}, {gap:.3f} m from robots[{i}].target, "
+                    f"expected more than {need:.3f} m (the two protective discs would overlap at the "
+                    "targets: neither robot could rest in its own)"
                 )
     for q, ob in enumerate(s.obstacles):
         if not all(0 <= c <= e for c, e in zip(ob.center, eta, strict=True)):

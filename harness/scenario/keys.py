@@ -21,7 +21,7 @@ def override(s: Scenario, key: str, value) -> Scenario:
     except (KeyError, IndexError, TypeError, ValueError):
         raise ScenarioError(
             [f"{key}: found no such key, expected a key path of the resolved scenario "
-             "such as physics.friction[0] or robots[1].speed"], s.name
+             "(indices from 0) such as physics.friction[0] or robots[1].speed"], s.name
         ) from None
     if parts[0] == "vehicle" and len(parts) > 1:
         old = to_plain(s.vehicle)
@@ -41,6 +41,8 @@ def _set(data, parts: list, value) -> None:
 
 
 def split_key(key: str) -> list:
+    """``"robots[1].speed"`` -> ``["robots", 1, "speed"]``; ``ValueError`` unless every
+    index is a plain non-negative integer."""
     parts: list = []
     for chunk in key.split("."):
         name, *idx = chunk.replace("]", "").split("[")
@@ -48,7 +50,10 @@ def split_key(key: str) -> list:
             parts.append(name)
         elif not idx or not parts:
             raise ValueError(key)
-        parts.extend(int(i) for i in idx)
+        for i in idx:
+            if not i.isdigit():  # no negative indices: robots[-1] would silently name the last robot
+                raise ValueError(key)
+            parts.append(int(i))
     if not parts or not isinstance(parts[0], str):
         raise ValueError(key)
     return parts

@@ -6,18 +6,28 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from harness.scenario.checks import geometry_problems
+from harness.scenario.checks import geometry_problems, name_problems, timing_problems
 from harness.scenario.errors import ScenarioError
 from harness.scenario.generate import generate_landmarks, generate_obstacles
-from harness.scenario.schema import LandmarkGenerator, Obstacle, ObstacleGenerator, Robot, Scenario, Vehicle
+from harness.scenario.limits import cost_problems, count_problem
+from harness.scenario.schema import (
+    LandmarkGenerator,
+    Limits,
+    Obstacle,
+    ObstacleGenerator,
+    Robot,
+    Scenario,
+    Vehicle,
+)
 from harness.scenario.walk import build, convert, describe
 
 
 def parse(data: Any, source: str = "scenario") -> Scenario:
     """Validate plain data (as from YAML) and return the resolved ``Scenario``.
 
-    Every problem is collected before raising: schema problems, generator failures and
-    geometric problems (the latter checked whenever the parts they need are valid)."""
+    Every problem is collected before raising: schema problems, counts over ``limits``,
+    generator failures, then geometric, timing and cost problems (checked whenever the
+    parts they need are valid)."""
     errors: list[str] = []
     if not isinstance(data, dict):
         raise ScenarioError([f"found {describe(data)}, expected a mapping at the top level"], source)
@@ -26,13 +36,21 @@ def parse(data: Any, source: str = "scenario") -> Scenario:
     obstacle_spec = data.pop("obstacles", [])
     robot_spec = data.pop("robots", None)
     scenario = build(Scenario, data, "", errors)
+    errors += name_problems(data.get("name"))
     # for the geometric checks when some unrelated section is bad
     base = scenario if scenario is not None and not errors else _probe(data)
     vehicle = base.vehicle if base is not None else Vehicle()
+    # counts over their bounds are refused before a list is walked or a generator runs
+    limits = base.limits if base is not None else Limits()
+    over = {key: count_problem(key, spec, limits) for key, spec in
+            (("robots", robot_spec), ("obstacles", obstacle_spec), ("landmarks", landmark_spec))}
+    errors += [p for p in over.values() if p]
 
     robots: list[Robot] = []
     robots_ok = False
-    if robot_spec is None:
+    if over["robots"]:
+        pass
+    elif robot_spec is None:
         errors.append("robots: found nothing (the key is missing), expected a list of robots")
     elif not isinstance(robot_spec, list) or not robot_spec:
         errors.append(f"robots: found {describe(robot_spec)}, expected a non-empty list")
@@ -53,10 +71,12 @@ def parse(data: Any, source: str = "scenario") -> Scenario:
     # obstacles and landmarks are used by the later checks only when they had no problem
     # (a semi-axis out of range, say, would break the ellipse test)
     n_before = len(errors)
-    obstacles = _list_or_generate(obstacle_spec, "obstacles", Obstacle, ObstacleGenerator, errors)
+    obstacles = None if over["obstacles"] else _list_or_generate(
+        obstacle_spec, "obstacles", Obstacle, ObstacleGenerator, errors)
     obstacles_ok = len(errors) == n_before and _list_ok(obstacles)
     n_before = len(errors)
-    landmarks = _list_or_generate(landmark_spec, "landmarks", tuple[float, float], LandmarkGenerator, errors)
+    landmarks = None if over["landmarks"] else _list_or_generate(
+        landmark_spec, "landmarks", tuple[float, float], LandmarkGenerator, errors)
     landmarks_ok = len(errors) == n_before and _list_ok(landmarks)
     if base is not None and robots_ok:
         if obstacles_ok and isinstance(obstacles, ObstacleGenerator):
@@ -73,11 +93,12 @@ def parse(data: Any, source: str = "scenario") -> Scenario:
                     errors,
                 )
             landmarks_ok = landmarks is not None
-        errors += geometry_problems(dataclasses.replace(
+        whole = dataclasses.replace(
             base, robots=tuple(robots),
             obstacles=tuple(obstacles) if obstacles_ok else (),
             landmarks=tuple(landmarks) if landmarks_ok else (),
-        ))
+        )
+        errors += geometry_problems(whole) + timing_problems(whole) + cost_problems(whole)
     if errors or scenario is None:
         raise ScenarioError(errors, source)
     return dataclasses.replace(

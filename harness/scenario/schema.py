@@ -117,9 +117,10 @@ class Simulation:
     # Kinematic engine (harness.engines.kinematic): "dopri5", adaptive Dormand-Prince 5(4) with the
     # tolerances below, or "rk4", fixed-step classical RK4 with step dt (a reference).
     integrator: Literal["dopri5", "rk4"] = "dopri5"
-    # dopri5: per step, RMS over the state of |error| / (atol + rtol |x|) <= 1.
-    rtol: float = _f(1e-5, lo=0, lo_open=True)
-    atol: float = _f(1e-5, lo=0, lo_open=True)
+    # dopri5: per step, RMS over the state of |error| / (atol + rtol |x|) <= 1. At least
+    # 1e-12: a step's own rounding is ~1e-16 |x| per stage, so a finer error cannot be met.
+    rtol: float = _f(1e-5, lo=1e-12)
+    atol: float = _f(1e-5, lo=1e-12)
     # The instants k dt at which rest in the targets is checked; the step of "rk4".
     dt: float = _f(0.01, lo=0, lo_open=True)
     # Rows of <engine>.parquet and recordings are written every log_interval seconds.
@@ -167,11 +168,13 @@ class Physics:
     # below which its damping is held is mu g C_S h dmax / d0: 1.08 m/s at C_S = 20.9
     timestep: float = _f(0.005, lo=0, lo_open=True)
     integrator: Literal["implicitfast", "euler", "implicit", "rk4"] = "implicitfast"
-    wheel_radius: float = _f(0.3, lo=0, lo_open=True)
-    wheel_width: float = _f(0.2, lo=0, lo_open=True)
-    chassis_height: float = _f(0.3, lo=0, lo_open=True)
-    chassis_density: float = _f(300.0, lo=0, lo_open=True)  # kg/m^3 of the chassis box
-    wheel_density: float = _f(500.0, lo=0, lo_open=True)  # kg/m^3 of the wheel volume
+    # Sizes in [1 cm, 10 m] and densities in [1, 1e5] kg/m^3 (air to twice osmium): outside,
+    # MuJoCo refuses the masses and inertias, or the car's geometry overflows.
+    wheel_radius: float = _f(0.3, lo=0.01, hi=10.0)
+    wheel_width: float = _f(0.2, lo=0.01, hi=10.0)
+    chassis_height: float = _f(0.3, lo=0.01, hi=10.0)
+    chassis_density: float = _f(300.0, lo=1.0, hi=1e5)  # kg/m^3 of the chassis box
+    wheel_density: float = _f(500.0, lo=1.0, hi=1e5)  # kg/m^3 of the wheel volume
     friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0)  # slide, spin, roll
     solref: Pair = (0.02, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -236,10 +239,34 @@ class Validation:
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Bounds on what one run or one study may cost, each checked before anything is
+    allocated, each named in its error. A scenario that needs more raises the bound here
+    (``limits: {rows: 1000000}``); docs/limits.md says why each default. Chosen on a
+    2-core, 23 GB machine: a run with both engines and its recording peaks near 10 KB of
+    memory per row, so ``rows`` keeps a run near 2 GB; the step bounds keep a run under
+    about 15 minutes there. The paper presets use up to 18,000 rows, 30,000 ticks,
+    150,000 physics steps and 1,100 integrator steps."""
+
+    rows: int = _f(200_000, lo=1)  # robots x logged instants of one engine run (duration / log_interval)
+    ticks: int = _f(1_000_000, lo=1)  # duration / simulation.dt: rest checks, and the steps of rk4
+    physics_steps: int = _f(1_000_000, lo=1)  # MuJoCo steps of one run (duration / physics.timestep)
+    integrator_steps: int = _f(20_000, lo=1)  # dopri5 steps tried (accepted or not); then the run fails
+    variants: int = _f(20_000, lo=1)  # variants of a sweep's plan (planning costs ~30 ms each)
+    robots: int = _f(30, lo=1)  # 30 robots at the default duration and log interval fit in rows
+    landmarks: int = _f(500, lo=0)
+    obstacles: int = _f(500, lo=0)
+    # s of wall time per engine run (per variant in a sweep; a batch shares its time among
+    # its variants); the run then ends as failed. None: no limit. ``--timeout`` sets it.
+    wall_time: float | None = _f(None, lo=0, lo_open=True)
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     seed: int = _f(0, lo=0)  # numpy's SeedSequence takes non-negative integers
-    workspace: Pair = _f((80.0, 80.0), lo=0, lo_open=True)
+    # at most 100 km a side: past that the metre-scale geometry (r_V, the plots) is noise
+    workspace: Pair = _f((80.0, 80.0), lo=0, hi=1e5, lo_open=True)
     vehicle: Vehicle = _sub(Vehicle)
     robots: tuple[Robot, ...] = ()
     landmarks: tuple[Pair, ...] = ()
@@ -249,6 +276,7 @@ class Scenario:
     physics: Physics = _sub(Physics)
     control: Control = _sub(Control)
     validation: Validation = _sub(Validation)
+    limits: Limits = _sub(Limits)
 
     @property
     def n_robots(self) -> int:

@@ -19,9 +19,47 @@ def _hints(cls) -> dict[str, Any]:
     return _HINTS[cls]
 
 
-def describe(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
+def describe(value, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters, built only as far as it is shown (an
+    alias bomb or a megabyte string costs no more than a short value)."""
+    budget = [width + 1]
+    text = _short(value, budget)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _short(value, budget: list[int]) -> str:
+    """Like ``repr``, but stops once ``budget[0]`` characters are spent."""
+    if budget[0] <= 0:
+        return "..."
+    if isinstance(value, dict):
+        text = _join_items(((k, v) for k, v in value.items()), "{", "}", budget)
+    elif isinstance(value, (list, tuple, set)):
+        text = _join_items(value, "[", "]", budget)
+    elif isinstance(value, str):
+        text = repr(value[:budget[0]])
+    elif isinstance(value, bytes):
+        text = repr(value[:budget[0]])
+    elif isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        text = f"<an integer of {value.bit_length()} bits>"
+    else:
+        text = repr(value)[:budget[0]]
+    budget[0] -= len(text)
+    return text
+
+
+def _join_items(items, opening: str, closing: str, budget: list[int]) -> str:
+    parts = []
+    budget[0] -= 1  # the opening bracket: nesting, too, spends the budget
+    for item in items:
+        if budget[0] <= 0:
+            parts.append("...")
+            break
+        if isinstance(item, tuple) and len(item) == 2 and opening == "{":
+            parts.append(f"{_short(item[0], budget)}: {_short(item[1], budget)}")
+        else:
+            parts.append(_short(item, budget))
+        budget[0] -= 2
+    return opening + ", ".join(parts) + closing
 
 
 def convert(tp, value, path: str, meta: dict, errors: list[str]):
@@ -107,7 +145,8 @@ def build(cls, data, path: str, errors: list[str], base=None):
     for key in data:
         if key not in fields:
             errors.append(
-                f"{_join(path, key)}: found an unknown key, expected one of {sorted(fields)}"
+                f"{_join(path, key if isinstance(key, str) and len(key) <= 40 else describe(key))}: "
+                f"found an unknown key, expected one of {sorted(fields)}"
             )
     hints = _hints(cls)
     kwargs = {}
