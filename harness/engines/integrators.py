@@ -54,20 +54,37 @@ _SAMPLE_WEIGHTS = _dense_weights(SAMPLES)
 _SAMPLE_REACH = float(np.abs(_SAMPLE_WEIGHTS).sum(axis=1).max())
 
 
+class IntegratorStop(RuntimeError):
+    """The integrator cannot go on: its step fell below the floor or it tried too many."""
+
+
+def step_floor(t: float) -> float:
+    """The smallest step worth taking at time ``t`` (s): about 5000 float spacings of t."""
+    return 1e-12 * max(1.0, t)
+
+
 class Dopri5:
-    """One adaptive step at a time; ``interpolate(s)`` is the dense output of the last step."""
+    """One adaptive step at a time; ``interpolate(s)`` is the dense output of the last step.
+
+    Floors: a step shorter than ``step_floor(t)``, or more than ``max_steps`` steps tried
+    (accepted or rejected), raise ``IntegratorStop`` with the reason, so that tolerances
+    that cannot be met or a stiff system end the run instead of shrinking it forever."""
 
     order = 5
 
-    def __init__(self, field, sim):
+    def __init__(self, field, sim, max_steps: int | None = None):
         self.field, self.rtol, self.atol = field, sim.rtol, sim.atol
         self.h = None
+        self.max_steps, self.tried = max_steps, 0
 
     def first_step(self, y, k1):
         scale = self.atol + self.rtol * np.abs(y)
-        d0, d1 = _rms(y / scale), _rms(k1 / scale)
+        with np.errstate(over="ignore", invalid="ignore"):
+            d0, d1 = _rms(y / scale), _rms(k1 / scale)
         h = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        return min(h, 0.1)
+        # 1e-6 s where the estimate is useless: tolerances so small that the scale overflowed,
+        # or derivatives so large that it is below the floor (error control then decides)
+        return min(h, 0.1) if h >= step_floor(0.0) and math.isfinite(h) else 1e-6
 
     def step(self, t, y, k1, h_max):
         """Advance from (t, y), f(y) = k1, by at most h_max: (h, y_new, (L_i(y_new), f(y_new))),
@@ -81,6 +98,11 @@ class Dopri5:
         y_flat = y.reshape(-1)
         size = y_flat.size
         while True:
+            self.tried += 1
+            if self.max_steps is not None and self.tried > self.max_steps:
+                raise IntegratorStop(
+                    f"{self.max_steps} integrator steps tried by t = {t:.6g} s (limits.integrator_steps): "
+                    f"the step had shrunk to {h:.3g} s (rtol, atol or the gains too demanding)")
             hA = h * _A_ROWS
             for s in range(1, 7):
                 ys = np.matmul(hA[s, :s], flat[:s])
@@ -93,18 +115,23 @@ class Dopri5:
                 scale = np.maximum(np.abs(y), np.abs(ys))
                 np.multiply(scale, self.rtol, out=scale)
                 np.add(scale, self.atol, out=scale)
-                e = np.matmul(h * _E, flat)
-                np.divide(e, scale.reshape(-1), out=e)
-                err = math.sqrt(float(np.dot(e, e)) / size)
+                with np.errstate(over="ignore"):  # tolerances near 0: err = inf, handled below
+                    e = np.matmul(h * _E, flat)
+                    np.divide(e, scale.reshape(-1), out=e)
+                    err = math.sqrt(float(np.dot(e, e)) / size)
                 factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * err**-0.2))
                 if err <= 1.0:
                     self.h = h * factor  # the next step's proposal
                     self._y, self._h, self._K = y, h, K
                     return h, ys, (lyap, K[6])
                 h *= factor
+                if not h >= step_floor(t):
+                    raise IntegratorStop(
+                        f"the step fell below {step_floor(t):.1g} s at t = {t:.6g} s with the error still "
+                        f"{err:.3g} x the tolerance (rtol {self.rtol:g}, atol {self.atol:g} cannot be met)")
             else:
                 h *= _REJECT_FACTOR
-                if h < 1e-12 * max(1.0, t):
+                if h < step_floor(t):
                     return None, ys
 
     def interpolate(self, s):
@@ -132,7 +159,8 @@ class Rk4:
 
     order = 4
 
-    def __init__(self, field, sim):
+    def __init__(self, field, sim, max_steps: int | None = None):
+        # max_steps is not needed: the steps are duration / dt, bounded by limits.ticks
         self.field, self.dt = field, sim.dt
 
     def step(self, t, y, k1, h_max):

@@ -22,7 +22,9 @@ located on the dense output (bisection to ~1e-12 of the step) and the step is cu
 so they do not depend on the step size. Rows are logged at the multiples of
 ``simulation.log_interval`` (interpolated) and at the end; rest (every robot in its target
 and slower than ``simulation.rest_speed``) is checked at the multiples of ``simulation.dt``.
-The run ends at rest, at ``simulation.duration``, or as failed when no step can stay in D.
+The run ends at rest, at ``simulation.duration``, or as failed when no step can stay in D,
+when dopri5's step falls below its floor or it tries ``limits.integrator_steps`` steps, or
+when ``limits.wall_time`` has passed.
 The controller's channels of the logged rows (L, sigma) are evaluated once, batched, at
 the end.
 """
@@ -34,14 +36,16 @@ import time
 
 import numpy as np
 
-from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES
+from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES, IntegratorStop
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.problem import initial_state, lbcs_params, targets
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, engine_run
+from harness.engines.rows import LyapunovRises, engine_run, wall_deadline, wall_time_failure
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate, flow
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, V
+
+TICK_BLOCK = 4096  # rest instants interpolated at once
 
 
 class _Field:
@@ -114,7 +118,8 @@ def run_kinematic(s: Scenario, progress=None) -> EngineRun:
     params = lbcs_params(s)
     nav = Navigator(s)
     field = _Field(params, nav)
-    integrator = INTEGRATORS[sim.integrator](field, sim)
+    integrator = INTEGRATORS[sim.integrator](field, sim, max_steps=s.limits.integrator_steps)
+    deadline = wall_deadline(started, s.limits.wall_time)
     goal = targets(s)
     radius = np.array([r.target_radius for r in s.robots])
     # inside D |v| < v_max and |omega| < omega_max, so |(x', y')| = |v + i (L/2) omega| is below this
@@ -146,7 +151,14 @@ def run_kinematic(s: Scenario, progress=None) -> EngineRun:
             rises.add(lyap[0], switched=False)
             if t >= sim.duration:
                 break
-            result = integrator.step(t, y, k1, sim.duration - t)
+            if deadline is not None and time.perf_counter() > deadline:
+                failure = wall_time_failure(s.limits.wall_time, t)
+                break
+            try:
+                result = integrator.step(t, y, k1, sim.duration - t)
+            except IntegratorStop as stop:
+                failure = str(stop)
+                break
             if result[0] is None:  # no step stays in D
                 failure = _domain_failure(field.evaluation(result[1]), result[1], t)
                 break
@@ -163,11 +175,13 @@ def run_kinematic(s: Scenario, progress=None) -> EngineRun:
             rest_at = None
             if last_tick >= tick:
                 if (nav.waypoint_index < 0).all():
-                    ticks = np.arange(tick, last_tick + 1)
-                    x_ticks = integrator.interpolate((ticks * sim.dt - t) / full)
-                    at = np.flatnonzero(resting(x_ticks))
-                    if len(at):
-                        rest_at = (float(ticks[at[0]] * sim.dt), x_ticks[at[0]])
+                    for first in range(tick, last_tick + 1, TICK_BLOCK):  # a long step: memory in blocks
+                        ticks = np.arange(first, min(first + TICK_BLOCK, last_tick + 1))
+                        x_ticks = integrator.interpolate((ticks * sim.dt - t) / full)
+                        at = np.flatnonzero(resting(x_ticks))
+                        if len(at):
+                            rest_at = (float(ticks[at[0]] * sim.dt), x_ticks[at[0]])
+                            break
                 tick = last_tick + 1
             t_end = rest_at[0] if rest_at else t_new
             # rows at the multiples of log_interval within (t, t_end]

@@ -29,7 +29,8 @@ A variant ends when its robots all rest in their targets (checked at the logged
 instants), at ``simulation.duration``,
 or as failed when: the controller's state leaves the Lyapunov domain, the state turns
 non-finite, a car flips (its chassis tilts more than 60 degrees: up axis z < 0.5),
-or MuJoCo raises an error or counts a warning. Failed variants stop stepping; the
+MuJoCo raises an error or counts a warning, or its share of the batch's wall time (the
+batch's time over its variants) passes ``limits.wall_time``. Failed variants stop stepping; the
 others go on.
 """
 
@@ -47,9 +48,9 @@ from harness.engines.mapping import MappingParams, MappingState, map_controls, t
 from harness.engines.navigation import Navigator
 from harness.engines.problem import lbcs_params, targets
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog
+from harness.engines.rows import LyapunovRises, RowLog, wall_budget, wall_time_failure
 from harness.engines.tyres import TyreSchedule
-from harness.scenario import Scenario
+from harness.scenario import Scenario, ScenarioError
 from lbcs.control import domain_violations, evaluate
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
@@ -169,6 +170,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
     command = np.zeros((B, n, 4))  # CTRL_FIELDS order
     ids = np.arange(B)
     reach = np.where(wp_index < 0, radius, arrival)  # distance at which a waypoint counts
+    budget = wall_budget(variants)  # limits.wall_time
     k = 0
     while True:
         t = k * dt
@@ -207,6 +209,12 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
                 failure[b] = _failure(b, t, measured, upright, ev, batch)
                 events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
             failed |= suspect
+        if budget is not None and k % 8 == 0:
+            late = active & ~failed & (time.perf_counter() - started > budget)
+            for b in np.flatnonzero(late):
+                failure[b] = wall_time_failure(variants[b].limits.wall_time, t)
+                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
+            failed |= late
         ending = active & (failed | (k >= duration_ticks))
         if k % log_every == 0:  # rest is checked at the logged instants
             ending |= active & np.all(
@@ -297,7 +305,7 @@ def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list
 
 def _start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
     """A persistent batch with one compiled model per variant, every car at its start."""
-    built = [models.compile_with_hash(v) for v in variants]
+    built = [compile_model(v) for v in variants]
     compiled = [m for m, _, _ in built]
     batch = Batch(compiled[0], nsim=len(variants), nthread=nthread, persistent=True)
     batch.set_models(compiled)  # always: the batch's own model is a copy, the tyre schedule edits these
@@ -308,6 +316,17 @@ def _start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mu
         qpos[b], qvel[b] = data.qpos, data.qvel
     batch.forward()
     return batch, compiled, [h for _, h, _ in built]
+
+
+def compile_model(s: Scenario):
+    """``models.compile_with_hash(s)``; a model MuJoCo refuses (or whose geometry
+    overflows) is the scenario's fault: ``ScenarioError`` with MuJoCo's words."""
+    try:
+        return models.compile_with_hash(s)
+    except (ValueError, OverflowError) as err:
+        text = " ".join(str(err).split())
+        raise ScenarioError([f"physics: found a model MuJoCo cannot build ({text[:200]}), expected car sizes, "
+                             "masses and contact parameters it accepts"], s.name) from None
 
 
 def _car_bodies(model: mujoco.MjModel, n: int) -> dict[str, int]:

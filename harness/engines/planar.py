@@ -50,7 +50,7 @@ from harness.engines.mujoco import _mapping_params, layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import initial_state, lbcs_params, targets
 from harness.engines.results import EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog
+from harness.engines.rows import LyapunovRises, RowLog, wall_budget, wall_time_failure
 from harness.scenario import Scenario
 from lbcs.control import domain_violations, evaluate
 from lbcs.integrate import rk4
@@ -153,6 +153,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     arrival = np.array([v.lbcs.arrival_radius for v in variants])[:, None]
     reach = np.where(wp_index < 0, radius, arrival)  # distance at which a waypoint counts
     steps = np.zeros(B, dtype=int)
+    budget = wall_budget(variants)
     k = 0
     while True:
         t = k * dt
@@ -175,6 +176,10 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
         for b in np.flatnonzero(failed):
             failure[b] = _failure(b, t, measured, ev)
             events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
+        if budget is not None and k % 8 == 0:  # limits.wall_time
+            for b in np.flatnonzero(active & ~failed & (time.perf_counter() - started > budget)):
+                failed[b], failure[b] = True, wall_time_failure(variants[b].limits.wall_time, t)
+                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
         ending = failed | (active & (k >= duration_ticks))
         if k % log_every == 0:
             ending |= active & np.all(

@@ -15,6 +15,24 @@ from lbcs.model import positions
 from lbcs.params import Params
 
 
+def wall_deadline(started: float, wall_time: float | None) -> float | None:
+    """The ``time.perf_counter()`` past which a run started at ``started`` has to stop."""
+    return None if wall_time is None else started + wall_time
+
+
+def wall_budget(variants) -> np.ndarray | None:
+    """(B,) s of a batch's wall time after which each variant has used its
+    ``limits.wall_time`` (a batch's time is shared by its B variants), or None when no
+    variant has a limit."""
+    limits = np.array([np.inf if v.limits.wall_time is None else v.limits.wall_time for v in variants])
+    return limits * len(variants) if np.isfinite(limits).any() else None
+
+
+def wall_time_failure(wall_time: float, t: float) -> str:
+    """The failure reason of a run stopped by ``limits.wall_time`` at simulated time ``t``."""
+    return f"timed out: wall-time limit of {wall_time:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
+
+
 class RowLog:
     """Logged instants, appended during a run and stacked once at the end."""
 
