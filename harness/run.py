@@ -53,13 +53,17 @@ def run_scenario(
     connect: str | None = None, spawn: bool = False, progress=None,
 ) -> RunResult:
     """Run ``s`` on ``engines`` (default: the scenario's ``simulation.engines``), compare,
-    judge and, with ``out``, write summary.json, <engine>.parquet, report.txt, paths.png
-    and (unless ``record`` is false) run.rrd.
+    judge and, with ``out``, write <engine>.parquet, report.txt, paths.png, (unless
+    ``record`` is false) run.rrd and, last, summary.json (``harness.runfolder``: the folder
+    is marked incomplete before the engines run, so that a killed run leaves no summary).
 
     ``progress(phase, t)``, when given, is called as the work goes on: with an engine's
     name and its simulated time t (s), then once with each of ``PHASES`` that applies
     (t None)."""
     engines = tuple(engines or s.simulation.engines)
+    if out is not None:  # before the runs: a folder that cannot be made fails now
+        out = Path(out)
+        runfolder.begin_run_folder(out)
 
     def phase(name: str) -> None:
         if progress is not None:
@@ -80,26 +84,49 @@ def run_scenario(
         comparison = dataclasses.replace(comparison or Comparison(robots=()), ladder=steps)
     criteria = validation.judge(s, runs)
     result = RunResult(s, runs, comparison, criteria, out)
+    written: list[str] = []
+    cars = None
     if out is not None:
-        out = Path(out)
         phase(PHASES[1])
-        cars = None
         if "mujoco" in runs:
             from harness.card.stated import stated_cars
 
             cars = stated_cars(s)
-        runfolder.write_run_folder(out, summary(s, runs, comparison, criteria, cars), runs)
-        (out / "report.txt").write_text(report.text_report(s, runs, comparison, criteria, cars, steps))
+        written += runfolder.write_engine_tables(out, runs)
+        text = report.text_report(s, runs, comparison, criteria, cars, steps)
+        runfolder.atomic_write(out / "report.txt", lambda p: p.write_text(text))
         from harness.engines.navigation import Navigator
 
         phase(PHASES[2])
         nav = Navigator(s)
-        plot.plot_paths(s, runs, out / "paths.png", routes=nav.routes, point_masks=nav.point_mask)
+        runfolder.atomic_write(out / "paths.png", lambda p: plot.plot_paths(
+            s, runs, p, routes=nav.routes, point_masks=nav.point_mask))
+        written += ["report.txt", "paths.png"]
     if record and (out is not None or connect is not None or spawn):
-        from harness import recording
-
         phase(PHASES[3])
-        result.recording = recording.record_run(
-            out / "run.rrd" if out is not None else None, s, runs, comparison, connect=connect, spawn=spawn,
-        )
+        result.recording = _record(s, runs, comparison, out, connect, spawn)
+        if out is not None:
+            written.append("run.rrd")
+    if out is not None:
+        runfolder.finish_run_folder(out, summary(s, runs, comparison, criteria, cars), written)
     return result
+
+
+def _record(s: Scenario, runs, comparison, out: Path | None, connect, spawn):
+    """The recording: ``out/run.rrd`` (written under a temporary name, then renamed) and/or
+    a live viewer. A file that could not be written raises ``runfolder.WriteFailed``."""
+    from harness import recording
+
+    if out is None:
+        return recording.record_run(None, s, runs, comparison, connect=connect, spawn=spawn)
+    path, done = out / "run.rrd", []
+
+    def write(tmp):
+        try:
+            done.append(recording.record_run(tmp, s, runs, comparison, connect=connect, spawn=spawn))
+        except recording.RecordingError as err:
+            raise runfolder.WriteFailed(path, str(err)) from None
+
+    runfolder.atomic_write(path, write)
+    done[0].path = path
+    return done[0]

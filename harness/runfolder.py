@@ -1,7 +1,11 @@
-"""The run folder (docs/run-folder.md): ``summary.json``, ``<engine>.parquet``, report.
+"""The run folder (docs/run-folder.md): ``summary.json``, ``<engine>.parquet``,
+``report.txt``, ``paths.png``, ``run.rrd``.
 
-Files are written whole to a temporary name and renamed, so a folder never holds a
-half-written file.
+Every file is written whole to a temporary name and renamed, so a folder never holds a
+half-written file. ``summary.json`` is removed when a run into the folder begins and
+written last, after the files of a previous run that this run did not write are removed:
+a folder with ``summary.json`` is complete and all of one run. A write that fails (a full
+disk) raises ``WriteFailed`` naming the file.
 """
 
 from __future__ import annotations
@@ -15,7 +19,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from harness.engines import ENGINES
 from harness.engines.results import EngineRun
+from harness.failures import WriteFailed
 from lbcs.model import OMEGA, THETA, V, X, Y
 
 STATE_COLUMNS = {"x": X, "y": Y, "theta": THETA, "v": V, "omega": OMEGA}
@@ -43,12 +49,57 @@ def read_engine_table(path: Path) -> dict[str, np.ndarray]:
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
+# What a run writes, summary.json last; other files in the folder are never touched.
+RUN_FILES = (*(f"{engine}.parquet" for engine in ENGINES), "report.txt", "paths.png", "run.rrd", "summary.json")
+
+
+def temp_path(path: Path) -> Path:
+    """Where ``path`` is written before it is renamed: hidden, unique per process, the
+    suffix kept (so that writers that choose a format by suffix choose the same)."""
+    return path.with_name(f".{path.stem}.{os.getpid()}.part{path.suffix}")
+
+
 def atomic_write(path: Path, writer) -> None:
-    """``writer(tmp)`` writes the file under a temporary name (unique per process), which
-    then replaces ``path``: a reader never sees half a file."""
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.part")
-    writer(tmp)
-    os.replace(tmp, path)
+    """``writer(tmp)`` writes the file under a temporary name, which then replaces
+    ``path``: a reader never sees half a file. An ``OSError`` (a full disk) removes the
+    temporary file and raises ``WriteFailed`` naming ``path``."""
+    path = Path(path)
+    tmp = temp_path(path)
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    except BaseException as err:  # also an interrupt: no temporary file is left behind
+        tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise WriteFailed(path, err.strerror or str(err)) from None
+        raise
+
+
+def begin_run_folder(out: Path) -> None:
+    """Make ``out`` and mark it incomplete: its ``summary.json`` and the temporary files
+    of a killed run are removed."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    for name in RUN_FILES:
+        stem, suffix = name.rsplit(".", 1)
+        for tmp in out.glob(f".{stem}.*.part.{suffix}"):
+            tmp.unlink(missing_ok=True)
+
+
+def finish_run_folder(out: Path, summary: dict, written: list[str]) -> None:
+    """Remove the run files of a previous run that this one did not write (``written``:
+    file names), then write ``summary.json``, last."""
+    for name in RUN_FILES:
+        if name not in written:
+            (out / name).unlink(missing_ok=True)
+    write_json(out / "summary.json", summary)
+
+
+def write_engine_tables(out: Path, runs: dict[str, EngineRun]) -> list[str]:
+    """``<engine>.parquet`` for each run; the names written."""
+    for name, run in runs.items():
+        write_parquet(out / f"{name}.parquet", engine_table(run))
+    return [f"{name}.parquet" for name in runs]
 
 
 def write_parquet(path: Path, table: pa.Table) -> None:
@@ -74,7 +125,6 @@ def write_json(path: Path, data) -> None:
 
 
 def write_run_folder(out: Path, summary: dict, runs: dict[str, EngineRun]) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    for name, run in runs.items():
-        write_parquet(out / f"{name}.parquet", engine_table(run))
-    write_json(out / "summary.json", summary)
+    """A run folder of the engine tables and the summary only."""
+    begin_run_folder(out)
+    finish_run_folder(out, summary, write_engine_tables(out, runs))

@@ -24,7 +24,7 @@ def test_parquet_round_trip_is_exact(tmp_path):
     np.testing.assert_array_equal(table["t"].reshape(T, n)[:, 0], run.t)
     for name, values in run.columns.items():
         np.testing.assert_array_equal(table[name].reshape(T, n), values)
-    assert not list(tmp_path.glob("*.part"))  # written whole, then renamed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kinematic.parquet", "summary.json"]  # no temporary file
 
 
 def test_json_has_no_nan_and_round_trips(tmp_path):

@@ -16,6 +16,7 @@ import rerun.blueprint as rrb
 from harness.compare.comparison import Comparison
 from harness.engines.navigation import Navigator
 from harness.engines.results import EngineRun
+from harness.failures import OutputError
 from harness.recording.blueprint import build_blueprint
 from harness.recording.paths import APPLICATION_ID
 from harness.recording.runs import bodies_and_model, log_run
@@ -27,8 +28,9 @@ class RecordingDisabled(RuntimeError):
     """The rerun SDK is switched off (``RERUN=off``): nothing was recorded."""
 
 
-class RecordingError(RuntimeError):
-    """A recording was asked for but its file is missing or empty after closing."""
+class RecordingError(OutputError):
+    """A recording was asked for but its file is missing or empty after closing, or the
+    SDK could not write it (a full disk, a viewer gone)."""
 
 
 @dataclass
@@ -128,10 +130,13 @@ def record_run(
     try:
         entities = log_run(rec, scenario, runs, comparison, navigator=navigator, bodies=bodies, model=model)
     finally:
-        if own:
-            close_stream(rec)
-        else:
-            rec.flush()
+        try:
+            if own:
+                close_stream(rec)
+            else:
+                rec.flush()
+        except RuntimeError as err:  # the SDK's sink failed: a full disk, a viewer gone
+            raise RecordingError(f"{', '.join(sinks)}: the recording could not be written: {err}") from None
     size = 0
     if path is not None:
         if not path.exists() or path.stat().st_size == 0:
