@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing
 import os
+import signal
+import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
@@ -13,6 +17,7 @@ from typing import Any
 
 from harness.engines.results import EngineRun
 from harness.scenario import ScenarioError
+from harness.scenario.limits import run_size
 from harness.sweep.config import Engines, error_text
 from harness.sweep.plan import Plan, Variant, kinematic_key
 from harness.sweep.rows import result_row
@@ -33,6 +38,9 @@ class _Chunk:
 
 
 def plan_chunks(plan_: Plan, todo: list[Variant], chunk_size: int, layout_key) -> tuple[list[_Chunk], list[dict]]:
+    """Variants grouped by layout into chunks of at most ``chunk_size``, and fewer where
+    their rows would add up past one run's ``limits.rows`` (a batch holds every variant's
+    rows in memory at once); the rows of the variants the schema refused."""
     groups: dict[str, list] = {}
     invalid_rows = []
     for v in todo:
@@ -48,8 +56,10 @@ def plan_chunks(plan_: Plan, todo: list[Variant], chunk_size: int, layout_key) -
     chunks = []
     for items in groups.values():
         items.sort(key=lambda it: kinematic_key(it[3]))
-        for k in range(0, len(items), chunk_size):
-            part = items[k:k + chunk_size]
+        s0 = items[0][3]
+        size = max(1, min(chunk_size, int(s0.limits.rows // run_size(s0)["rows"])))
+        for k in range(0, len(items), size):
+            part = items[k:k + size]
             keys = sorted({kinematic_key(it[3]) for it in part if "kinematic" in it[3].simulation.engines})
             chunks.append(_Chunk(part, keys))
     return chunks, invalid_rows
@@ -70,10 +80,24 @@ class _SyncExecutor:
         pass
 
 
+def _watch_parent() -> None:
+    """In a worker: end this process when the sweep's process is gone (killed with
+    SIGKILL, say), instead of living on as an orphan."""
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
+
+
 def _make_pool(jobs: int):
     if jobs <= 1:
         return _SyncExecutor()
-    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_watch_parent)
     try:
         pool.submit(os.getpid).result()  # workers that cannot start are not a variant's fault
     except BrokenProcessPool:
@@ -86,11 +110,26 @@ def _make_pool(jobs: int):
 WAIT_TICK = 1.0  # s: how often ``on_wait`` is called while no task finishes
 
 
+def _end_workers(pool) -> None:
+    """Terminate a process pool's workers now (an interrupt: their chunks are lost, not
+    recorded, so a resume runs them); ``shutdown`` then finds them gone."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.kill()
+
+
 def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs: int, nthread: int,
-              on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None) -> None:
+              on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None,
+              timeout: float | None = None) -> None:
     """Windowed scheduling: a chunk is submitted once its kinematic runs are known;
     kinematic runs are submitted in the order the chunks need them. ``on_wait()`` is
-    called about every ``WAIT_TICK`` seconds while nothing finishes (a progress display)."""
+    called about every ``WAIT_TICK`` seconds while nothing finishes (a progress display);
+    ``timeout`` is each variant's ``limits.wall_time``. On an exception (SIGTERM, Ctrl-C,
+    a progress callback that raised) the workers are ended at once."""
     pool = _make_pool(jobs)
     queue = deque(chunks)
     kin: dict[str, EngineRun | str] = {}
@@ -109,14 +148,14 @@ def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs
                 if ready is not None:
                     queue.remove(ready)
                     need = {k: kin[k] for k in ready.kin_keys}
-                    fut = pool.submit(chunk_task, ready.items, need, engines, nthread, ready.single)
+                    fut = pool.submit(chunk_task, ready.items, need, engines, nthread, ready.single, timeout)
                     in_flight[fut] = ("chunk", ready)
                     continue
                 key = next((k for c in queue for k in c.kin_keys if k not in kin and k not in kin_pending), None)
                 if key is None:
                     break
                 kin_pending.add(key)
-                fut = pool.submit(kinematic_task, first_scenario[key], engines)
+                fut = pool.submit(kinematic_task, first_scenario[key], engines, timeout)
                 in_flight[fut] = ("kin", key)
             done, _ = cf.wait(list(in_flight), timeout=WAIT_TICK, return_when=cf.FIRST_COMPLETED)
             if not done and on_wait is not None:
@@ -156,9 +195,10 @@ def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs
                         queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = _make_pool(jobs)
+    except BaseException:
+        _end_workers(pool)
+        raise
     finally:
-        # on an exception (a progress callback that raised, Ctrl-C) the running chunks
-        # finish and are dropped; they were not recorded, so a resume runs them
         pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -168,28 +208,37 @@ def _split(chunk: _Chunk) -> list[_Chunk]:
 
 
 def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, address: str, nthread: int,
-            on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None) -> None:
+            on_rows: Callable[[list[dict], _Chunk], None], on_wait: Callable[[], None] | None = None,
+            timeout: float | None = None) -> None:
     """The same chunk work as Ray tasks: kinematic runs as tasks whose results feed the
-    chunk tasks (Ray resolves the references)."""
+    chunk tasks (Ray resolves the references). On an exception (SIGTERM, Ctrl-C) the
+    unfinished tasks are cancelled, and a Ray started here is shut down."""
     try:
         import ray
     except ImportError:
         raise ScenarioError(["--ray: ray is not installed; pip install 'lbcs-harness[ray]'"], "sweep") from None
     started_here = not ray.is_initialized()
     if started_here:
-        ray.init(address=None if address == "local" else address, include_dashboard=False,
-                 log_to_driver=False)
+        handlers = _python_handlers()
+        try:
+            ray.init(address=None if address == "local" else address, include_dashboard=False,
+                     log_to_driver=False)
+        except BaseException:  # a signal while Ray starts: stop what it has started
+            ray.shutdown()
+            raise
+        for sig, handler in handlers.items():  # Ray's own handlers exit or abort without cleaning up
+            signal.signal(sig, handler)
     kin_remote = ray.remote(num_cpus=1)(kinematic_task)
     chunk_remote = ray.remote(num_cpus=nthread)(_ray_chunk)
+    kin_refs: dict = {}
+    pending: dict = {}
     try:
-        kin_refs = {}
         for c in chunks:
             for k in c.kin_keys:
                 if k not in kin_refs:
-                    kin_refs[k] = kin_remote.remote(first_scenario[k], engines)
-        pending = {}
+                    kin_refs[k] = kin_remote.remote(first_scenario[k], engines, timeout)
         for c in chunks:
-            ref = chunk_remote.remote(c.items, c.kin_keys, engines, nthread, c.single,
+            ref = chunk_remote.remote(c.items, c.kin_keys, engines, nthread, c.single, timeout,
                                       *[kin_refs[k] for k in c.kin_keys])
             pending[ref] = c
         while pending:
@@ -204,10 +253,23 @@ def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, addres
                     rows = [result_row(vid, seed, params, s, {}, "ray task failed: " + error_text(err), engines)
                             for vid, seed, params, s in c.items]
                 on_rows(rows, c)
+    except BaseException:
+        for ref in [*pending, *kin_refs.values()]:
+            with contextlib.suppress(Exception):  # a task that has finished cannot be cancelled
+                ray.cancel(ref, force=True)
+        raise
     finally:
         if started_here:
             ray.shutdown()
 
 
-def _ray_chunk(items, kin_keys, engines, nthread, single, *kin_values):
-    return chunk_task(items, dict(zip(kin_keys, kin_values, strict=True)), engines, nthread, single)
+def _python_handlers() -> dict:
+    """The Python handlers of SIGTERM and SIGINT, where this thread may set them again."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+    return {sig: h for sig, h in handlers.items() if h is not None}
+
+
+def _ray_chunk(items, kin_keys, engines, nthread, single, timeout, *kin_values):
+    return chunk_task(items, dict(zip(kin_keys, kin_values, strict=True)), engines, nthread, single, timeout)

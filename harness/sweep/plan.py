@@ -10,10 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from harness.scenario import Scenario, ScenarioError, override, parse, read_text
-from harness.sweep.spec import Axis, coerce, current_value, parse_axes
+from harness.scenario import Scenario, ScenarioError, load_yaml, override, parse, read_text
+from harness.sweep.spec import Axis, coerce, current_value, parse_axes, plan_size
 
 # Sections that the kinematic engine never reads: variants differing only there share
 # one kinematic run.
@@ -76,10 +75,7 @@ def _raw_data(scenario: Scenario | str | Path | dict) -> tuple[dict, str, bool]:
     if isinstance(scenario, dict):
         return dict(scenario), str(scenario.get("name", "scenario")), True
     text, source = read_text(scenario)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ScenarioError([f"YAML syntax error: {err}"], source) from None
+    data = load_yaml(text, source)
     if not isinstance(data, dict):
         raise ScenarioError(["found no mapping at the top level"], source)
     return data, source, True
@@ -97,8 +93,12 @@ class Plan:
 
 
 def plan(scenario, vary: Sequence[tuple[str, str]] = (), seeds: int = 1, samples: int | None = None,
-         mode: str = "grid", sample_seed: int = 0) -> Plan:
-    """Every variant of the study with its resolved scenario (or the schema's refusal)."""
+         mode: str = "grid", sample_seed: int = 0, progress=None) -> Plan:
+    """Every variant of the study with its resolved scenario (or the schema's refusal).
+
+    A plan over the base scenario's ``limits.variants`` is refused before any variant is
+    made; ``progress(done, total)`` is called as variants are made (each costs a schema
+    walk, about 30 ms for a paper preset)."""
     raw, source, generators = _raw_data(scenario)
     if seeds < 1:
         raise ScenarioError([f"--seeds: found {seeds}, expected an integer >= 1"], "sweep")
@@ -107,7 +107,8 @@ def plan(scenario, vary: Sequence[tuple[str, str]] = (), seeds: int = 1, samples
         raise ScenarioError(["--seeds: a resolved Scenario holds explicit obstacles and landmarks; pass the "
                              "scenario file, preset name or data so that each seed draws its own layout"],
                             "sweep")
-    axes = parse_axes(base, list(vary), mode, samples)
+    axes = parse_axes(base, list(vary), mode, samples, seeds)
+    size = plan_size(axes, mode, samples, seeds)
     points = plan_points(axes, mode, samples, sample_seed)
     base_hash = study_hash(raw)
     variants: list[Variant] = []
@@ -124,6 +125,8 @@ def plan(scenario, vary: Sequence[tuple[str, str]] = (), seeds: int = 1, samples
                 continue  # a random study drew the same point twice
             variants.append(Variant(vid, seed, point))
             scenarios[vid] = _apply(layout, point)
+            if progress is not None and (len(variants) % 25 == 0 or len(variants) == size):
+                progress(len(variants), size)
     return Plan(raw, source, base, axes, variants, scenarios, base_hash)
 
 

@@ -11,6 +11,8 @@ import numpy as np
 import yaml
 
 from harness.scenario import Scenario, ScenarioError, override, split_key
+from harness.scenario.limits import RAISE_HINT
+from harness.scenario.walk import describe
 
 
 @dataclass(frozen=True)
@@ -45,32 +47,35 @@ def _number(text: str, what: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise ValueError(f"{what}: found {text!r}, expected a number") from None
+        raise ValueError(f"{what}: found {describe(text)}, expected a number") from None
     if not math.isfinite(value):
-        raise ValueError(f"{what}: found {text!r}, expected a finite number")
+        raise ValueError(f"{what}: found {describe(text)}, expected a finite number")
     return value
 
 
-def _count(text: str) -> int:
+def _count(text: str, most: int | None) -> int:
     try:
         n = int(text)
     except ValueError:
-        raise ValueError(f"count: found {text!r}, expected an integer >= 1") from None
+        raise ValueError(f"count: found {describe(text)}, expected an integer >= 1") from None
     if n < 1:
         raise ValueError(f"count: found {n}, expected an integer >= 1")
+    if most is not None and n > most:  # before anything of that size is allocated
+        raise ValueError(f"count: found {n}, expected at most {most} (limits.variants; {RAISE_HINT})")
     return n
 
 
-def parse_spec(key: str, spec: str) -> Axis:
-    """``a,b,c`` | ``lin:a:b:n`` | ``log:a:b:n`` | ``uniform:a:b`` | ``normal:mu:sigma``.
-    Raises ``ValueError`` with the reason (``parse_axes`` adds the argument)."""
+def parse_spec(key: str, spec: str, most: int | None = None) -> Axis:
+    """``a,b,c`` | ``lin:a:b:n`` | ``log:a:b:n`` | ``uniform:a:b`` | ``normal:mu:sigma``;
+    a count over ``most`` is refused. Raises ``ValueError`` with the reason
+    (``parse_axes`` adds the argument)."""
     head, _, rest = spec.partition(":")
     parts = rest.split(":") if rest else []
     if head in ("lin", "log"):
         if len(parts) != 3:
             raise ValueError(f"{head}: expected {head}:START:STOP:COUNT")
         a, b = _number(parts[0], "start"), _number(parts[1], "stop")
-        n = _count(parts[2])
+        n = _count(parts[2], most)
         if head == "log":
             if a <= 0 or b <= 0:
                 raise ValueError("log: expected START and STOP > 0")
@@ -131,20 +136,52 @@ def coerce(value, current):
     return value
 
 
-def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, samples: int | None) -> list[Axis]:
-    """Check every ``--vary`` against ``base``: syntax, key, and (discrete values) the
-    schema; every problem is collected in one ``ScenarioError``."""
+def plan_size(axes: list[Axis], mode: str, samples: int | None, seeds: int) -> int:
+    """Variants a plan of ``axes`` has at most (a random study may draw a point twice)."""
+    if mode == "random" and axes:
+        return (samples or 0) * seeds
+    return math.prod(len(a.values) if a.dist is None else (samples or 0) for a in axes) * seeds
+
+
+def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, samples: int | None,
+               seeds: int = 1) -> list[Axis]:
+    """Check every ``--vary`` against ``base``: syntax, key, the size of the plan against
+    ``base.limits.variants`` (before any value is checked, so that a refused plan costs
+    nothing) and then each discrete value against the schema; every problem is collected
+    in one ``ScenarioError``."""
     problems: list[str] = []
-    axes: list[Axis] = []
-    seen: set[str] = set()
     if mode not in ("grid", "random"):
         problems.append(f"--mode: found {mode!r}, expected grid or random")
     if samples is not None and samples < 1:
         problems.append(f"--samples: found {samples}, expected an integer >= 1")
     if mode == "random" and samples is None:
         problems.append("--samples: missing, expected N (random mode draws N parameter points)")
+    found = _axes(base, vary, samples, problems)
+    axes = [axis for _, axis in found]
+    size = plan_size(axes, mode, samples, seeds)
+    if not problems and size > base.limits.variants:
+        shape = " x ".join([*(str(len(a.values) if a.dist is None else samples) for a in axes), f"{seeds} seeds"])
+        raise ScenarioError([f"--vary: found {size} variants ({shape}), expected at most {base.limits.variants} "
+                             f"(limits.variants; {RAISE_HINT})"], "sweep")
+    for arg, axis in found:
+        for v in axis.values:
+            try:
+                override(base, axis.key, v)
+            except ScenarioError as err:
+                problems.extend(f"{arg}: value {v!r}: {p}" for p in err.problems)
+    if problems:
+        raise ScenarioError(problems, "sweep")
+    return axes
+
+
+def _axes(base: Scenario, vary, samples: int | None, problems: list[str]) -> list[tuple[str, Axis]]:
+    """(argument text, Axis) for each ``--vary`` whose syntax and key are good, discrete
+    values coerced to the type of the field; the others' problems appended."""
+    out: list[tuple[str, Axis]] = []
+    seen: set[str] = set()
     for key, spec in vary:
         arg = f"--vary {key}={spec}"
+        arg = arg if len(arg) <= 100 else arg[:97] + "..."
         if key in seen:
             problems.append(f"{arg}: {key} is varied twice, expected each key once")
             continue
@@ -153,7 +190,7 @@ def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, sampl
             problems.append(f"{arg}: {key} cannot be varied, use --seeds N for layouts")
             continue
         try:
-            axis = parse_spec(key, spec)
+            axis = parse_spec(key, spec, base.limits.variants)
         except ValueError as err:
             problems.append(f"{arg}: {err}")
             continue
@@ -161,7 +198,7 @@ def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, sampl
             current = current_value(base, key)
         except (KeyError, IndexError, TypeError, ValueError):
             problems.append(f"{arg}: found no such key, expected a key path of the resolved scenario "
-                            "such as physics.friction[0] or robots[1].speed")
+                            "(indices from 0) such as physics.friction[0] or robots[1].speed")
             continue
         if isinstance(current, (dict, list)):
             problems.append(f"{arg}: {key} is a section or a list, expected a single value such as {key}[0]")
@@ -174,14 +211,6 @@ def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, sampl
                 problems.append(f"{arg}: {key} is not numeric, expected a list of values")
                 continue
         else:
-            values = tuple(coerce(v, current) for v in axis.values)
-            axis = Axis(key, spec, values=values)
-            for v in values:
-                try:
-                    override(base, key, v)
-                except ScenarioError as err:
-                    problems.extend(f"{arg}: value {v!r}: {p}" for p in err.problems)
-        axes.append(axis)
-    if problems:
-        raise ScenarioError(problems, "sweep")
-    return axes
+            axis = Axis(key, spec, values=tuple(coerce(v, current) for v in axis.values))
+        out.append((arg, axis))
+    return out

@@ -32,13 +32,17 @@ class Store:
     def load(self) -> None:
         files = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
         for f in files:
+            number = f.stem.removeprefix("part-")
+            if not number.isdigit():
+                continue  # not a part this store wrote
+            self.next_part = max(self.next_part, int(number) + 1)
             try:
                 rows = pq.read_table(f).to_pylist()
-            except Exception:  # a torn file (not possible with rename, but)
+            except Exception:  # a torn or foreign file: its variants run again
                 continue
             for r in rows:
-                self.rows.setdefault(r["variant_id"], r)
-            self.next_part = max(self.next_part, int(f.stem.split("-")[1]) + 1)
+                if isinstance(r.get("variant_id"), str):
+                    self.rows.setdefault(r["variant_id"], r)
 
     def add(self, rows: list[dict]) -> None:
         if not rows:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -12,14 +11,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from harness.runfolder import atomic_write
 from harness.scenario import Scenario, ScenarioError
 from harness.sweep.config import Engines, resolve
 from harness.sweep.executors import CHUNK_PER_CORE, plan_chunks, run_local, run_ray
+from harness.sweep.folder import SCHEMA_VERSION, check_resume, read_study, study_lock, write_study
 from harness.sweep.plan import Plan, kinematic_key, plan
 from harness.sweep.store import Store
-
-SCHEMA_VERSION = 1
 
 
 @dataclass
@@ -82,6 +79,8 @@ def sweep(
     chunk_size: int | None = None,
     report: bool = True,
     engines: Engines | None = None,
+    planning: Callable[[int, int], None] | None = None,
+    timeout: float | None = None,
 ) -> SweepResult:
     """Run a robustness study and write ``out`` (see the module text).
 
@@ -89,33 +88,43 @@ def sweep(
     layout), raw data, or a resolved ``Scenario`` (only with ``seeds == 1``).
     ``vary``: ``(KEY, SPEC)`` pairs (``parse_vary`` splits ``KEY=SPEC``).  ``jobs``: worker
     processes (0: one per core; 1: in this process).  ``progress(SweepStatus)`` is called at
-    the start, after each chunk and about once a second while waiting for one.  Bad
-    arguments raise ``ScenarioError`` naming the argument."""
-    t0 = time.perf_counter()
-    engines = engines or Engines()
+    the start, after each chunk and about once a second while waiting for one;
+    ``planning(done, total)`` while variants are planned.  ``timeout``: seconds of wall
+    time per variant's engine run (``limits.wall_time``); a variant past it is recorded as
+    an error and the study goes on.  One study at a time per ``out``
+    (``harness.sweep.folder``); ``resume`` refuses a study whose definition differs from
+    ``out/study.json``.  Bad arguments raise ``ScenarioError`` naming the argument."""
     out = Path(out)
-    p = plan(scenario, vary, seeds, samples, mode, sample_seed)
+    with study_lock(out):
+        return _sweep(scenario, vary, seeds, samples, out, mode, sample_seed, resume, jobs, ray_address,
+                      progress, chunk_size, report, engines or Engines(), planning, timeout)
+
+
+def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume, jobs, ray_address, progress,
+           chunk_size, report, engines: Engines, planning, timeout) -> SweepResult:
+    """``sweep`` with the folder locked (the arguments are ``sweep``'s)."""
+    t0 = time.perf_counter()
+    has_parts = (out / "parts").is_dir() and any((out / "parts").glob("part-*.parquet"))
+    if has_parts and not resume:
+        raise ScenarioError([f"--out {out}: holds a study already; pass --resume to continue it, "
+                             "or choose another folder"], "sweep")
+    old = read_study(out) if resume else None
+    if resume and has_parts and old is None:
+        raise ScenarioError([f"--resume: {out} holds rows but no study.json, so the study they belong to "
+                             "is unknown; choose another --out"], "sweep")
+    p = plan(scenario, vary, seeds, samples, mode, sample_seed, progress=planning)
     keys = [a.key for a in p.axes]
     meta = {
         "schema": SCHEMA_VERSION, "source": p.source, "scenario": p.raw, "scenario_hash": p.base_hash,
         "vary": [[a.key, a.spec] for a in p.axes], "seeds": seeds, "samples": samples, "mode": mode,
         "sample_seed": sample_seed,
     }
+    if old is not None:
+        check_resume(out, old, meta)
     store = Store(out, keys)
-    study_file = out / "study.json"
-    has_parts = (out / "parts").is_dir() and any((out / "parts").glob("part-*.parquet"))
-    if has_parts and not resume:
-        raise ScenarioError([f"--out {out}: holds a study already; pass --resume to continue it, "
-                             "or choose another folder"], "sweep")
-    if resume and study_file.exists():
-        old = json.loads(study_file.read_text())
-        if old.get("scenario_hash") != p.base_hash:
-            raise ScenarioError([f"--resume: {out} holds a study of another scenario "
-                                 f"({old.get('source')}); resume it with the same scenario"], "sweep")
-    out.mkdir(parents=True, exist_ok=True)
     if resume:
         store.load()
-    atomic_write(study_file, lambda f: f.write_text(json.dumps(meta, indent=2, default=str) + "\n"))
+    write_study(out, meta)
 
     todo = [v for v in p.variants if v.variant_id not in store.rows]
     wanted = {v.variant_id for v in p.variants}
@@ -125,13 +134,14 @@ def sweep(
     size = chunk_size or chunk_size_for(len(todo), 1 if ray_address else jobs, cores)
     layout_key = _layout_key_fn(engines, p)
     chunks, invalid_rows = plan_chunks(p, todo, size, layout_key)
-    n_chunks = max(1, len(chunks))
-    workers = 1 if ray_address else min(jobs, n_chunks)
-    nthread = max(1, cores // workers) if not ray_address else 1
     first_scenario = {}
     for c in chunks:
         for it in c.items:
             first_scenario.setdefault(kinematic_key(it[3]), it[3])
+    # kinematic runs are tasks too: a kinematic-only study of one chunk runs them in parallel
+    n_tasks = max(1, len(chunks), len(first_scenario))
+    workers = 1 if ray_address else min(jobs, n_tasks)
+    nthread = max(1, cores // workers) if not ray_address else 1
 
     status = Counter(store.rows[vid]["status"] for vid in wanted if vid in store.rows)
     counts = {"ran": 0, "fallbacks": 0}
@@ -158,9 +168,11 @@ def sweep(
         on_rows(invalid_rows, None)
     if chunks:
         if ray_address:
-            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows, on_wait=report_progress)
+            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows, on_wait=report_progress,
+                    timeout=timeout)
         else:
-            run_local(chunks, first_scenario, engines, workers, nthread, on_rows, on_wait=report_progress)
+            run_local(chunks, first_scenario, engines, workers, nthread, on_rows, on_wait=report_progress,
+                      timeout=timeout)
     store.write_results()
 
     rows = [store.rows[v.variant_id] for v in p.variants if v.variant_id in store.rows]

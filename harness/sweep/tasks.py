@@ -4,6 +4,7 @@ they travel to spawned processes and Ray workers."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from harness.engines.results import EngineRun
@@ -13,17 +14,25 @@ from harness.sweep.plan import kinematic_key
 from harness.sweep.rows import result_row
 
 
-def kinematic_task(s: Scenario, engines: Engines) -> EngineRun | str:
+def with_wall_time(s: Scenario, timeout: float | None) -> Scenario:
+    """``s`` with ``limits.wall_time = timeout`` (``s`` itself when None): what the engines
+    read. A plain replace, since a positive number of seconds needs no schema walk."""
+    if timeout is None:
+        return s
+    return dataclasses.replace(s, limits=dataclasses.replace(s.limits, wall_time=float(timeout)))
+
+
+def kinematic_task(s: Scenario, engines: Engines, timeout: float | None = None) -> EngineRun | str:
     """The kinematic run of ``s``, or why it raised (recorded on every variant that needs it)."""
     try:
-        return resolve(engines.kinematic)(s)
+        return resolve(engines.kinematic)(with_wall_time(s, timeout))
     except Exception as err:  # recorded per variant
         return "kinematic raised " + error_text(err)
 
 
-def _mujoco_runs(items, engines: Engines, nthread: int, single: bool) -> tuple[dict, str | None]:
+def _mujoco_runs(items, engines: Engines, nthread: int, single: bool, timeout: float | None) -> tuple[dict, str | None]:
     """variant id -> EngineRun or an error text; and why a batch fell back, if it did."""
-    todo = [(vid, s) for vid, s in items if "mujoco" in s.simulation.engines]
+    todo = [(vid, with_wall_time(s, timeout)) for vid, s in items if "mujoco" in s.simulation.engines]
     out: dict[str, EngineRun | str] = {}
     if not todo:
         return out, None
@@ -72,12 +81,14 @@ def _planar_runs(items, engine: str) -> dict:
 
 
 def chunk_task(items: list[tuple[str, int, dict, Scenario]], kin_runs: dict, engines: Engines,
-               nthread: int = 1, single: bool = False) -> list[dict]:
+               nthread: int = 1, single: bool = False, timeout: float | None = None) -> list[dict]:
     """Run one chunk (variants of one layout) and return its result rows; never raises
-    for a variant's fault.  ``kin_runs``: kinematic key -> EngineRun or an error text."""
+    for a variant's fault.  ``kin_runs``: kinematic key -> EngineRun or an error text;
+    ``timeout``: each variant's ``limits.wall_time`` (s)."""
     started = time.perf_counter()
-    phys, fallback = _mujoco_runs([(vid, s) for vid, _, _, s in items], engines, nthread, single)
-    planar = {e: _planar_runs([(vid, s) for vid, _, _, s in items], e) for e in ("bicycle", "single-track")}
+    phys, fallback = _mujoco_runs([(vid, s) for vid, _, _, s in items], engines, nthread, single, timeout)
+    planar = {e: _planar_runs([(vid, with_wall_time(s, timeout)) for vid, _, _, s in items], e)
+              for e in ("bicycle", "single-track")}
     share = (time.perf_counter() - started) / max(1, len(items))
     rows = []
     for vid, seed, params, s in items:
