@@ -1,26 +1,28 @@
 """``lbcs-harness``: the command line. Only this module (and its progress display,
 ``harness.progress``) prints.
 
-Exit status: 0 success, 1 a run, a validation criterion (``validate``, ``run --check``)
-or a bench target (``bench --check``) failed, 2 bad input.
+Exit status: 0 success, 1 a run, a validation criterion (``validate``, ``run --check``),
+a bench target (``bench --check``) or a write failed, 2 bad input, 128 + N after signal N
+(SIGTERM 143, SIGINT 130; a sweep's workers are ended first, finished rows kept).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 import harness
+from harness import cliargs
+from harness.cliargs import UsageError
 from harness.compare.tables import format_table
+from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override, preset_names
-
-
-class UsageError(Exception):
-    """Bad input that is not a scenario file (exit status 2)."""
 
 
 def _scenario_arg(p: argparse.ArgumentParser, nargs=None):
@@ -80,7 +82,7 @@ def _live_viewer(args) -> str | None:
 def cmd_run(args) -> int:
     from harness.run import run_scenario
 
-    scenario = load(args.scenario)
+    scenario = cliargs.with_timeout(load(args.scenario), args.timeout)
     if args.duration is not None:
         scenario = override(scenario, "simulation.duration", args.duration)
     out = Path(args.out) if args.out else _default_out(scenario)
@@ -120,19 +122,21 @@ def cmd_validate(args) -> int:
     # every file is checked before anything runs; one that cannot be loaded is reported
     # at once, the others still run, and the JUnit file lists it as an errored case
     scenarios, errors = _load_all(args.scenario)
+    scenarios = [cliargs.with_timeout(s, args.timeout) for s in scenarios]
     results, times, ok = {}, {}, True
-    for s in scenarios:
-        out = Path(args.out) / s.name
+    # a repeated name gets its own JUnit suite and run folder: name, name-2, ...
+    for s, label in zip(scenarios, cliargs.unique_labels([s.name for s in scenarios]), strict=True):
+        out = Path(args.out) / label
         started = time.perf_counter()
         progress = RunProgress(_display(args), s.simulation.duration)
         try:
             result = run_scenario(s, out=out, record=not args.no_record, progress=progress)
         finally:
             progress.finish()
-        times[s.name] = time.perf_counter() - started
-        results[s.name] = result.criteria
+        times[label] = time.perf_counter() - started
+        results[label] = result.criteria
         ok &= result.passed
-        print(table(result.criteria, f"{s.name}: {'PASS' if result.passed else 'FAIL'}"))
+        print(table(result.criteria, f"{label}: {'PASS' if result.passed else 'FAIL'}"))
         print(f"run folder: {out}\n")
     if args.junit:
         Path(args.junit).parent.mkdir(parents=True, exist_ok=True)
@@ -147,7 +151,12 @@ def cmd_validate(args) -> int:
 def cmd_model(args) -> int:
     from models import to_xml
 
-    xml = to_xml(load(args.scenario))
+    scenario = load(args.scenario)
+    try:
+        xml = to_xml(scenario)
+    except (ValueError, OverflowError) as err:  # a model MuJoCo refuses
+        raise ScenarioError([f"physics: found a model MuJoCo cannot build ({' '.join(str(err).split())[:200]})"],
+                            scenario.name) from None
     if args.output in (None, "-"):
         sys.stdout.write(xml)
     else:
@@ -169,7 +178,7 @@ def cmd_sweep(args) -> int:
     progress = SweepProgress(_display(args))
     try:
         result = sweep(**study, out=Path(args.out), resume=args.resume, jobs=args.jobs, ray_address=args.ray,
-                       progress=progress)
+                       progress=progress, planning=progress.planning, timeout=args.timeout)
     finally:
         progress.finish()
     judged = result.passed + result.failed + result.errors
@@ -268,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated engines of kinematic, bicycle, single-track, mujoco; both "
                    "(kinematic,mujoco) or ladder (all four) (default: the scenario's simulation.engines)")
     p.add_argument("--out", help="run folder (default: logs/<scenario name>)")
-    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
+    p.add_argument("--duration", type=cliargs.seconds, help="override simulation.duration (s)")
     p.add_argument("--no-record", action="store_true", help="do not write run.rrd")
     p.add_argument("--connect", nargs="?", const="", default=None, metavar="URL",
                    help="also stream to a running rerun viewer (default rerun+http://127.0.0.1:9876/proxy)")
@@ -277,6 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "a display the run goes on without it")
     p.add_argument("--check", action="store_true", help="exit 1 when a validation criterion fails")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.timeout_arg(p, "each engine run")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="run scenarios and judge them against their criteria (CI)",
@@ -290,6 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a run folder per scenario (with its recording) under this folder (default: logs/validate)")
     p.add_argument("--no-record", action="store_true", help="no run.rrd in the run folders")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.timeout_arg(p, "each engine run")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("model", help="write the MuJoCo model (MJCF XML) of a scenario",
@@ -307,20 +318,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vary", action="append", default=[], metavar="KEY=SPEC",
                    help="scenario key and values: a,b,c | lin:a:b:n | log:a:b:n | uniform:a:b | "
                    "normal:mu:sigma (random ones need --samples)")
-    p.add_argument("--seeds", type=int, default=1, help="number of generated layouts (seed, seed+1, ...)")
-    p.add_argument("--samples", type=int, help="random sampling: number of variants per layout")
+    p.add_argument("--seeds", type=cliargs.count(1), default=1, help="number of generated layouts (seed, seed+1, ...)")
+    p.add_argument("--samples", type=cliargs.count(1), help="random sampling: number of variants per layout")
     p.add_argument("--mode", choices=("grid", "random"), default=None,
                    help="grid (cartesian product) or random sampling (default: random when --samples)")
-    p.add_argument("--sample-seed", type=int, default=0, help="seed of the random sampling")
+    p.add_argument("--sample-seed", type=cliargs.count(0), default=0, help="seed of the random sampling")
     p.add_argument("--out", required=True, help="study folder")
     p.add_argument("--resume", action="store_true", help="continue a study, skipping finished variants")
-    p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
     p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
-    p.add_argument("--record", type=int, default=0, metavar="N",
+    p.add_argument("--record", type=cliargs.count(0), default=0, metavar="N",
                    help="afterwards, run the N worst variants again with recording (DIR/recordings/)")
     p.add_argument("--record-variant", action="append", default=[], metavar="ID",
                    help="afterwards, run this variant again with recording (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.timeout_arg(p, "each variant (its engine runs); a variant that takes longer is recorded as an error "
+                 "and the study goes on")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
@@ -360,6 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = {}
+    if threading.current_thread() is threading.main_thread():  # handlers can only be set there
+        previous = {sig: signal.signal(sig, cliargs.on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         return int(args.func(args) or 0)
     except ScenarioError as err:
@@ -368,12 +384,22 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as err:
         print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
         return 2
-    except OSError as err:  # an output folder that cannot be written, a file that vanished
+    except OutputError as err:  # a full disk, a viewer that went away
+        print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # an output folder that cannot be made, a file that vanished
         print(f"lbcs-harness {args.command}: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except MemoryError:
+        print(f"lbcs-harness {args.command}: out of memory (lower the scenario's limits)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as err:
+        signum = err.signum if isinstance(err, cliargs.Interrupted) else cliargs.Interrupted.last or signal.SIGINT
+        print(f"interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -133,6 +133,12 @@ class SweepProgress:
     def __init__(self, display: Display):
         self.display = display
         self.shown = False
+        self.planned = False
+
+    def planning(self, done: int, total: int) -> None:
+        """While the variants are planned (before the first status)."""
+        self.display.show(f"planning: {done} of {total} variants", new_phase=not self.planned)
+        self.planned = True
 
     def __call__(self, status) -> None:
         self.display.show(sweep_text(status), new_phase=not self.shown)

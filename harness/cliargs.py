@@ -1,0 +1,83 @@
+"""Checks of command-line arguments and signals for ``harness.cli`` (which prints)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+class UsageError(Exception):
+    """Bad input that is not a scenario file (exit status 2)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGINT: unwinds like Ctrl-C, so that workers are ended and finished
+    rows kept (``harness.sweep.executors``); the exit status is 128 + the signal.
+    ``last`` is the last signal received (Ray turns this error into a plain
+    ``KeyboardInterrupt`` on its way through ``ray.wait``)."""
+
+    last: int | None = None
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def on_signal(signum, _frame):
+    Interrupted.last = signum
+    raise Interrupted(signum)
+
+
+def count(minimum: int):
+    """An argparse type: an integer >= ``minimum`` (argparse names the option and exits 2)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"found {text!r}, expected an integer >= {minimum}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"found {value}, expected an integer >= {minimum}")
+        return value
+
+    return parse
+
+
+def seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of seconds > 0")
+    return value
+
+
+def timeout_arg(p: argparse.ArgumentParser, what: str) -> None:
+    """``--timeout SECONDS`` for a command whose runs it bounds (``what``)."""
+    p.add_argument("--timeout", type=seconds, metavar="SECONDS",
+                   help=f"wall-time limit of {what} (sets limits.wall_time); the run then ends as failed")
+
+
+def with_timeout(scenario, timeout: float | None):
+    """``scenario`` with ``limits.wall_time = timeout`` (unchanged when None)."""
+    from harness.scenario import override
+
+    return scenario if timeout is None else override(scenario, "limits.wall_time", timeout)
+
+
+def unique_labels(names: list[str]) -> list[str]:
+    """One label per scenario for JUnit suites and run folders: a repeated name gets
+    ``-2``, ``-3`` ... (``name``, ``name-2``), never a label another scenario has."""
+    taken = set(names)
+    seen: set[str] = set()
+    out = []
+    for name in names:
+        label, k = name, 1
+        while label in seen or (label != name and label in taken):
+            k += 1
+            label = f"{name}-{k}"
+        seen.add(label)
+        out.append(label)
+    return out
