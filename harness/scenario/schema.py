@@ -246,7 +246,7 @@ class Limits:
     2-core, 23 GB machine: a run with both engines and its recording peaks near 10 KB of
     memory per row, so ``rows`` keeps a run near 2 GB; the step bounds keep a run under
     about 15 minutes there. The paper presets use up to 18,000 rows, 30,000 ticks,
-    150,000 physics steps and 1,100 integrator steps."""
+    60,000 physics steps (at the 5 ms time step) and 1,100 integrator steps."""
 
     rows: int = _f(200_000, lo=1)  # robots x logged instants of one engine run (duration / log_interval)
     ticks: int = _f(1_000_000, lo=1)  # duration / simulation.dt: rest checks, and the steps of rk4
