@@ -48,7 +48,9 @@ def test_presets_compile(preset):
 @pytest.mark.parametrize("n", range(1, 9))
 def test_generated_scenes_compile(scene, n):
     robots = [
-        {"start": [10.0 + 12.0 * (k % 4), 10.0 + 30.0 * (k // 4)], "target": [30.0, 55.0], "speed": 1.0}
+        # targets 12 m apart: two robots' targets closer than their discs are refused
+        {"start": [10.0 + 12.0 * (k % 4), 10.0 + 30.0 * (k // 4)],
+         "target": [16.0 + 12.0 * (k % 4), 25.0 + 30.0 * (k // 4)], "speed": 1.0}
         for k in range(n)
     ]
     s = scene(
