@@ -183,3 +183,22 @@ def test_wall_time_is_a_limit_of_the_scenario():
     assert s.limits.wall_time == 2.5 and dataclasses.replace(s.limits, wall_time=None).wall_time is None
     with pytest.raises(ScenarioError, match=r"limits.wall_time: found 0, expected a value > 0"):
         parse({**BASE, "limits": {"wall_time": 0}})
+
+
+def test_targets_apart_by_discs_and_target_radii():
+    """r_V = 1.401 m for the default car (protective discs 2.802 m apart at least); target
+    radii of 3 m need 6 m between the targets."""
+    def one(targets, radius):
+        robots = [{"start": [5, 5], "target": targets[0], "target_radius": radius},
+                  {"start": [5, 25], "target": targets[1], "target_radius": radius}]
+        with pytest.raises(ScenarioError) as info:
+            parse({**BASE, "robots": robots})
+        (problem,) = info.value.problems
+        return problem
+
+    assert one([[10, 20], [12, 20]], 1.0) == (
+        "robots[1].target: found [12.0, 20.0], 2.000 m from robots[0].target, expected more than 2.802 m "
+        "(the two protective discs would overlap at the targets: neither robot could rest in its own)")
+    assert one([[10, 20], [15, 20]], 3.0).endswith("expected more than 6.000 m (the two target discs overlap)")
+    assert parse({**BASE, "robots": [{"start": [5, 5], "target": [10, 20]},
+                                     {"start": [5, 25], "target": [12.9, 20]}]}).n_robots == 2

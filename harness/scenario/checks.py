@@ -90,12 +90,16 @@ def geometry_problems(s: Scenario) -> list[str]:
                     f"robots[{j}].start: found {list(b.start)}, {gap:.3f} m from robots[{i}].start, "
                     f"expected more than {need:.3f} m (the two protective discs overlap)"
                 )
+            # at the targets (the equilibrium) the discs must be apart, or it is outside the
+            # domain of (9); and one robot's target disc must not reach into the other's
             gap = math.dist(a.target, b.target)
-            if gap <= need:
+            reach = a.target_radius + b.target_radius
+            if gap <= max(need, reach):
+                why = ("the two protective discs would overlap at the targets: neither robot could rest in "
+                       "its own" if gap <= need else "the two target discs overlap")
                 errors.append(
                     f"robots[{j}].target: found {list(b.target)}, {gap:.3f} m from robots[{i}].target, "
-                    f"expected more than {need:.3f} m (the two protective discs would overlap at the "
-                    "targets: neither robot could rest in its own)"
+                    f"expected more than {max(need, reach):.3f} m ({why})"
                 )
     for q, ob in enumerate(s.obstacles):
         if not all(0 <= c <= e for c, e in zip(ob.center, eta, strict=True)):
