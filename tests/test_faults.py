@@ -135,8 +135,8 @@ def _names(pids) -> list[str]:
     for p in pids:
         try:
             out.append(Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"))
-        except OSError:
-            pass
+        except OSError:  # the process ended between the listing and the read
+            continue
     return out
 
 

@@ -171,7 +171,7 @@ def test_study_lock_removes_a_folder_it_made_for_nothing(tmp_path):
     with pytest.raises(ScenarioError):
         with study_lock(tmp_path / "new"):
             with study_lock(tmp_path / "new"):  # the second holder is refused
-                pass
+                raise AssertionError("a second lock on the same folder was granted")
     assert not (tmp_path / "new").exists()
     with study_lock(tmp_path / "kept"):
         (tmp_path / "kept" / "study.json").write_text("{}")
