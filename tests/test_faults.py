@@ -272,7 +272,7 @@ def test_full_disk_is_exit_1_naming_the_file(record, size, name, tmp_path):
     out = tmp_path / "run"
     args = ["run", _write(tmp_path / "tiny.yaml", TINY), "--out", out, "--quiet"]
     proc = _cli(*args, *([] if record else ["--no-record"]), preexec_fn=_limit_file_size(size))
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)  # a hang, not a slow machine: runs take ~20 s idle, 120+ s under load
     assert proc.returncode == 1, err
     assert "Traceback" not in err
     assert f"lbcs-harness run: cannot write {out / name}: " in err
