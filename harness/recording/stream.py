@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 import uuid
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,12 @@ from harness.recording.paths import APPLICATION_ID
 from harness.recording.runs import bodies_and_model, log_run
 from harness.recording.viewer import DEFAULT_PORT, spawn_viewer, viewer_url
 from harness.scenario import Scenario
+
+
+# A stream's file: rerun encodes into memory and this module writes the bytes, because the
+# SDK's own file sink, once a write fails (a full disk), blocks flush and disconnect forever.
+_FILES: weakref.WeakKeyDictionary[rr.RecordingStream, tuple[Path, rr.BinaryStream]] = weakref.WeakKeyDictionary()
+_FLUSH_TIMEOUT_S = 600.0  # encoding a long run takes seconds; a stream that takes this long is stuck
 
 
 class RecordingDisabled(RuntimeError):
@@ -67,7 +74,9 @@ def open_stream(
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(path)))
+        path.write_bytes(b"")  # an unwritable place fails now, before anything is logged
+        _FILES[rec] = (path, rec.binary_stream())
+        sinks.append(_FILES[rec][1])
     if spawn:
         sinks.append(rr.GrpcSink(spawn_viewer(DEFAULT_PORT)))
     if connect is not None and connect is not False:
@@ -83,9 +92,14 @@ def open_stream(
 
 
 def close_stream(rec: rr.RecordingStream) -> None:
-    """Flush and disconnect, so that a file's footer is written."""
-    rec.flush()
+    """Flush and disconnect, so that a file's footer is written; a file of ``open_stream``
+    is written here, and a write that fails (a full disk) raises ``OSError``."""
+    rec.flush(timeout_sec=_FLUSH_TIMEOUT_S)
     rec.disconnect()
+    path, stream = _FILES.pop(rec, (None, None))
+    if path is not None:
+        with open(path, "wb") as f:
+            f.write(stream.read(flush=True, flush_timeout_sec=_FLUSH_TIMEOUT_S) or b"")
 
 
 def record_run(
@@ -135,8 +149,9 @@ def record_run(
                 close_stream(rec)
             else:
                 rec.flush()
-        except RuntimeError as err:  # the SDK's sink failed: a full disk, a viewer gone
-            raise RecordingError(f"{', '.join(sinks)}: the recording could not be written: {err}") from None
+        except (RuntimeError, OSError) as err:  # a full disk, a viewer gone
+            reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+            raise RecordingError(f"{', '.join(sinks)}: the recording could not be written: {reason}") from None
     size = 0
     if path is not None:
         if not path.exists() or path.stat().st_size == 0:
