@@ -24,7 +24,6 @@ from harness.recording.runs import bodies_and_model, log_run
 from harness.recording.viewer import DEFAULT_PORT, spawn_viewer, viewer_url
 from harness.scenario import Scenario
 
-
 # A stream's file: rerun encodes into memory and this module writes the bytes, because the
 # SDK's own file sink, once a write fails (a full disk), blocks flush and disconnect forever.
 _FILES: weakref.WeakKeyDictionary[rr.RecordingStream, tuple[Path, rr.BinaryStream]] = weakref.WeakKeyDictionary()
