@@ -24,10 +24,10 @@ from harness.bench_scaling import growth, scaling_table
 from harness.bench_sweep import against_bare, full_length, variants_of
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_mujoco
-from harness.engines.navigation import Navigator
-from harness.engines.problem import initial_state, lbcs_params
+from harness.engines.problem import Problem
 from harness.scenario import load, override
 from lbcs.control import evaluate
+from lbcs.params import Params
 
 _COMPARE = {">=": float.__ge__, "<=": float.__le__, ">": float.__gt__, "<": float.__lt__}
 
@@ -50,15 +50,11 @@ def _row(name, value, unit, target="-"):
 
 def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     """Seconds of one ``lbcs.control.evaluate`` of all robots (and ``batch`` variants)."""
-    p = lbcs_params(s)
-    x = np.broadcast_to(initial_state(s), (batch, s.n_robots, 5)).copy()
-    nav = Navigator(s)
-    wp = np.broadcast_to(nav.waypoints, (batch, s.n_robots, 2))
-    mask = np.broadcast_to(nav.point_mask, (batch, s.n_robots, len(s.landmarks)))
-    if batch > 1:
-        from lbcs.params import Params
-
-        p = Params.stack([p] * batch)
+    problem = Problem.of(s)
+    p = problem.params if batch == 1 else Params.stack([problem.params] * batch)
+    x = np.broadcast_to(problem.initial_state, (batch, s.n_robots, 5)).copy()
+    wp = np.broadcast_to(problem.route.current(), (batch, s.n_robots, 2))
+    mask = np.broadcast_to(problem.point_mask, (batch, s.n_robots, len(s.landmarks)))
     evaluate(x, wp, mask, p)
     return timeit.timeit(lambda: evaluate(x, wp, mask, p), number=number) / number
 

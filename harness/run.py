@@ -10,6 +10,7 @@ from harness import runfolder
 from harness.compare import ladder, metrics, plot, report, validation
 from harness.compare.comparison import Comparison
 from harness.engines import run_engine
+from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
@@ -69,15 +70,16 @@ def run_scenario(
         if progress is not None:
             progress(name, None)
 
+    problem = Problem.of(s)  # the scenario as arrays, once for the engines, metrics and recording
     runs = {}
     for name in engines:
         if progress is not None:
             progress(name, 0.0)  # the engine starts
-        runs[name] = run_engine(s, name, progress=(lambda t, n=name: progress(n, t)) if progress else None)
+        runs[name] = run_engine(problem, name, progress=(lambda t, n=name: progress(n, t)) if progress else None)
         if progress is not None and len(runs[name].t):
             progress(name, float(runs[name].t[-1]))  # where it ended
     phase(PHASES[0])
-    comparison = (metrics.compare(s, runs["kinematic"], runs["mujoco"])
+    comparison = (metrics.compare(problem, runs["kinematic"], runs["mujoco"])
                   if "kinematic" in runs and "mujoco" in runs else None)
     steps = ladder.ladder(runs)
     if steps is not None:  # the ladder table, also where kinematic or mujoco did not run
@@ -95,16 +97,13 @@ def run_scenario(
         written += runfolder.write_engine_tables(out, runs)
         text = report.text_report(s, runs, comparison, criteria, cars, steps)
         runfolder.atomic_write(out / "report.txt", lambda p: p.write_text(text))
-        from harness.engines.navigation import Navigator
-
         phase(PHASES[2])
-        nav = Navigator(s)
         runfolder.atomic_write(out / "paths.png", lambda p: plot.plot_paths(
-            s, runs, p, routes=nav.routes, point_masks=nav.point_mask))
+            s, runs, p, routes=problem.routes, point_masks=problem.point_mask))
         written += ["report.txt", "paths.png"]
     if record and (out is not None or connect is not None or spawn):
         phase(PHASES[3])
-        result.recording = _record(s, runs, comparison, out, connect, spawn)
+        result.recording = _record(problem, runs, comparison, out, connect, spawn)
         if out is not None:
             written.append("run.rrd")
     if out is not None:
@@ -112,7 +111,7 @@ def run_scenario(
     return result
 
 
-def _record(s: Scenario, runs, comparison, out: Path | None, connect, spawn):
+def _record(s: Problem, runs, comparison, out: Path | None, connect, spawn):
     """The recording: ``out/run.rrd`` (written under a temporary name, then renamed) and/or
     a live viewer. A file that could not be written raises ``runfolder.WriteFailed``."""
     from harness import recording

@@ -11,7 +11,7 @@ import pytest
 
 from harness.compare import metrics
 from harness.engines.navigation import Navigator
-from harness.engines.problem import lbcs_params
+from harness.engines.problem import Problem
 from harness.engines.rows import RISE_THRESHOLD, LyapunovRises, engine_run, overlap_events
 from harness.scenario import parse
 
@@ -238,7 +238,7 @@ def outcome_of(s, nav, xy):
     state = np.zeros((len(xy), 1, 5))
     state[:, 0, :2] = xy
     T = len(xy)
-    run = engine_run("kinematic", s, nav, lbcs_params(s), np.arange(float(T)), state, np.zeros((T, 1)),
+    run = engine_run("kinematic", Problem.of(s), nav, np.arange(float(T)), state, np.zeros((T, 1)),
                      np.zeros((T, 1), dtype=int), {}, [], None)
     return run.robots[0]
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from harness.compare.comparison import Comparison, RobotComparison
 from harness.engines.mapping import turnable_yaw_rate
+from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 from lbcs.model import OMEGA, V
@@ -51,12 +52,11 @@ def time_aligned_deviation(ta, xa, tb, xb) -> tuple[float, float]:
     return float(d.mean()), float(d.max())
 
 
-def infeasible_fraction(run: EngineRun, s: Scenario) -> np.ndarray:
+def infeasible_fraction(run: EngineRun, problem: Problem | Scenario) -> np.ndarray:
     """(n,) fraction of logged instants where the commanded yaw rate exceeded what a
     front-steer car can turn at its speed, |v| tan(phi_max) / L."""
-    veh = [r.vehicle for r in s.robots]
-    limit = turnable_yaw_rate(run.state[:, :, V], np.array([v.wheelbase for v in veh]),
-                              np.array([v.max_steer for v in veh]))
+    p = Problem.of(problem)
+    limit = turnable_yaw_rate(run.state[:, :, V], p.params.wheelbase, p.max_steer)
     omega = run.columns.get("omega_cmd", run.state[:, :, OMEGA])
     return np.mean(np.abs(omega) > limit + 1e-9, axis=0)
 
@@ -68,13 +68,14 @@ def fraction_near_grip_limit(run: EngineRun, friction: float, level: float = 0.5
     return np.mean(a_y > level * friction * GRAVITY, axis=0)
 
 
-def compare(s: Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
+def compare(s: Problem | Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
     """Per-robot differences of the ``phys`` run from the ``kin`` run."""
-    inf_kin, inf_phys = infeasible_fraction(kin, s), infeasible_fraction(phys, s)
-    mu = s.physics.friction[0]
+    p = Problem.of(s)
+    inf_kin, inf_phys = infeasible_fraction(kin, p), infeasible_fraction(phys, p)
+    mu = p.scenario.physics.friction[0]
     near = np.stack([fraction_near_grip_limit(kin, mu), fraction_near_grip_limit(phys, mu)], axis=-1)  # (n, 2)
     robots = [_compare_robot(i, kin, phys, (float(inf_kin[i]), float(inf_phys[i])), near[i])
-              for i in range(s.n_robots)]
+              for i in range(p.n_robots)]
     return Comparison(robots=tuple(robots), lyapunov_rises=phys.info.get("lyapunov_rises"),
                       lyapunov_largest_rise=phys.info.get("lyapunov_largest_rise"),
                       lyapunov_rise_threshold=phys.info.get("lyapunov_rise_threshold"))

@@ -13,7 +13,8 @@ ENGINES = tuple(EngineKind)  # the fidelity ladder, in order; members are equal 
 
 
 def run_engine(s, engine: str, progress=None):
-    """Run scenario ``s`` on ``engine`` (one of ``ENGINES``); returns its ``EngineRun``."""
+    """Run ``s`` (a ``Scenario`` or its ``problem.Problem``) on ``engine`` (one of
+    ``ENGINES``); ``progress(t)`` (t in s) now and then. Returns its ``EngineRun``."""
     if engine == EngineKind.KINEMATIC:
         from harness.engines.kinematic import run_kinematic
 

@@ -38,11 +38,11 @@ import numpy as np
 
 from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES, IntegratorStop
 from harness.engines.navigation import TARGET, Navigator
-from harness.engines.problem import initial_state, lbcs_params, targets
+from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, engine_run, wall_deadline, wall_time_failure
+from harness.engines.rows import LyapunovRises, engine_run, failure_reason, wall_deadline, wall_time_failure
 from harness.scenario import Scenario
-from lbcs.control import domain_violations, evaluate, flow
+from lbcs.control import evaluate, flow
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, V
 
 TICK_BLOCK = 4096  # rest instants interpolated at once
@@ -111,127 +111,144 @@ class _Events:
         return hi
 
 
-def run_kinematic(s: Scenario, progress=None) -> EngineRun:
-    """Simulate ``s`` on the kinematic model; ``progress(t)`` is called now and then."""
+def run_kinematic(s: Problem | Scenario, progress=None) -> EngineRun:
+    """Simulate ``s`` on the kinematic model; ``progress(t)`` (t in s) is called now and then."""
     started = time.perf_counter()
-    sim = s.simulation
-    params = lbcs_params(s)
-    nav = Navigator(s)
-    field = _Field(params, nav)
-    integrator = INTEGRATORS[sim.integrator](field, sim, max_steps=s.limits.integrator_steps)
-    deadline = wall_deadline(started, s.limits.wall_time)
-    goal = targets(s)
-    radius = np.array([r.target_radius for r in s.robots])
-    # inside D |v| < v_max and |omega| < omega_max, so |(x', y')| = |v + i (L/2) omega| is below this
-    finder = _Events(nav, goal, radius, np.hypot(params.v_max, 0.5 * params.wheelbase * params.omega_max))
-    rises = LyapunovRises(s.n_robots)
-    events: list[Event] = []
-    failure = None
-    rows: list[tuple] = []  # (t, state (n, 5), waypoints, point mask, waypoint index)
+    run = _Run(Problem.of(s))
+    run.loop(progress, wall_deadline(started, run.problem.scenario.limits.wall_time))
+    return run.finish(started)
 
-    def log(t, x):
-        rows.append((t, x[0].copy(), nav.waypoints.copy(), nav.point_mask.copy(), nav.waypoint_index.copy()))
 
-    def resting(x) -> np.ndarray:
+class _Run:
+    """One run's state and its steps: integrate, cut at events, check rest, log rows."""
+
+    def __init__(self, problem: Problem):
+        self.problem, self.sim = problem, problem.scenario.simulation
+        params = problem.params
+        self.nav = Navigator(problem)
+        self.field = _Field(params, self.nav)
+        self.integrator = INTEGRATORS[self.sim.integrator](self.field, self.sim,
+                                                           max_steps=problem.scenario.limits.integrator_steps)
+        # inside D |v| < v_max and |omega| < omega_max, so |(x', y')| = |v + i (L/2) omega| is below this
+        speed_bound = np.hypot(params.v_max, 0.5 * params.wheelbase * params.omega_max)
+        self.finder = _Events(self.nav, problem.targets, problem.target_radius, speed_bound)
+        self.rises = LyapunovRises(problem.n_robots)
+        self.events: list[Event] = []
+        self.failure: str | None = None
+        self.rows: list[tuple] = []  # (t, state (n, 5), waypoints, point mask, waypoint index)
+        self.t, self.y = 0.0, np.array(problem.initial_state)[None]  # (1, n, 5): a batch of one
+        self.tick, self.row = 1, 1  # next rest check at tick * dt, next row at row * log_interval
+        self.steps = 0
+
+    def log(self, t: float, x: np.ndarray) -> None:
+        nav = self.nav
+        self.rows.append((t, x[0].copy(), nav.waypoints.copy(), nav.point_mask.copy(), nav.waypoint_index.copy()))
+
+    def resting(self, x: np.ndarray) -> np.ndarray:
         """(m,) for states (m, 1, n, 5): every robot rests in its target."""
-        near = np.linalg.norm(x[:, 0, :, :2] - goal, axis=-1) < radius
-        slow = np.abs(x[:, 0, :, V]) < sim.rest_speed
-        return np.all(near & slow & (nav.waypoint_index < 0), axis=-1)
+        p = self.problem
+        return at_rest(x[:, 0, :, :2], self.nav.waypoint_index, p.targets, p.target_radius, self.sim.rest_speed,
+                       x[:, 0, :, V])
 
-    t, y = 0.0, initial_state(s)[None]  # (1, n, 5): a batch of one
-    lyap, k1, ok = field(y)
-    tick, row = 1, 1  # next rest check at tick * dt, next row at row * log_interval
-    steps = 0
-    log(t, y)
-    next_progress = 5.0
-    if not ok:
-        failure = _domain_failure(field.evaluation(y), y, t)
-    elif not resting(y[None])[0]:
+    def fail(self, state: np.ndarray) -> None:
+        self.failure = failure_reason(state, self.field.evaluation(state).avoidance, self.t)
+
+    def loop(self, progress, deadline: float | None = None) -> None:
+        """Step until rest, the duration or a failure (``deadline``: the
+        ``time.perf_counter()`` of ``limits.wall_time``)."""
+        sim, integrator = self.sim, self.integrator
+        lyap, k1, ok = self.field(self.y)
+        self.log(self.t, self.y)
+        if not ok:
+            return self.fail(self.y)
+        if self.resting(self.y[None])[0]:
+            return
+        next_progress = 5.0
         while True:
-            rises.add(lyap[0], switched=False)
-            if t >= sim.duration:
-                break
+            self.rises.add(lyap[0], switched=False)
+            if self.t >= sim.duration:
+                return
             if deadline is not None and time.perf_counter() > deadline:
-                failure = wall_time_failure(s.limits.wall_time, t)
-                break
+                self.failure = wall_time_failure(self.problem.scenario.limits.wall_time, self.t)
+                return
             try:
-                result = integrator.step(t, y, k1, sim.duration - t)
+                result = integrator.step(self.t, self.y, k1, sim.duration - self.t)
             except IntegratorStop as stop:
-                failure = str(stop)
-                break
+                self.failure = str(stop)
+                return
             if result[0] is None:  # no step stays in D
-                failure = _domain_failure(field.evaluation(result[1]), result[1], t)
-                break
+                return self.fail(result[1])
             h, y_new, (lyap, k1) = result
-            steps += 1
+            self.steps += 1
             full = h  # the dense output is of the whole step: fractions of `full`
-            cut = finder.first(integrator, y)
+            cut = self.finder.first(integrator, self.y)
             if cut is not None and cut < 1.0:
                 h, y_new = cut * full, integrator.interpolate([cut])[0]
-            t_new = sim.duration if t + h >= sim.duration - 1e-12 else t + h
-            # rest, checked at the multiples of dt within (t, t_new] (only possible once every robot
-            # is on its last leg)
-            last_tick = math.floor(t_new / sim.dt + 1e-9)
-            rest_at = None
-            if last_tick >= tick:
-                if (nav.waypoint_index < 0).all():
-                    for first in range(tick, last_tick + 1, TICK_BLOCK):  # a long step: memory in blocks
-                        ticks = np.arange(first, min(first + TICK_BLOCK, last_tick + 1))
-                        x_ticks = integrator.interpolate((ticks * sim.dt - t) / full)
-                        at = np.flatnonzero(resting(x_ticks))
-                        if len(at):
-                            rest_at = (float(ticks[at[0]] * sim.dt), x_ticks[at[0]])
-                            break
-                tick = last_tick + 1
-            t_end = rest_at[0] if rest_at else t_new
-            # rows at the multiples of log_interval within (t, t_end]
-            last_row = math.floor(t_end / sim.log_interval + 1e-9)
-            if last_row >= row:
-                log_rows = np.arange(row, last_row + 1)
-                for j, x in zip(log_rows, integrator.interpolate((log_rows * sim.log_interval - t) / full), strict=True):
-                    log(j * sim.log_interval, x)
-                row = last_row + 1
+            t_new = sim.duration if self.t + h >= sim.duration - 1e-12 else self.t + h
+            rest_at = self.rest_within(t_new, full)
+            self.log_within(rest_at[0] if rest_at else t_new, full)
             if rest_at:
-                t, y = rest_at
-                break
-            t, y = t_new, y_new
+                self.t, self.y = rest_at
+                return
+            self.t, self.y = t_new, y_new
             if cut is not None:
-                for i, landmark in nav.update(t, y[0, :, :2]):
-                    events.append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
-                    rises.switch()
-                finder.sync()
-                lyap, k1, ok = field(y)
+                lyap, k1, ok = self.switch()
                 if not ok:
-                    failure = _domain_failure(field.evaluation(y), y, t)
-                    break
-            if progress is not None and t >= next_progress:
-                progress(t)
+                    return self.fail(self.y)
+            if progress is not None and self.t >= next_progress:
+                progress(self.t)
                 next_progress += 5.0
-    if failure is not None:
-        events.append(Event(t, None, EventKind.FAILURE, failure))
-    if t - rows[-1][0] > 1e-9:  # not already the last row (a multiple of log_interval)
-        log(t, y)
 
-    info = {**rises.summary(), "steps": steps, "evaluations": field.evaluations, "integrator": sim.integrator,
-            "dt": sim.dt, "rtol": sim.rtol, "atol": sim.atol}
-    return _to_run(rows, s, nav, params, events, failure, info, started)
+    def rest_within(self, t_new: float, full: float) -> tuple[float, np.ndarray] | None:
+        """The first multiple of dt in (t, t_new] at which every robot rests, with its
+        state; only possible once every robot is on its last leg."""
+        dt = self.sim.dt
+        last_tick = math.floor(t_new / dt + 1e-9)
+        rest_at = None
+        if last_tick >= self.tick:
+            if (self.nav.waypoint_index < 0).all():
+                for first in range(self.tick, last_tick + 1, TICK_BLOCK):  # a long step: memory in blocks
+                    ticks = np.arange(first, min(first + TICK_BLOCK, last_tick + 1))
+                    x_ticks = self.integrator.interpolate((ticks * dt - self.t) / full)
+                    at = np.flatnonzero(self.resting(x_ticks))
+                    if len(at):
+                        rest_at = (float(ticks[at[0]] * dt), x_ticks[at[0]])
+                        break
+            self.tick = last_tick + 1
+        return rest_at
 
+    def log_within(self, t_end: float, full: float) -> None:
+        """Rows at the multiples of log_interval within (t, t_end], from the dense output."""
+        every = self.sim.log_interval
+        last_row = math.floor(t_end / every + 1e-9)
+        if last_row >= self.row:
+            log_rows = np.arange(self.row, last_row + 1)
+            for j, x in zip(log_rows, self.integrator.interpolate((log_rows * every - self.t) / full), strict=True):
+                self.log(j * every, x)
+            self.row = last_row + 1
 
-def _to_run(rows, s, nav, params, events, failure, info, started) -> EngineRun:
-    """The logged rows with the controller's channels, evaluated in one batched call."""
-    t, state, waypoints, masks, index = (np.array(column) for column in zip(*rows, strict=True))
-    ev = evaluate(state, waypoints, masks, params)
-    columns = {"sigma1": ev.sigma[..., SIGMA_V], "sigma2": ev.sigma[..., SIGMA_OMEGA], "omega_cmd": state[..., OMEGA]}
-    return engine_run(EngineKind.KINEMATIC, s, nav, params, t.astype(float), state.astype(float),
-                      np.asarray(ev.lyapunov, dtype=float), index.astype(int), columns, events, failure,
-                      wall_time=time.perf_counter() - started, info=info)
+    def switch(self):
+        """Waypoint switches at the event just reached; the field at the new waypoints."""
+        t = self.t
+        for i, landmark in self.nav.update(t, self.y[0, :, :2]):
+            self.events.append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
+            self.rises.switch()
+        self.finder.sync()
+        return self.field(self.y)
 
-
-def _domain_failure(ev, state, t) -> str:
-    if not np.all(np.isfinite(state)):
-        return f"non-finite state at t = {t:.3f} s"
-    violations = domain_violations(ev.avoidance)
-    if not violations:
-        return f"non-finite controls at t = {t:.3f} s"
-    v = violations[0]
-    return f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} = {v.value:.3g}"
+    def finish(self, started: float) -> EngineRun:
+        """The logged rows with the controller's channels, evaluated in one batched call."""
+        if self.failure is not None:
+            self.events.append(Event(self.t, None, EventKind.FAILURE, self.failure))
+        if self.t - self.rows[-1][0] > 1e-9:  # not already the last row (a multiple of log_interval)
+            self.log(self.t, self.y)
+        sim = self.sim
+        info = {**self.rises.summary(), "steps": self.steps, "evaluations": self.field.evaluations,
+                "integrator": sim.integrator, "dt": sim.dt, "rtol": sim.rtol, "atol": sim.atol}
+        t, state, waypoints, masks, index = (np.array(column) for column in zip(*self.rows, strict=True))
+        ev = evaluate(state, waypoints, masks, self.problem.params)
+        columns = {"sigma1": ev.sigma[..., SIGMA_V], "sigma2": ev.sigma[..., SIGMA_OMEGA],
+                   "omega_cmd": state[..., OMEGA]}
+        return engine_run(EngineKind.KINEMATIC, self.problem, self.nav, t.astype(float), state.astype(float),
+                          np.asarray(ev.lyapunov, dtype=float), index.astype(int), columns, self.events,
+                          self.failure, wall_time=time.perf_counter() - started, info=info)

@@ -87,47 +87,37 @@ def turnable_yaw_rate(v, wheelbase, max_steer):
 
 def map_controls(sigma1, sigma2, v_measured, omega_measured, st: MappingState, p: MappingParams,
                  dt: float) -> Command:
-    """One control period: advance the reference model and return the actuator command."""
-    # the arithmetic of each quantity as documented above (np.clip(a, lo, hi) is minimum(maximum(a, lo), hi)),
-    # with each absolute value and tan(phi_max) computed once and no np.clip wrapper
-    maximum, minimum, multiply, add, subtract, where = np.maximum, np.minimum, np.multiply, np.add, np.subtract, np.where
-    v_ref = minimum(maximum(add(st.v_ref, multiply(sigma1, dt)), subtract(v_measured, p.leash)),
-                    add(v_measured, p.leash))
-    omega_ref = minimum(maximum(add(st.omega_ref, multiply(sigma2, dt)), subtract(omega_measured, p.yaw_leash)),
-                        add(omega_measured, p.yaw_leash))
+    """One control period of ``dt`` s: advance the reference model ``st`` (in place) by
+    the accelerations ``sigma1`` (m/s^2) and ``sigma2`` (rad/s^2) and return the
+    actuator command for the measured speed (m/s) and yaw rate (rad/s). Arrays (B, n)."""
+    v_ref = np.clip(st.v_ref + sigma1 * dt, v_measured - p.leash, v_measured + p.leash)
+    omega_ref = np.clip(st.omega_ref + sigma2 * dt, omega_measured - p.yaw_leash, omega_measured + p.yaw_leash)
     st.v_ref, st.omega_ref = v_ref, omega_ref
-    abs_v, abs_omega = np.abs(v_ref), np.abs(omega_ref)
-    st.direction = where(abs_v >= HOLD_SPEED, np.sign(v_ref), st.direction)
+    st.direction = np.where(np.abs(v_ref) >= HOLD_SPEED, np.sign(v_ref), st.direction)
 
-    tan_max = np.tan(p.max_steer)
-    floor_speed = minimum(np.divide(multiply(p.wheelbase, abs_omega), tan_max), p.turn_speed_cap)
-    turnable = np.divide(multiply(abs_v, tan_max), p.wheelbase)  # turnable_yaw_rate(v_ref, ...)
-    floor_active = p.turn_floor & (abs_omega > turnable)
-    floor_active &= abs_v < floor_speed
-    v_cmd = where(floor_active, multiply(st.direction, floor_speed), v_ref)
+    # turn-speed floor: a yaw rate the car cannot turn at |v*| raises the speed
+    floor_speed = np.minimum(p.wheelbase * np.abs(omega_ref) / np.tan(p.max_steer), p.turn_speed_cap)
+    floor_active = p.turn_floor & (np.abs(omega_ref) > turnable_yaw_rate(v_ref, p.wheelbase, p.max_steer))
+    floor_active &= np.abs(v_ref) < floor_speed
+    v_cmd = np.where(floor_active, st.direction * floor_speed, v_ref)
 
-    ratio = multiply(p.wheelbase, omega_ref)
+    # steering: front-steer geometry, +-phi_max as v_cmd -> 0, then the rate limit
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.divide(ratio, v_cmd)
-    wanted = where(omega_ref == 0.0, 0.0, np.arctan(ratio, out=ratio))
-    nan = np.isnan(wanted)
-    if nan.any():
-        wanted = where(nan, np.sign(omega_ref) * p.max_steer, wanted)
+        wanted = np.where(omega_ref == 0.0, 0.0, np.arctan(p.wheelbase * omega_ref / v_cmd))
+    wanted = np.where(np.isnan(wanted), np.sign(omega_ref) * p.max_steer, wanted)
     at_steer = np.abs(wanted) > p.max_steer
-    wanted = minimum(maximum(wanted, np.negative(p.max_steer)), p.max_steer)
-    step = multiply(p.steer_rate, dt)
-    change = subtract(wanted, st.steer)
+    wanted = np.clip(wanted, -p.max_steer, p.max_steer)
+    step = p.steer_rate * dt
+    change = wanted - st.steer
     at_rate = np.abs(change) > step
-    steer = add(st.steer, minimum(maximum(change, np.negative(step)), step))
-    st.steer = steer
+    st.steer = st.steer + np.clip(change, -step, step)
 
-    accel_ff = where(floor_active, 0.0, sigma1)
-    error = subtract(v_cmd, v_measured)
-    gain = multiply(multiply(0.5, p.effective_mass), p.wheel_radius)  # N m per (m/s^2), shared by two wheels
-    raw = add(add(accel_ff, multiply(p.speed_kp, error)), multiply(p.speed_ki, st.integral))
-    raw = multiply(gain, raw)
+    # torque: feed-forward of sigma_1 (off while the floor holds the speed) plus PI, anti-windup
+    error = v_cmd - v_measured
+    gain = 0.5 * p.effective_mass * p.wheel_radius  # N m per (m/s^2), shared by two wheels
+    raw = gain * (np.where(floor_active, 0.0, sigma1) + p.speed_kp * error + p.speed_ki * st.integral)
     at_torque = np.abs(raw) > p.max_torque
-    st.integral = where(at_torque, st.integral, add(st.integral, multiply(error, dt)))
-    torque = minimum(maximum(raw, np.negative(p.max_torque)), p.max_torque)
-    return Command(torque=torque, steer=steer.copy(), v_cmd=v_cmd, at_torque_limit=at_torque,
+    st.integral = np.where(at_torque, st.integral, st.integral + error * dt)
+    torque = np.clip(raw, -p.max_torque, p.max_torque)
+    return Command(torque=torque, steer=st.steer.copy(), v_cmd=v_cmd, at_torque_limit=at_torque,
                    at_steer_limit=at_steer, at_rate_limit=at_rate, floor_active=floor_active)

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -46,17 +47,18 @@ from mujoco.batch import Batch, SimulationError
 import models
 from harness.engines.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
 from harness.engines.navigation import Navigator
-from harness.engines.problem import lbcs_params, targets
+from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog, wall_budget, wall_time_failure
+from harness.engines.rows import LyapunovRises, RowLog, failure_reason, wall_budget, wall_time_failure
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
-from lbcs.control import domain_violations, evaluate
+from lbcs.control import evaluate
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
 
 UPRIGHT_MIN = 0.5  # cos of 60 degrees: a chassis tilted further counts as flipped
 WARNING_NAMES = {int(getattr(mujoco.mjtWarning, w)): w for w in dir(mujoco.mjtWarning) if w.startswith("mjWARN_")}
+CLAMPS = ("torque", "steering angle", "steering rate")  # the limits a Command flags, in its order
 
 
 def layout_key(s: Scenario) -> str:
@@ -68,13 +70,27 @@ def layout_key(s: Scenario) -> str:
             f"|dt={p.timestep!r}|ctl={p.control_period!r}|log={s.simulation.log_interval!r}|tyre={p.tyre.model}")
 
 
-def run_mujoco(s: Scenario, progress=None) -> EngineRun:
-    """One scenario on MuJoCo (a batch of one)."""
+def run_mujoco(s: Problem | Scenario, progress=None) -> EngineRun:
+    """One scenario on MuJoCo (a batch of one); ``progress(t)`` (t in s) now and then."""
     return run_batch([s], nthread=1, progress=progress)[0]
 
 
-def _mapping_params(variants: list[Scenario], geo) -> MappingParams:
-    """Per variant and robot (B, n) arrays; ``geo[b][i]`` is ``models.car_geometry``."""
+def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress=None) -> list[EngineRun]:
+    """Run variants of one layout together (``nthread`` MuJoCo threads, 0: one per
+    core); a variant that fails ends alone, with its reason in ``EngineRun.failure``."""
+    started = time.perf_counter()
+    problems = [Problem.of(v) for v in variants]
+    keys = {layout_key(p.scenario) for p in problems}
+    if len(keys) != 1:
+        raise ValueError(f"variants of different layouts cannot share a batch: {sorted(keys)}")
+    run = _Batch(problems, nthread)
+    run.loop(progress, started)
+    return run.runs(time.perf_counter() - started)
+
+
+def mapping_params(variants: list[Scenario], geo) -> MappingParams:
+    """The mapping's settings as (B, n) arrays, per variant and robot, for the MuJoCo and
+    the planar engines; ``geo[b][i]`` is ``models.car_geometry`` of robot i of variant b."""
 
     def per(fn):
         return np.array([[fn(v, r, g) for r, g in zip(v.robots, gs)] for v, gs in zip(variants, geo)], dtype=float)
@@ -104,204 +120,244 @@ def torque_cap(s: Scenario, g: models.CarGeometry) -> float:
     return min(s.physics.max_torque, g.traction_torque(mu))
 
 
-def _check_batchable(variants: list[Scenario]) -> None:
-    keys = {layout_key(v) for v in variants}
-    if len(keys) != 1:
-        raise ValueError(f"variants of different layouts cannot share a batch: {sorted(keys)}")
+class _Batch:
+    """B variants in one ``mujoco.batch.Batch``: the loop's state and its steps, each
+    on arrays (B, n) (variants, robots)."""
 
+    def __init__(self, problems: list[Problem], nthread: int):
+        self.problems = problems
+        variants = [p.scenario for p in problems]
+        B, n = len(problems), problems[0].n_robots
+        self.batch, compiled, self.hashes = _start_batch(variants, nthread)
+        self.sensordata, self.ctrl = self.batch.bind("sensordata"), self.batch.bind("ctrl")
+        self.xpos, self.xquat = self.batch.bind("xpos"), self.batch.bind("xquat")
+        self.reader = models.CarReader(compiled[0])
+        self.flat_ctrl = models.ctrl_indices(compiled[0]).reshape(-1)
+        self.body_ids = _car_bodies(compiled[0], n)
+        self.body_index = np.array(list(self.body_ids.values()), dtype=int)
+        self.params = Params.stack([p.params for p in problems])
+        self.geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
+        self.mp = mapping_params(variants, self.geo)
+        self.track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
+        self.tyres = TyreSchedule(compiled, self.reader)
+        # what the tyres transmit at the floor's own friction; time above it per robot
+        self.traction = np.array([[g.traction_torque(v.physics.friction[0]) for g in gs]
+                                  for v, gs in zip(variants, self.geo)])
+        self.above_traction = np.zeros((B, n))
+        self.navs = [Navigator(p) for p in problems]
+        self.goal = np.stack([p.targets for p in problems])
+        self.radius = np.stack([p.target_radius for p in problems])
+        self.arrival = np.array([p.arrival_radius for p in problems])[:, None]
+        self.rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
+        self.noise = np.array([v.physics.sensor_noise for v in variants])  # (B, 5)
+        self.noisy = np.flatnonzero(self.noise.max(axis=1) > 0)
+        self.rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
+        ph = variants[0].physics
+        self.substeps = ph.substeps
+        self.dt = ph.substeps * ph.timestep  # control period as realised by whole physics steps
+        self.duration_ticks = np.array([int(np.ceil(v.simulation.duration / self.dt - 1e-9)) for v in variants])
+        self.log_every = max(1, round(variants[0].simulation.log_interval / self.dt))
+        self.wp = np.stack([nav.waypoints for nav in self.navs])
+        self.mask = np.stack([nav.point_mask for nav in self.navs])
+        self.wp_index = np.stack([nav.waypoint_index for nav in self.navs])
+        self.reach = np.where(self.wp_index < 0, self.radius, self.arrival)  # distance at which a waypoint counts
+        cs = self.reader.read(self.sensordata)
+        self.mapping = MappingState.start(cs.v, cs.omega)
+        self.delayed = any(v.physics.delay_periods for v in variants)
+        self.pending = [deque([None] * v.physics.delay_periods) for v in variants]
+        self.command = np.zeros((B, n, 4))  # CTRL_FIELDS order
+        self.logs = [RowLog() for _ in range(B)]
+        self.body_rows: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(B)]
+        self.rises = LyapunovRises(n, B)
+        self.events: list[list[Event]] = [[] for _ in range(B)]
+        self.failure: list[str | None] = [None] * B
+        self.collisions = np.zeros((B, n), dtype=int)
+        self.in_contact = np.zeros((B, n), dtype=bool)
+        self.clamp_on = (np.zeros((B, n), dtype=bool),) * len(CLAMPS)
+        self.active, self.failed = np.ones(B, dtype=bool), np.zeros(B, dtype=bool)
+        self.steps = np.zeros(B, dtype=int)
+        self.ids = np.arange(B)  # the variants still stepping
 
-def run_batch(variants: list[Scenario], nthread: int = 0, progress=None) -> list[EngineRun]:
-    """Run variants of one layout together; a variant that fails ends alone, with its
-    reason in ``EngineRun.failure``."""
-    started = time.perf_counter()
-    _check_batchable(variants)
-    B, s0 = len(variants), variants[0]
-    n = s0.n_robots
-    batch, compiled, hashes = _start_batch(variants, nthread)
-    sensordata = batch.bind("sensordata")
-    ctrl = batch.bind("ctrl")
-    xpos, xquat = batch.bind("xpos"), batch.bind("xquat")
-    reader = models.CarReader(compiled[0])
-    ctrl_idx = models.ctrl_indices(compiled[0])
-    params = Params.stack([lbcs_params(v) for v in variants])
-    geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-    mp = _mapping_params(variants, geo)
-    navs = [Navigator(v) for v in variants]
-    goal = np.stack([targets(v) for v in variants])
-    radius = np.array([[r.target_radius for r in v.robots] for v in variants])
-    rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
-    noise = np.array([v.physics.sensor_noise for v in variants])  # (B, 5)
-    rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
-    body_ids = _car_bodies(compiled[0], n)
-    tyres = TyreSchedule(compiled, reader)
-    # what the tyres transmit at the floor's own friction; time above it per robot
-    traction = np.array([[g.traction_torque(v.physics.friction[0]) for g in gs] for v, gs in zip(variants, geo)])
-    above_traction = np.zeros((B, n))
+    def loop(self, progress, started: float) -> None:
+        """One control period per pass until every variant has ended (``started``: the
+        ``time.perf_counter()`` the batch started at, for ``limits.wall_time``)."""
+        budget = wall_budget([p.scenario for p in self.problems])
+        k = 0
+        while True:
+            t = k * self.dt
+            measured, estimate, contacts, upright = self.read_sensors()
+            self.switch_waypoints(t, estimate)
+            ctrl_state = estimate  # the controller sees the measured pose and its reference velocities
+            ctrl_state[..., V], ctrl_state[..., OMEGA] = self.mapping.v_ref, self.mapping.omega_ref
+            ev = evaluate(ctrl_state, self.wp, self.mask, self.params)
+            self.count_collisions(t, contacts)
+            self.check_failures(t, measured, upright, ev)
+            if budget is not None and k % 8 == 0:
+                self.check_wall_time(t, time.perf_counter() - started > budget)
+            ending = self.ending(k, measured)
+            cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V],
+                               measured[..., OMEGA], self.mapping, self.mp, self.dt)
+            self.record_clamps(t, cmd)
+            active = self.active
+            self.above_traction[active] += self.dt * (np.abs(cmd.torque[active]) > self.traction[active])
+            self.log_rows(k, t, measured, ev, cmd, ending)
+            self.rises.add(ev.lyapunov, self.active)
+            if ending.any():
+                self.active &= ~ending
+                self.steps[ending] = k * self.substeps
+                if not self.active.any():
+                    return
+                self.ids = np.flatnonzero(self.active)
+            self.apply_commands(cmd)
+            self.step(t)
+            k += 1
+            if progress is not None and k % 250 == 0:
+                progress(k * self.dt)
 
-    ph = s0.physics
-    dt = ph.substeps * ph.timestep  # control period as realised by whole physics steps
-    duration_ticks = np.array([int(np.ceil(v.simulation.duration / dt - 1e-9)) for v in variants])
-    log_every = max(1, round(s0.simulation.log_interval / dt))
-
-    track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
-    arrival = np.array([v.lbcs.arrival_radius for v in variants])[:, None]
-    wp = np.stack([nav.waypoints for nav in navs])
-    mask = np.stack([nav.point_mask for nav in navs])
-    wp_index = np.stack([nav.waypoint_index for nav in navs])
-    cs = reader.read(sensordata)
-    mapping = MappingState.start(cs.v, cs.omega)
-    pending = [deque([None] * v.physics.delay_periods) for v in variants]
-    logs = [RowLog() for _ in range(B)]
-    body_rows: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(B)]
-    rises = LyapunovRises(n, B)
-    events: list[list[Event]] = [[] for _ in range(B)]
-    failure: list[str | None] = [None] * B
-    collisions = np.zeros((B, n), dtype=int)
-    in_contact = np.zeros((B, n), dtype=bool)
-    active = np.ones(B, dtype=bool)
-    failed = np.zeros(B, dtype=bool)
-    clamp_on = (np.zeros((B, n), dtype=bool),) * 3  # torque, steering angle, steering rate
-    steps = np.zeros(B, dtype=int)
-
-    noisy = np.flatnonzero(noise.max(axis=1) > 0)
-    delayed = any(v.physics.delay_periods for v in variants)
-    body_index = np.array(list(body_ids.values()), dtype=int)
-    flat_ctrl = ctrl_idx.reshape(-1)
-    command = np.zeros((B, n, 4))  # CTRL_FIELDS order
-    ids = np.arange(B)
-    reach = np.where(wp_index < 0, radius, arrival)  # distance at which a waypoint counts
-    budget = wall_budget(variants)  # limits.wall_time
-    k = 0
-    while True:
-        t = k * dt
-        measured, contacts, upright = reader.essentials(sensordata)  # (B, n, 5), (B, n), (B, n)
+    def read_sensors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The measured state (B, n, 5), its estimate with ``physics.sensor_noise``,
+        collision contact counts and the chassis up-axis z (B, n)."""
+        measured, contacts, upright = self.reader.essentials(self.sensordata)
         estimate = measured.copy()
-        for b in noisy:
-            estimate[b] += rngs[b].normal(0.0, 1.0, (n, STATE_DIM)) * noise[b]
-        # the navigators only need a call where a robot is near its current waypoint
-        near = np.hypot(estimate[..., 0] - wp[..., 0], estimate[..., 1] - wp[..., 1]) < reach
-        if near.any():
-            for b in np.flatnonzero(active & near.any(axis=1)):
-                for i, landmark in navs[b].update(t, estimate[b, :, :2]):
-                    events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
-                    rises.switch(b)
-                wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
-                reach[b] = np.where(wp_index[b] < 0, radius[b], arrival[b])
-        ctrl_state = estimate
-        ctrl_state[..., V], ctrl_state[..., OMEGA] = mapping.v_ref, mapping.omega_ref
-        ev = evaluate(ctrl_state, wp, mask, params)
+        for b in self.noisy:
+            estimate[b] += self.rngs[b].normal(0.0, 1.0, (measured.shape[1], STATE_DIM)) * self.noise[b]
+        return measured, estimate, contacts, upright
 
-        # collisions: contact of a car with anything but the floor, counted as events
+    def switch_waypoints(self, t: float, estimate: np.ndarray) -> None:
+        """Waypoint switches on the estimated positions; a navigator is only asked where
+        a robot is near its current waypoint."""
+        near = np.hypot(estimate[..., 0] - self.wp[..., 0], estimate[..., 1] - self.wp[..., 1]) < self.reach
+        if not near.any():
+            return
+        for b in np.flatnonzero(self.active & near.any(axis=1)):
+            nav = self.navs[b]
+            for i, landmark in nav.update(t, estimate[b, :, :2]):
+                self.events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
+                self.rises.switch(b)
+            self.wp[b], self.mask[b], self.wp_index[b] = nav.waypoints, nav.point_mask, nav.waypoint_index
+            self.reach[b] = np.where(self.wp_index[b] < 0, self.radius[b], self.arrival[b])
+
+    def count_collisions(self, t: float, contacts: np.ndarray) -> None:
+        """Contacts of a car with anything but the floor; each new one is an event."""
         touching = contacts > 0
-        new = touching & ~in_contact & active[:, None]
-        in_contact = touching
+        new = touching & ~self.in_contact & self.active[:, None]
+        self.in_contact = touching
         if new.any():
-            collisions += new
+            self.collisions += new
             for b, i in np.argwhere(new):
-                events[b].append(Event(t, int(i), EventKind.COLLISION, f"robot {i} touched something other than the floor"))
+                self.events[b].append(Event(t, int(i), EventKind.COLLISION,
+                                            f"robot {i} touched something other than the floor"))
 
-        suspect = active & (
+    def check_failures(self, t: float, measured, upright, ev) -> None:
+        """Variants to end as failed: non-finite state, a flipped car, a MuJoCo warning,
+        or the controller's state outside the Lyapunov domain."""
+        suspect = self.active & (
             ~np.isfinite(measured).all(axis=(1, 2)) | (upright < UPRIGHT_MIN).any(axis=1)
-            | (batch.warning[:, :, 1] > 0).any(axis=1) | ~ev.in_domain.all(axis=1)
+            | (self.batch.warning[:, :, 1] > 0).any(axis=1) | ~ev.in_domain.all(axis=1)
         )
         if suspect.any():
             for b in np.flatnonzero(suspect):
-                failure[b] = _failure(b, t, measured, upright, ev, batch)
-                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
-            failed |= suspect
-        if budget is not None and k % 8 == 0:
-            late = active & ~failed & (time.perf_counter() - started > budget)
-            for b in np.flatnonzero(late):
-                failure[b] = wall_time_failure(variants[b].limits.wall_time, t)
-                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
-            failed |= late
-        ending = active & (failed | (k >= duration_ticks))
-        if k % log_every == 0:  # rest is checked at the logged instants
-            ending |= active & np.all(
-                (np.linalg.norm(measured[..., :2] - goal, axis=-1) < radius)
-                & (np.abs(measured[..., V]) < rest_speed)
-                & (np.abs(mapping.v_ref) < rest_speed)
-                & (wp_index < 0),
-                axis=1,
-            )
+                self.fail(b, t, _failure(b, t, measured, upright, ev, self.batch))
+            self.failed |= suspect
 
-        cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V], measured[..., OMEGA],
-                           mapping, mp, dt)
-        left, right = models.ackermann(cmd.steer, mp.wheelbase, track)
+    def check_wall_time(self, t: float, over: np.ndarray) -> None:
+        """Variants still running whose share of the batch's wall time is over (``over``
+        (B,)) fail: ``limits.wall_time``."""
+        late = self.active & ~self.failed & over
+        for b in np.flatnonzero(late).tolist():
+            self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
+        self.failed |= late
+
+    def fail(self, b: int, t: float, reason: str) -> None:
+        self.failure[b] = reason
+        self.events[b].append(Event(t, None, EventKind.FAILURE, reason))
+
+    def ending(self, k: int, measured: np.ndarray) -> np.ndarray:
+        """(B,) variants that end at this period: failed, at their duration, or (at the
+        logged instants) resting in their targets, the reference speed too."""
+        ending = self.active & (self.failed | (k >= self.duration_ticks))
+        if k % self.log_every == 0:
+            ending |= self.active & at_rest(measured[..., :2], self.wp_index, self.goal, self.radius,
+                                            self.rest_speed, measured[..., V], self.mapping.v_ref)
+        return ending
+
+    def record_clamps(self, t: float, cmd) -> None:
+        """An event each time a robot reaches one of its actuator limits."""
         flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
-        for c, (flag, was) in enumerate(zip(flags, clamp_on, strict=True)):
-            rising = flag & ~was & active[:, None]
+        for what, flag, was in zip(CLAMPS, flags, self.clamp_on, strict=True):
+            rising = flag & ~was & self.active[:, None]
             if rising.any():
-                what = ("torque", "steering angle", "steering rate")[c]
                 for b, i in np.argwhere(rising):
-                    events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
-        clamp_on = flags
-        above_traction[active] += dt * (np.abs(cmd.torque[active]) > traction[active])
+                    self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
+        self.clamp_on = flags
 
-        logging = active & ending if k % log_every else active
-        if logging.any():
-            cs = reader.read(sensordata)  # the full readout only at logged instants
-            for b in np.flatnonzero(logging):
-                logs[b].add(
-                    t, measured[b], ev.lyapunov[b], wp_index[b],
-                    sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
-                    v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
-                    steer_cmd=cmd.steer[b], steer=cs.steer[b].mean(axis=-1),
-                    steer_left=cs.steer[b, :, 0], steer_right=cs.steer[b, :, 1],
-                    torque_left=cs.actuator_force[b, :, 0], torque_right=cs.actuator_force[b, :, 1],
-                    lateral_slip=cs.lateral_slip[b], slip_ratio=np.abs(cs.slip_ratio[b]).max(axis=-1),
-                    at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
-                    at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
-                    turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),
-                )
-                body_rows[b].append((xpos[b, body_index], xquat[b, body_index]))
-        rises.add(ev.lyapunov, active)
-        if ending.any():
-            active &= ~ending
-            steps[ending] = k * ph.substeps
-            if not active.any():
-                break
-            ids = np.flatnonzero(active)
+    def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
+        """A row per active variant at the logged instants, and the last row of those ending."""
+        logging = self.active & ending if k % self.log_every else self.active
+        if not logging.any():
+            return
+        cs = self.reader.read(self.sensordata)  # the full readout only at logged instants
+        mapping, mp = self.mapping, self.mp
+        for b in np.flatnonzero(logging):
+            self.logs[b].add(
+                t, measured[b], ev.lyapunov[b], self.wp_index[b],
+                sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
+                v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
+                steer_cmd=cmd.steer[b], steer=cs.steer[b].mean(axis=-1),
+                steer_left=cs.steer[b, :, 0], steer_right=cs.steer[b, :, 1],
+                torque_left=cs.actuator_force[b, :, 0], torque_right=cs.actuator_force[b, :, 1],
+                lateral_slip=cs.lateral_slip[b], slip_ratio=np.abs(cs.slip_ratio[b]).max(axis=-1),
+                at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
+                at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
+                turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),
+            )
+            self.body_rows[b].append((self.xpos[b, self.body_index], self.xquat[b, self.body_index]))
 
+    def apply_commands(self, cmd) -> None:
+        """Torques and Ackermann steering angles into ``ctrl``, ``physics.actuation_delay``
+        later; the compliant tyres' damping for the wheel speeds now."""
+        left, right = models.ackermann(cmd.steer, self.mp.wheelbase, self.track)
+        command, ids, B = self.command, self.ids, len(self.problems)
         command[..., 0], command[..., 1], command[..., 2], command[..., 3] = cmd.torque, cmd.torque, left, right
-        if delayed:
+        if self.delayed:
             for b in ids:
-                pending[b].append(command[b])
-                applied = pending[b].popleft()
+                self.pending[b].append(command[b])
+                applied = self.pending[b].popleft()
                 if applied is not None:
-                    ctrl[b, flat_ctrl] = applied.reshape(-1)
+                    self.ctrl[b, self.flat_ctrl] = applied.reshape(-1)
         elif len(ids) == B:
-            ctrl[:, flat_ctrl] = command.reshape(B, -1)
+            self.ctrl[:, self.flat_ctrl] = command.reshape(B, -1)
         else:
-            ctrl[np.ix_(ids, flat_ctrl)] = command[ids].reshape(len(ids), -1)
-        tyres.apply(sensordata, ids)
+            self.ctrl[np.ix_(ids, self.flat_ctrl)] = command[ids].reshape(len(ids), -1)
+        self.tyres.apply(self.sensordata, ids)
+
+    def step(self, t: float) -> None:
+        """``physics.substeps`` physics steps of the active variants in one C call."""
         try:
-            batch.step(ids=ids, nstep=ph.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            self.batch.step(ids=self.ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except SimulationError as err:
-            for b in getattr(err, "ids", ids):
-                failure[b] = f"MuJoCo error at t = {t:.3f} s: {batch.error(int(b)) or err}"
-                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
-                failed[b] = True
-        k += 1
-        if progress is not None and k % 250 == 0:
-            progress(k * dt)
+            for b in getattr(err, "ids", self.ids):
+                self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
+                self.failed[b] = True
 
-    wall = time.perf_counter() - started
-    runs = []
-    for b, v in enumerate(variants):
-        info = {**rises.summary(b), "physics_steps": int(steps[b]), "control_period": dt,
-                "model_hash": hashes[b], "substeps": ph.substeps,
-                "footprint_radius": [g.footprint_radius for g in geo[b]],
-                "traction_torque": traction[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
-                "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
-        pos = np.stack([p for p, _ in body_rows[b]], axis=1)  # (nbody, T, 3)
-        quat = np.stack([q for _, q in body_rows[b]], axis=1)
-        runs.append(logs[b].to_run(
-            EngineKind.MUJOCO, v, navs[b], lbcs_params(v), events[b], failure[b], collisions=collisions[b],
-            wall_time=wall / B, info=info, bodies={name: (pos[j], quat[j]) for j, name in enumerate(body_ids)},
-        ))
-    return runs
-
+    def runs(self, wall: float) -> list[EngineRun]:
+        """Each variant's ``EngineRun``; the wall time is shared out evenly."""
+        out = []
+        for b, p in enumerate(self.problems):
+            info = {**self.rises.summary(b), "physics_steps": int(self.steps[b]), "control_period": self.dt,
+                    "model_hash": self.hashes[b], "substeps": self.substeps,
+                    "footprint_radius": [g.footprint_radius for g in self.geo[b]],
+                    "traction_torque": self.traction[b].tolist(),
+                    "time_above_traction_limit": self.above_traction[b].tolist(),
+                    "protective_radius": p.protective_radius.tolist()}
+            pos = np.stack([q for q, _ in self.body_rows[b]], axis=1)  # (nbody, T, 3)
+            quat = np.stack([q for _, q in self.body_rows[b]], axis=1)
+            out.append(self.logs[b].to_run(
+                EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
+                collisions=self.collisions[b], wall_time=wall / len(self.problems), info=info,
+                bodies={name: (pos[j], quat[j]) for j, name in enumerate(self.body_ids)},
+            ))
+        return out
 
 def _start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
     """A persistent batch with one compiled model per variant, every car at its start."""
@@ -341,17 +397,15 @@ def _car_bodies(model: mujoco.MjModel, n: int) -> dict[str, int]:
 
 
 def _failure(b: int, t: float, measured, upright, ev, batch) -> str:
-    """The reason variant ``b`` has to end now (called only when one of the checks fires)."""
-    if not np.all(np.isfinite(measured[b])):
-        return f"non-finite state at t = {t:.3f} s"
-    flipped = np.flatnonzero(upright[b] < UPRIGHT_MIN)
-    if flipped.size:
-        return f"robot {int(flipped[0])} flipped at t = {t:.3f} s (chassis up axis z = {upright[b, flipped[0]]:.2f})"
-    counts = batch.warning[b, :, 1]
-    if np.any(counts > 0):
-        w = int(np.flatnonzero(counts)[0])
-        return f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s"
-    v = domain_violations(type(ev.avoidance)(*(a[b] for a in ev.avoidance)))[0]
-    return (f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} "
-            f"= {v.value:.3g}")
-
+    """The reason variant ``b`` has to end now (called only when one of the checks fires):
+    a non-finite state first, then a flipped car, a MuJoCo warning, the domain."""
+    if np.all(np.isfinite(measured[b])):
+        flipped = np.flatnonzero(upright[b] < UPRIGHT_MIN)
+        if flipped.size:
+            return (f"robot {int(flipped[0])} flipped at t = {t:.3f} s "
+                    f"(chassis up axis z = {upright[b, flipped[0]]:.2f})")
+        counts = batch.warning[b, :, 1]
+        if np.any(counts > 0):
+            w = int(np.flatnonzero(counts)[0])
+            return f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s"
+    return failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.engines.problem import Problem
 from harness.engines.results import Visit
 from harness.scenario import Scenario
-from lbcs.route import Route
 
 TARGET = -1  # waypoint index meaning "the robot's target"
 
@@ -20,26 +20,23 @@ TARGET = -1  # waypoint index meaning "the robot's target"
 class Navigator:
     """Routes (selected landmarks, then the target) and each robot's progress along them.
 
-    Selection runs once from each robot's start (the paper's t = 0); point obstacles are
-    recomputed at t = 0 and at each landmark arrival from the robot's current position.
+    Selection ran once from each robot's start (the paper's t = 0, ``Problem.route``);
+    point obstacles are those of t = 0, recomputed at each landmark arrival from the
+    robot's current position.
     A robot switches to its next waypoint when it comes within ``arrival_radius`` of the
     current landmark; the target is never switched past, and its arrival time is the
     first time the robot is inside ``target_radius`` on its last leg.
     """
 
-    def __init__(self, s: Scenario):
-        lb = s.lbcs
-        self.landmarks = np.array(s.landmarks, dtype=float).reshape(-1, 2)
-        self.targets = np.array([r.target for r in s.robots], dtype=float)
-        self.target_radius = np.array([r.target_radius for r in s.robots])
-        self.r_v = np.array([r.vehicle.protective_radius for r in s.robots])
-        self.field_of_view, self.d_star = lb.field_of_view, lb.min_separation
-        self.arrival_radius = lb.arrival_radius
-        starts = np.array([r.start for r in s.robots], dtype=float)
-        self.route = Route.plan(starts, self.targets, self.landmarks, self.field_of_view, self.d_star)
-        self.point_mask = self.route.point_mask(starts, self.landmarks, self.field_of_view, self.d_star, self.r_v)
-        self.visits: list[list[Visit]] = [[] for _ in s.robots]
-        self.arrival_time = np.full(s.n_robots, np.nan)
+    def __init__(self, problem: Problem | Scenario):
+        p = Problem.of(problem)
+        self.landmarks, self.targets, self.target_radius = p.landmarks, p.targets, p.target_radius
+        self.r_v = p.protective_radius
+        self.field_of_view, self.d_star, self.arrival_radius = p.field_of_view, p.min_separation, p.arrival_radius
+        self.route = p.route  # immutable: advancing it makes a new Route
+        self.point_mask = p.point_mask.copy()
+        self.visits: list[list[Visit]] = [[] for _ in range(p.n_robots)]
+        self.arrival_time = np.full(p.n_robots, np.nan)
         self._sync()
 
     @property

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -46,13 +47,13 @@ import models
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
 from harness.engines.mapping import MappingState, map_controls, turnable_yaw_rate
-from harness.engines.mujoco import _mapping_params, layout_key
+from harness.engines.mujoco import layout_key, mapping_params
 from harness.engines.navigation import Navigator
-from harness.engines.problem import initial_state, lbcs_params, targets
+from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog, wall_budget, wall_time_failure
+from harness.engines.rows import LyapunovRises, RowLog, failure_reason, wall_budget, wall_time_failure
 from harness.scenario import Scenario
-from lbcs.control import domain_violations, evaluate
+from lbcs.control import evaluate
 from lbcs.integrate import rk4
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
@@ -100,12 +101,13 @@ class Plant:
 PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}
 
 
-def run_planar(s: Scenario, engine: str, progress=None) -> EngineRun:
-    """One scenario on ``engine`` (``bicycle`` or ``single-track``), a batch of one."""
+def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
+    """One scenario on ``engine`` (``bicycle`` or ``single-track``), a batch of one;
+    ``progress(t)`` (t in s) now and then."""
     return run_batch([s], engine, progress=progress)[0]
 
 
-def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[EngineRun]:
+def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None) -> list[EngineRun]:
     """Variants of one layout (``mujoco.layout_key``) together on ``engine``. A variant
     that fails ends alone, with its reason in ``EngineRun.failure``.
 
@@ -113,17 +115,19 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     into functions they would pass them all each time (the MuJoCo loop reads the same).
     """
     started = time.perf_counter()
+    problems = [Problem.of(v) for v in variants]
+    variants = [p.scenario for p in problems]
     if len({layout_key(v) for v in variants}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
     plant, B, s0 = PLANTS[engine], len(variants), variants[0]
     n = s0.n_robots
     car = planar_car(variants)
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-    mp = _mapping_params(variants, geo)
-    params = Params.stack([lbcs_params(v) for v in variants])
-    navs = [Navigator(v) for v in variants]
-    goal = np.stack([targets(v) for v in variants])
-    radius = np.array([[r.target_radius for r in v.robots] for v in variants])
+    mp = mapping_params(variants, geo)
+    params = Params.stack([p.params for p in problems])
+    navs = [Navigator(p) for p in problems]
+    goal = np.stack([p.targets for p in problems])
+    radius = np.stack([p.target_radius for p in problems])
     rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
     noise = np.array([v.physics.sensor_noise for v in variants])
     rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
@@ -133,7 +137,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
     log_every = max(1, round(s0.simulation.log_interval / dt))
     track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
 
-    x = plant.model.start(np.stack([initial_state(v) for v in variants]), car)
+    x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
     measured = plant.model.observe(x, car)
     mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
     pending = [deque([None] * v.physics.delay_periods) for v in variants]
@@ -174,7 +178,7 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
 
         failed = active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(failed):
-            failure[b] = _failure(b, t, measured, ev)
+            failure[b] = failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
             events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
         if budget is not None and k % 8 == 0:  # limits.wall_time
             for b in np.flatnonzero(active & ~failed & (time.perf_counter() - started > budget)):
@@ -182,10 +186,8 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
                 events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
         ending = failed | (active & (k >= duration_ticks))
         if k % log_every == 0:
-            ending |= active & np.all(
-                (np.linalg.norm(measured[..., :2] - goal, axis=-1) < radius)
-                & (np.abs(measured[..., V]) < rest_speed) & (np.abs(mapping.v_ref) < rest_speed)
-                & (wp_index < 0), axis=1)
+            ending |= active & at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., V],
+                                       mapping.v_ref)
 
         cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V],
                            measured[..., OMEGA], mapping, mp, dt)
@@ -234,20 +236,10 @@ def run_batch(variants: list[Scenario], engine: str, progress=None) -> list[Engi
 
     wall = time.perf_counter() - started
     runs = []
-    for b, v in enumerate(variants):
+    for b, p in enumerate(problems):
         info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]),
                 "traction_torque": traction_torque[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
                 "footprint_radius": [g.footprint_radius for g in geo[b]],
-                "protective_radius": [r.vehicle.protective_radius for r in v.robots]}
-        runs.append(logs[b].to_run(engine, v, navs[b], lbcs_params(v), events[b], failure[b],
-                                   wall_time=wall / B, info=info))
+                "protective_radius": p.protective_radius.tolist()}
+        runs.append(logs[b].to_run(engine, p, navs[b], events[b], failure[b], wall_time=wall / B, info=info))
     return runs
-
-
-def _failure(b: int, t: float, measured, ev) -> str:
-    """Why variant ``b`` ends now: a non-finite state or a domain violation."""
-    if not np.all(np.isfinite(measured[b])):
-        return f"non-finite state at t = {t:.3f} s"
-    v = domain_violations(type(ev.avoidance)(*(a[b] for a in ev.avoidance)))[0]
-    return (f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} "
-            f"= {v.value:.3g}")

@@ -8,11 +8,11 @@ from collections import defaultdict
 import numpy as np
 
 from harness.engines.navigation import TARGET, Navigator
+from harness.engines.problem import Problem
 from harness.engines.results import COLUMNS, EngineKind, EngineRun, Event, RobotOutcome
-from harness.scenario import Scenario
+from lbcs import Avoidance, domain_violations
 from lbcs.clearance import clearance
 from lbcs.model import positions
-from lbcs.params import Params
 
 
 def wall_deadline(started: float, wall_time: float | None) -> float | None:
@@ -51,38 +51,35 @@ class RowLog:
         for name, value in columns.items():
             self.columns[name].append(np.array(value, dtype=float))
 
-    def to_run(
-        self, engine: str, s: Scenario, nav: Navigator, params: Params, events: list[Event],
-        failure: str | None, collisions=None, **facts,
-    ) -> EngineRun:
+    def to_run(self, engine: str, problem: Problem, nav: Navigator, events: list[Event], failure: str | None,
+               collisions=None, **facts) -> EngineRun:
         """The ``EngineRun`` of the logged rows; ``facts`` as for :func:`engine_run`."""
         return engine_run(
-            engine, s, nav, params, np.array(self.t), np.stack(self.state), np.stack(self.lyapunov),
+            engine, problem, nav, np.array(self.t), np.stack(self.state), np.stack(self.lyapunov),
             np.stack(self.waypoint), {k: np.stack(v) for k, v in self.columns.items()}, events, failure,
             collisions, **facts,
         )
 
 
 def engine_run(
-    engine: str, s: Scenario, nav: Navigator, params: Params, t: np.ndarray, state: np.ndarray,
-    lyapunov: np.ndarray, waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event],
-    failure: str | None, collisions=None, *, wall_time: float = 0.0, info: dict | None = None,
-    bodies: dict | None = None,
+    engine: str, problem: Problem, nav: Navigator, t: np.ndarray, state: np.ndarray, lyapunov: np.ndarray,
+    waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], failure: str | None,
+    collisions=None, *, wall_time: float = 0.0, info: dict | None = None, bodies: dict | None = None,
 ) -> EngineRun:
     """An ``EngineRun`` from logged rows (t (T,), state (T, n, 5), lyapunov and waypoint
     (T, n), further (T, n) columns): outcomes per robot from the navigator's bookkeeping,
     clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
     ``wall_time`` (s), ``info`` and ``bodies`` as in ``EngineRun``."""
-    gap = clearance(positions(state), params)  # (T, n)
+    gap = clearance(positions(state), problem.params)  # (T, n)
     given = {**columns, "clearance": gap}
     missing = np.full(gap.shape, np.nan)
     columns = {name: given.get(name, missing) for name in COLUMNS}
     columns.update((name, value) for name, value in given.items() if name not in columns)
     overlaps = overlap_events(gap)
     robots = []
-    for i, r in enumerate(s.robots):
-        final = float(np.linalg.norm(state[-1, i, :2] - np.array(r.target)))
-        reached = bool(final < r.target_radius and nav.waypoint_index[i] == TARGET)
+    for i in range(problem.n_robots):
+        final = float(np.linalg.norm(state[-1, i, :2] - problem.targets[i]))
+        reached = bool(final < problem.target_radius[i] and nav.waypoint_index[i] == TARGET)
         arrival = nav.arrival_time[i]
         robots.append(
             RobotOutcome(
@@ -98,6 +95,19 @@ def engine_run(
     return EngineRun(engine=EngineKind(engine), t=t, state=state, lyapunov=lyapunov, waypoint=waypoint,
                      robots=tuple(robots), columns=columns, events=tuple(events), failure=failure,
                      wall_time=wall_time, info=dict(info or {}), bodies=bodies)
+
+
+def failure_reason(state: np.ndarray, avoidance: Avoidance, t: float) -> str:
+    """Why a run at ``state`` (any shape) fails at ``t`` s: a non-finite state, else the
+    first violation of the domain D of (9) in ``avoidance`` (of that state), else
+    non-finite controls. The same words on every engine."""
+    if not np.all(np.isfinite(state)):
+        return f"non-finite state at t = {t:.3f} s"
+    violations = domain_violations(avoidance)
+    if not violations:
+        return f"non-finite controls at t = {t:.3f} s"
+    v = violations[0]
+    return f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} = {v.value:.3g}"
 
 
 def overlap_events(gap: np.ndarray) -> np.ndarray:

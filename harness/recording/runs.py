@@ -11,8 +11,8 @@ import numpy as np
 import rerun as rr
 
 from harness.compare.comparison import Comparison
-from harness.engines.navigation import TARGET, Navigator
-from harness.engines.results import EngineRun
+from harness.engines.problem import Problem
+from harness.engines.results import EngineKind, EngineRun
 from harness.recording.paths import (
     STATIC_PATHS,
     channel_group,
@@ -31,25 +31,24 @@ from lbcs.model import OMEGA, THETA, V, X, Y
 
 def log_run(
     rec: rr.RecordingStream,
-    scenario: Scenario,
+    problem: Problem | Scenario,
     runs: Mapping[str, EngineRun],
     comparison: Comparison | None = None,
     *,
-    navigator: Navigator | None = None,
     bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
     model: Any = None,
 ) -> int:
     """Send everything to ``rec`` (no open, no close): the part the bench times.
     Returns the number of entity paths sent."""
+    problem = Problem.of(problem)
+    scenario = problem.scenario
     log = Logger(rec)
     bodies, model = bodies_and_model(scenario, runs, bodies, model)
-    if navigator is None or any(navigator.visits):
-        navigator = Navigator(scenario)  # the plan as it was at t = 0
-    log_static(log, scenario, navigator)
+    log_static(log, problem)  # the plan as it was at t = 0
     log_scene_static(log, scenario)
-    body_engine = ("mujoco" if "mujoco" in runs else next(iter(runs))) if bodies else None
+    body_engine = (EngineKind.MUJOCO if EngineKind.MUJOCO in runs else next(iter(runs))) if bodies else None
     for engine, run in runs.items():
-        _log_engine_2d(log, scenario, engine, run)
+        _log_engine_2d(log, problem, engine, run)
         if engine != body_engine:
             # an engine whose bodies are logged is drawn by them; a box car at the same
             # path would also move them, its pose composed with theirs
@@ -64,8 +63,8 @@ def log_run(
 
 def bodies_and_model(scenario: Scenario, runs: Mapping[str, EngineRun], bodies, model):
     """Defaults: the mujoco run's own ``bodies`` and the scenario's compiled model."""
-    if bodies is None and "mujoco" in runs:
-        bodies = getattr(runs["mujoco"], "bodies", None)
+    if bodies is None and EngineKind.MUJOCO in runs:
+        bodies = runs[EngineKind.MUJOCO].bodies
     if bodies and model is None:
         from models.build import build_model  # the same builder the engine uses
 
@@ -82,19 +81,9 @@ def _outline(xy: np.ndarray, theta: np.ndarray, half_len: float, half_width: flo
     return np.stack([x, y], axis=-1) + xy[:, None, :]
 
 
-def _waypoint_xy(s: Scenario, run: EngineRun, i: int) -> np.ndarray:
-    lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
-    idx = np.asarray(run.waypoint[:, i], dtype=int)
-    out = np.broadcast_to(np.asarray(s.robots[i].target, dtype=float), (len(idx), 2)).copy()
-    on_lm = idx != TARGET
-    if on_lm.any():
-        out[on_lm] = lm[idx[on_lm]]
-    return out
-
-
-def _log_engine_2d(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
+def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -> None:
     t = np.asarray(run.t, dtype=float)
-    for i, robot in enumerate(s.robots):
+    for i, robot in enumerate(problem.scenario.robots):
         veh = robot.vehicle
         color, faint = robot_color(i, engine), robot_color(i, alpha=70)
         xy = np.ascontiguousarray(run.state[:, i, [X, Y]], dtype=float)
@@ -113,7 +102,7 @@ def _log_engine_2d(log: Logger, s: Scenario, engine: str, run: EngineRun) -> Non
         log.static(robot_path(engine, i, "outline"), rr.LineStrips2D.from_fields(colors=[color], radii=[0.06]))
         log.columns(robot_path(engine, i, "outline"), t,
                     rr.LineStrips2D.columns(strips=_outline(xy, theta, half_len, half_width)))
-        wp = np.stack([xy, _waypoint_xy(s, run, i)], axis=1)  # (T, 2, 2)
+        wp = np.stack([xy, problem.waypoint_xy(run.waypoint[:, i], i)], axis=1)  # (T, 2, 2)
         log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=[faint], radii=[0.04]))
         log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=wp))
 

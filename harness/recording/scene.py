@@ -9,7 +9,7 @@ import numpy as np
 import rerun as rr
 
 from harness.compare.report import ellipse_polyline
-from harness.engines.navigation import Navigator
+from harness.engines.problem import Problem
 from harness.recording.paths import MAP_Y_UP_SCALE, STATIC_PATHS, TIMELINE, WORLD, plan_path
 from harness.recording.style import (
     GREY,
@@ -56,7 +56,10 @@ def fov_wedge(start, target, half_angle: float, n: int = 24) -> np.ndarray:
     return np.vstack([start, arc, start])
 
 
-def log_static(log: Logger, s: Scenario, nav: Navigator) -> None:
+def log_static(log: Logger, problem: Problem) -> None:
+    """The 2D map: walls, obstacles, landmarks, and each robot's plan at t = 0 (start,
+    target, route, field of view, its landmarks selected / rejected / ignored)."""
+    s = problem.scenario
     eta1, eta2 = s.workspace
     log.static(WORLD, rr.Transform3D(scale=MAP_Y_UP_SCALE))  # the map y-up (see recording.paths)
     walls = np.array([[0, 0], [eta1, 0], [eta1, eta2], [0, eta2], [0, 0]], dtype=float)
@@ -67,7 +70,7 @@ def log_static(log: Logger, s: Scenario, nav: Navigator) -> None:
             STATIC_PATHS["obstacles"],
             rr.LineStrips2D(strips, colors=[OBSTACLE_COLOR], radii=[0.1], labels=[f"O{q}" for q in range(len(strips))]),
         )
-    landmarks = nav.landmarks
+    landmarks = problem.landmarks
     if len(landmarks):
         log.static(
             STATIC_PATHS["landmarks"],
@@ -76,8 +79,8 @@ def log_static(log: Logger, s: Scenario, nav: Navigator) -> None:
     for i, robot in enumerate(s.robots):
         color = robot_color(i, alpha=255)
         faint = robot_color(i, alpha=90)
-        route = list(nav.routes[i])
-        rejected = np.flatnonzero(nav.point_mask[i])
+        route = list(problem.routes[i])
+        rejected = np.flatnonzero(problem.point_mask[i])
         ignored = [k for k in range(len(landmarks)) if k not in route and k not in set(rejected.tolist())]
         log.static(plan_path(i, "start"), rr.Points2D([robot.start], colors=[color], radii=[0.4], labels=[f"start {i}"]))
         log.static(

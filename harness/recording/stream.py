@@ -15,7 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from harness.compare.comparison import Comparison
-from harness.engines.navigation import Navigator
+from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
 from harness.failures import OutputError
 from harness.recording.blueprint import build_blueprint
@@ -103,17 +103,16 @@ def close_stream(rec: rr.RecordingStream) -> None:
 
 def record_run(
     target: str | Path | rr.RecordingStream | None,
-    scenario: Scenario,
+    problem: Problem | Scenario,
     runs: Mapping[str, EngineRun],
     comparison: Comparison | None = None,
     *,
-    navigator: Navigator | None = None,
     bodies: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
     model: Any = None,
     connect: str | bool | None = None,
     spawn: bool = False,
 ) -> RecordingResult:
-    """Record ``runs`` (engine name -> EngineRun) of ``scenario``.
+    """Record ``runs`` (engine name -> EngineRun) of ``problem`` (or its scenario).
 
     ``target``: an ``.rrd`` path, an open ``RecordingStream`` (logged into, flushed, left
     open for its owner) or None with ``connect``/``spawn`` for a live viewer only.
@@ -124,6 +123,8 @@ def record_run(
     missing or empty raises ``RecordingError``; ``RERUN=off`` raises ``RecordingDisabled``.
     """
     started = time.perf_counter()
+    problem = Problem.of(problem)
+    scenario = problem.scenario
     bodies, model = bodies_and_model(scenario, runs, bodies, model)
     blueprint = build_blueprint(scenario, runs, has_bodies=bool(bodies))
     if isinstance(target, rr.RecordingStream):
@@ -141,7 +142,7 @@ def record_run(
     if connect is not None and connect is not False:
         sinks.append(f"viewer {connect if isinstance(connect, str) and connect else 'default URL'}")
     try:
-        entities = log_run(rec, scenario, runs, comparison, navigator=navigator, bodies=bodies, model=model)
+        entities = log_run(rec, problem, runs, comparison, bodies=bodies, model=model)
     finally:
         try:
             if own:
