@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -50,10 +49,9 @@ from models.geometry import (
     CarGeometry,
     car_geometry,
     prism_vertices,
+    wall_boxes,
 )
-
-if TYPE_CHECKING:
-    from harness.scenario import Scenario
+from models.protocols import ObstacleLike, SceneLike
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -84,7 +82,7 @@ def yaw_quat(theta: float) -> list[float]:
     return [math.cos(0.5 * theta), 0.0, 0.0, math.sin(0.5 * theta)]
 
 
-def build_spec(scenario: Scenario) -> mujoco.MjSpec:
+def build_spec(scenario: SceneLike) -> mujoco.MjSpec:
     """The whole scene as an ``MjSpec`` (not compiled)."""
     ph = scenario.physics
     spec = mujoco.MjSpec()
@@ -134,7 +132,7 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     return spec
 
 
-def _set_options(spec: mujoco.MjSpec, scenario: Scenario) -> None:
+def _set_options(spec: mujoco.MjSpec, scenario: SceneLike) -> None:
     ph = scenario.physics
     opt = spec.option
     opt.timestep = ph.timestep
@@ -146,24 +144,15 @@ def _set_options(spec: mujoco.MjSpec, scenario: Scenario) -> None:
 
 
 def _add_walls(world, eta1: float, eta2: float) -> None:
-    t, h = WALL_THICKNESS, WALL_HEIGHT
-    # (side, centre, half sizes): each wall covers the corners, lying wholly outside
-    boxes = {
-        "south": ([0.5 * eta1, -0.5 * t], [0.5 * eta1 + t, 0.5 * t]),
-        "east": ([eta1 + 0.5 * t, 0.5 * eta2], [0.5 * t, 0.5 * eta2 + t]),
-        "north": ([0.5 * eta1, eta2 + 0.5 * t], [0.5 * eta1 + t, 0.5 * t]),
-        "west": ([-0.5 * t, 0.5 * eta2], [0.5 * t, 0.5 * eta2 + t]),
-    }
-    for side in names.WALL_SIDES:
-        (cx, cy), (hx, hy) = boxes[side]
-        body = world.add_body(name=names.wall(side), pos=[cx, cy, 0.5 * h])
+    for side, (center, half) in wall_boxes((eta1, eta2)).items():
+        body = world.add_body(name=names.wall(side), pos=list(center))
         body.add_geom(
-            name=names.wall(side), type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.5 * h], density=0.0,
+            name=names.wall(side), type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), density=0.0,
             rgba=[0.5, 0.5, 0.55, 1.0],
         )
 
 
-def _add_obstacle(spec: mujoco.MjSpec, q: int, ob) -> None:
+def _add_obstacle(spec: mujoco.MjSpec, q: int, ob: ObstacleLike) -> None:
     spec.add_mesh(
         name=names.obstacle_mesh(q),
         uservert=prism_vertices(ob, PRISM_SIDES, WALL_HEIGHT).ravel().tolist(),
@@ -177,7 +166,7 @@ def _add_obstacle(spec: mujoco.MjSpec, q: int, ob) -> None:
     )
 
 
-def _add_car(spec: mujoco.MjSpec, scenario: Scenario, i: int) -> None:
+def _add_car(spec: mujoco.MjSpec, scenario: SceneLike, i: int) -> None:
     """A rear-drive, front-steer car (see ``CarGeometry`` for its numbers).
 
     chassis (free joint, origin = reference point at axle height)
@@ -190,9 +179,8 @@ def _add_car(spec: mujoco.MjSpec, scenario: Scenario, i: int) -> None:
     """
     geo = car_geometry(scenario, i)
     robot = scenario.robots[i]
-    L, l, r, w = geo.wheelbase, geo.track, geo.wheel_radius, geo.wheel_width
     chassis = spec.worldbody.add_body(
-        name=names.car(i), pos=[robot.start[0], robot.start[1], r],
+        name=names.car(i), pos=[robot.start[0], robot.start[1], geo.wheel_radius],
         quat=yaw_quat(robot.initial_heading),
     )
     chassis.add_freejoint(name=names.free_joint(i))
@@ -203,41 +191,49 @@ def _add_car(spec: mujoco.MjSpec, scenario: Scenario, i: int) -> None:
         rgba=[0.2, 0.4, 0.8, 1.0],
     )
     chassis.add_site(name=names.ref_site(i), pos=[0.0, 0.0, 0.0], size=[0.05, 0.0, 0.0])
-    chassis.add_site(name=names.rear_axle_site(i), pos=[-0.5 * L, 0.0, 0.0], size=[0.05, 0.0, 0.0])
+    chassis.add_site(name=names.rear_axle_site(i), pos=[-0.5 * geo.wheelbase, 0.0, 0.0], size=[0.05, 0.0, 0.0])
 
-    for side, (sx, sy) in _WHEEL_XY.items():
-        pos = [sx * 0.5 * L, sy * 0.5 * l, 0.0]
-        if side.startswith("front"):
-            parent = chassis.add_body(name=names.knuckle(i, side), pos=pos)
-            parent.add_geom(
-                name=names.kingpin(i, side), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                size=[geo.kingpin_radius, 0.5 * r, 0.0], density=scenario.physics.wheel_density,
-                contype=0, conaffinity=0, group=_VISUAL, rgba=[0.6, 0.6, 0.6, 1.0],
-            )
-            parent.add_joint(
-                name=names.steer_joint(i, side), type=mujoco.mjtJoint.mjJNT_HINGE,
-                axis=[0.0, 0.0, 1.0], range=[-geo.wheel_steer_limit, geo.wheel_steer_limit],
-            )
-            wheel = parent.add_body(name=names.wheel_body(i, side))
-        else:
-            wheel = chassis.add_body(name=names.wheel_body(i, side), pos=pos)
-        wheel.add_joint(
-            name=names.wheel_joint(i, side), type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
-            damping=geo.drive_damping if side.startswith("rear") else 0.0,
-        )
-        wheel.add_geom(
-            name=names.wheel_geom(i, side), type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-            size=[r, 0.5 * w, r], density=0.0, rgba=[0.1, 0.1, 0.1, 1.0],
-        )
-        wheel.add_geom(
-            name=names.wheel_visual(i, side), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[r, 0.5 * w, 0.0], quat=list(_RIM_QUAT), density=scenario.physics.wheel_density,
-            contype=0, conaffinity=0, group=_VISUAL, rgba=[0.3, 0.3, 0.3, 0.5],
-        )
+    for side in _WHEEL_XY:
+        _add_wheel(chassis, geo, i, side, scenario.physics.wheel_density)
     for side in ("front_left", "front_right"):
         spec.add_exclude(bodyname1=names.car(i), bodyname2=names.wheel_body(i, side))
     _add_actuators(spec, geo, i)
     _add_sensors(spec, i)
+
+
+def _add_wheel(chassis, geo: CarGeometry, i: int, side: str, density: float) -> None:
+    """Wheel ``side`` of car ``i`` under its ``chassis`` body: a spin hinge and a
+    collision ellipsoid (r, w/2, r); a front wheel hangs from a steering knuckle."""
+    L, l, r, w = geo.wheelbase, geo.track, geo.wheel_radius, geo.wheel_width
+    sx, sy = _WHEEL_XY[side]
+    pos = [sx * 0.5 * L, sy * 0.5 * l, 0.0]
+    if side.startswith("front"):
+        parent = chassis.add_body(name=names.knuckle(i, side), pos=pos)
+        parent.add_geom(
+            name=names.kingpin(i, side), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[geo.kingpin_radius, 0.5 * r, 0.0], density=density,
+            contype=0, conaffinity=0, group=_VISUAL, rgba=[0.6, 0.6, 0.6, 1.0],
+        )
+        parent.add_joint(
+            name=names.steer_joint(i, side), type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0.0, 0.0, 1.0], range=[-geo.wheel_steer_limit, geo.wheel_steer_limit],
+        )
+        wheel = parent.add_body(name=names.wheel_body(i, side))
+    else:
+        wheel = chassis.add_body(name=names.wheel_body(i, side), pos=pos)
+    wheel.add_joint(
+        name=names.wheel_joint(i, side), type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
+        damping=geo.drive_damping if side.startswith("rear") else 0.0,
+    )
+    wheel.add_geom(
+        name=names.wheel_geom(i, side), type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+        size=[r, 0.5 * w, r], density=0.0, rgba=[0.1, 0.1, 0.1, 1.0],
+    )
+    wheel.add_geom(
+        name=names.wheel_visual(i, side), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[r, 0.5 * w, 0.0], quat=list(_RIM_QUAT), density=density,
+        contype=0, conaffinity=0, group=_VISUAL, rgba=[0.3, 0.3, 0.3, 0.5],
+    )
 
 
 def _add_actuators(spec: mujoco.MjSpec, geo: CarGeometry, i: int) -> None:
@@ -291,22 +287,22 @@ def _add_sensors(spec: mujoco.MjSpec, i: int) -> None:
         )
 
 
-def build_model(scenario: Scenario) -> mujoco.MjModel:
+def build_model(scenario: SceneLike) -> mujoco.MjModel:
     """The compiled model of ``build_spec(scenario)``."""
     return build_spec(scenario).compile()
 
 
-def to_xml(scenario: Scenario) -> str:
+def to_xml(scenario: SceneLike) -> str:
     """MJCF text of the scene; the same scenario gives byte-identical text."""
     return compile_with_hash(scenario)[2]
 
 
-def model_hash(scenario: Scenario) -> str:
+def model_hash(scenario: SceneLike) -> str:
     """sha256 (hex) of ``to_xml(scenario)``."""
     return compile_with_hash(scenario)[1]
 
 
-def compile_with_hash(scenario: Scenario) -> tuple[mujoco.MjModel, str, str]:
+def compile_with_hash(scenario: SceneLike) -> tuple[mujoco.MjModel, str, str]:
     """The compiled model, the sha256 of its XML and the XML, from one spec (an engine
     needs the first two; building the spec once saves a second build)."""
     spec = build_spec(scenario)
@@ -315,7 +311,7 @@ def compile_with_hash(scenario: Scenario) -> tuple[mujoco.MjModel, str, str]:
     return model, hashlib.sha256(xml.encode()).hexdigest(), xml
 
 
-def initial_state(model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario) -> None:
+def initial_state(model: mujoco.MjModel, data: mujoco.MjData, scenario: SceneLike) -> None:
     """Reset ``data`` and set every car at its start pose, heading and forward speed.
 
     Pose: reference point at ``robot.start``, wheels touching the floor, yaw

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # models must not import harness at runtime
-    from harness.scenario import Obstacle, Scenario
+from models import names
+from models.protocols import ObstacleLike, SceneLike
 
 # Number of polygon vertices of an obstacle's collision prism.  Radial error bound
 # max(a, b) * tan^2(pi / 2N): 1.8 mm for a = 3 m (see ``prism_accuracy``).
@@ -111,7 +110,7 @@ class CarGeometry:
         return self.wheel_diam_inertia + 0.5 * self.kingpin_mass * self.kingpin_radius**2
 
 
-def car_geometry(scenario: Scenario, i: int) -> CarGeometry:
+def car_geometry(scenario: SceneLike, i: int) -> CarGeometry:
     """Geometry of robot ``i``'s car from its ``vehicle`` and the ``physics`` section.
 
     Chassis: a box L x l x chassis_height of chassis_density (the wheels overlap its
@@ -173,7 +172,7 @@ def _footprint(L, l, r, w, steer_limit, n_outline=360, n_steer=181) -> float:
     return float(max(best, rear, np.hypot(fx, fy).max()))
 
 
-def footprint_radius(scenario: Scenario, i: int) -> float:
+def footprint_radius(scenario: SceneLike, i: int) -> float:
     """True radius of robot ``i``'s outline around its reference point, to report
     beside the paper's protective radius r_V (``robot.vehicle.protective_radius``)."""
     return car_geometry(scenario, i).footprint_radius
@@ -193,7 +192,7 @@ def prism_accuracy(semi_axes, n: int = PRISM_SIDES) -> float:
     return max(semi_axes) * math.tan(math.pi / (2 * n)) ** 2
 
 
-def prism_vertices(ob: Obstacle, n: int = PRISM_SIDES, height: float = WALL_HEIGHT) -> np.ndarray:
+def prism_vertices(ob: ObstacleLike, n: int = PRISM_SIDES, height: float = WALL_HEIGHT) -> np.ndarray:
     """(2n, 3) vertices of obstacle ``ob``'s prism in its own frame (centre at the
     origin, semi-axis a along x): a polygon of ``n`` vertices at equal parameter
     steps, scaled by ``prism_scale``, at z = 0 and z = height."""
@@ -204,3 +203,38 @@ def prism_vertices(ob: Obstacle, n: int = PRISM_SIDES, height: float = WALL_HEIG
     lo = np.column_stack([ring, np.zeros(n)])
     hi = np.column_stack([ring, np.full(n, height)])
     return np.vstack([lo, hi])
+
+
+def prism_mesh(ob: ObstacleLike, n: int = PRISM_SIDES, height: float = WALL_HEIGHT) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacle ``ob``'s collision prism in world coordinates, for drawing: vertices
+    (2n, 3) m (``prism_vertices`` rotated by its angle and moved to its centre) and
+    triangles (4n - 4, 3) as vertex indices (the n side quads, and both caps as fans)."""
+    local = prism_vertices(ob, n, height)
+    c, s = math.cos(ob.angle), math.sin(ob.angle)
+    world = local.copy()
+    world[:, 0] = ob.center[0] + c * local[:, 0] - s * local[:, 1]
+    world[:, 1] = ob.center[1] + s * local[:, 0] + c * local[:, 1]
+    k = np.arange(n)
+    k1 = (k + 1) % n
+    fan = np.arange(1, n - 1)
+    triangles = np.concatenate([
+        np.stack([k, k1, n + k1], axis=-1), np.stack([k, n + k1, n + k], axis=-1),  # sides
+        np.stack([np.zeros_like(fan), fan + 1, fan], axis=-1),  # bottom cap, z = 0
+        np.stack([np.full_like(fan, n), n + fan, n + fan + 1], axis=-1),  # top cap, z = height
+    ])
+    return world, triangles
+
+
+def wall_boxes(workspace) -> dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """Per wall side (``names.WALL_SIDES``: y = 0, x = eta1, y = eta2, x = 0) the centre
+    (x, y, z) and half sizes of its box in metres: ``WALL_THICKNESS`` thick and
+    ``WALL_HEIGHT`` tall, wholly outside the workspace (eta1, eta2), covering the corners."""
+    eta1, eta2 = workspace
+    t, h = WALL_THICKNESS, WALL_HEIGHT
+    boxes = {
+        "south": ((0.5 * eta1, -0.5 * t, 0.5 * h), (0.5 * eta1 + t, 0.5 * t, 0.5 * h)),
+        "east": ((eta1 + 0.5 * t, 0.5 * eta2, 0.5 * h), (0.5 * t, 0.5 * eta2 + t, 0.5 * h)),
+        "north": ((0.5 * eta1, eta2 + 0.5 * t, 0.5 * h), (0.5 * eta1 + t, 0.5 * t, 0.5 * h)),
+        "west": ((-0.5 * t, 0.5 * eta2, 0.5 * h), (0.5 * t, 0.5 * eta2 + t, 0.5 * h)),
+    }
+    return {side: boxes[side] for side in names.WALL_SIDES}

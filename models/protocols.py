@@ -52,6 +52,15 @@ class ObstacleLike(Protocol):
     def angle(self) -> float: ...
 
 
+class TyreLike(Protocol):
+    """The tyre model: ``rigid`` (the wheels' own contacts) or ``compliant``."""
+
+    @property
+    def model(self) -> str: ...
+    @property
+    def cornering_stiffness(self) -> float: ...  # C_S, per unit of load, 1/rad
+
+
 class PhysicsLike(Protocol):
     """MuJoCo settings and the car's dimensions beyond the paper's."""
 
@@ -85,6 +94,8 @@ class PhysicsLike(Protocol):
     def steer_rate_limit(self) -> float: ...  # rad/s
     @property
     def speculative(self) -> bool: ...
+    @property
+    def tyre(self) -> TyreLike: ...
 
 
 class SceneLike(Protocol):

@@ -12,8 +12,10 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
+import models
 from harness import recording
 from harness.compare.comparison import Comparison, RobotComparison
+from harness.compare.plot import ROBOT_COLOURS
 from harness.engines.kinematic import run_kinematic
 from harness.engines.navigation import Navigator
 from harness.engines.results import Event
@@ -387,3 +389,30 @@ def test_bodies_default_to_the_mujoco_run(tmp_path, scenario, fake_mujoco, bodie
     paths = {c.entity_path for c in RrdReader(path).store().stream().to_chunks()}
     assert "/scene/mujoco/robot0/car0" in paths
     assert "/scene/mujoco/robot0/car0/car0_chassis" in paths  # geom from models.build
+
+
+def test_scene_geometry_is_the_models(store, scenario):
+    """Walls, obstacle prisms and car dimensions come from ``models``, as the MuJoCo
+    model has them (float32 in the store: 1e-6 relative)."""
+    walls = models.wall_boxes(scenario.workspace)
+    _, half = _column(store["/" + recording.STATIC_PATHS["scene_walls"]]["static"], "Boxes3D:half_sizes")
+    _, centers = _column(store["/" + recording.STATIC_PATHS["scene_walls"]]["static"], "Boxes3D:centers")
+    np.testing.assert_allclose(np.array(half[0]), [h for _, h in walls.values()], rtol=1e-6)
+    np.testing.assert_allclose(np.array(centers[0]), [c for c, _ in walls.values()], rtol=1e-6)
+    assert np.array(half[0])[0][1] == 0.5 * models.WALL_THICKNESS == 0.5  # 1 m thick walls, as modelled
+    _, verts = _column(store["/" + recording.STATIC_PATHS["scene_obstacles"]]["static"], "Mesh3D:vertex_positions")
+    expected = np.vstack([models.prism_mesh(o)[0] for o in scenario.obstacles])
+    np.testing.assert_allclose(np.array(verts[0]), expected, rtol=1e-6, atol=1e-5)
+    geo = models.car_geometry(scenario, 0)
+    _, chassis = _column(store["/" + recording.scene_robot_path("kinematic", 0) + "/chassis"]["static"],
+                         "Boxes3D:half_sizes")
+    np.testing.assert_allclose(np.array(chassis[0][0]), np.array(geo.chassis_size) / 2, rtol=1e-6)
+
+
+def test_robot_colours_are_one_palette():
+    from matplotlib.colors import to_rgb
+
+    for i in range(12):
+        png = np.round(np.array(to_rgb(ROBOT_COLOURS[i % len(ROBOT_COLOURS)])) * 255).astype(int).tolist()
+        assert png == recording.robot_color(i)[:3]
+    assert ROBOT_COLOURS[1] == "#ff7f0e"  # robot 1 is orange in both

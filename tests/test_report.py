@@ -93,7 +93,7 @@ def test_legend_is_outside_the_axes_and_explains_every_marker(figure):
     texts = [t.get_text() for t in legend.get_texts()]
     assert texts == ["robot 0", "robot 1", "path on kinematic", "start", "target centre", "target radius",
                      "selected landmark", "point obstacle at t = 0\n(rejected landmark)", "landmark (its number)",
-                     "obstacle"]
+                     "obstacle", "wall (as the MuJoCo model)"]
     renderer = fig.canvas.get_renderer()
     assert legend.get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
 

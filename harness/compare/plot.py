@@ -17,7 +17,7 @@ ROBOT_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 ENGINE_LINES = {"kinematic": ("--", "dashed"), "bicycle": (":", "dotted"), "single-track": ("-.", "dash-dot"),
                 "mujoco": ("-", "solid")}
 DPI = 160
-GREY, OBSTACLE_GREY = "0.3", "0.65"
+GREY, OBSTACLE_GREY, WALL_GREY = "0.3", "0.65", "0.45"
 #: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap
 LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3, 6), (-3, -13)]
 
@@ -74,6 +74,7 @@ def _legend_handles(s: Scenario, engines):
         Line2D([], [], color=GREY, marker="x", mew=1.5, ls="none", label="point obstacle at t = 0\n(rejected landmark)"),
         Line2D([], [], color=GREY, marker="^", mfc="none", ls="none", label="landmark (its number)"),
         Patch(color=OBSTACLE_GREY, label="obstacle"),
+        Patch(color=WALL_GREY, label="wall (as the MuJoCo model)"),
     ]
 
 
@@ -97,8 +98,12 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    import models  # MuJoCo is imported for the wall geometry only when a plot is drawn
+
     eta1, eta2 = s.workspace
     fig, ax = plt.subplots(figsize=(10.2, max(4.0, 7.0 * eta2 / eta1)), dpi=DPI)
+    for (cx, cy, _), (hx, hy, _) in models.wall_boxes(s.workspace).values():  # as thick as the model's
+        ax.add_patch(plt.Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=WALL_GREY, lw=0, zorder=1))
     ax.add_patch(plt.Rectangle((0, 0), eta1, eta2, fill=False, lw=1.5, color="k"))
     for ob in s.obstacles:
         ax.fill(*ellipse_polyline(ob.center, ob.semi_axes, ob.angle).T, color=OBSTACLE_GREY, zorder=1)
@@ -118,8 +123,9 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
             ax.plot(pts[:, 0], pts[:, 1], "x", color=col, ms=7, mew=1.5, zorder=4)
         for name, run in runs.items():
             ax.plot(run.state[:, i, 0], run.state[:, i, 1], line_style(name)[0], color=col, lw=1.1, zorder=3)
-    ax.set_xlim(-1, eta1 + 1)
-    ax.set_ylim(-1, eta2 + 1)
+    margin = models.WALL_THICKNESS + 0.5
+    ax.set_xlim(-margin, eta1 + margin)
+    ax.set_ylim(-margin, eta2 + margin)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+import models
 from harness.compare.comparison import Comparison
 from harness.engines.problem import Problem
 from harness.engines.results import EngineKind, EngineRun
@@ -52,7 +53,7 @@ def log_run(
         if engine != body_engine:
             # an engine whose bodies are logged is drawn by them; a box car at the same
             # path would also move them, its pose composed with theirs
-            _log_kinematic_car_3d(log, scenario, engine, run, model)
+            _log_kinematic_car_3d(log, scenario, engine, run)
         _log_plots(log, scenario, engine, run)
         _log_events(log, engine, run)
     if bodies:
@@ -66,9 +67,7 @@ def bodies_and_model(scenario: Scenario, runs: Mapping[str, EngineRun], bodies, 
     if bodies is None and EngineKind.MUJOCO in runs:
         bodies = runs[EngineKind.MUJOCO].bodies
     if bodies and model is None:
-        from models.build import build_model  # the same builder the engine uses
-
-        model = build_model(scenario)
+        model = models.build_model(scenario)  # the same builder the engine uses
     return bodies, model
 
 
@@ -107,39 +106,24 @@ def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -
         log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=wp))
 
 
-def _car_dims(s: Scenario, i: int, model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Chassis centre and half sizes, wheel half sizes (of the model's car when given)."""
-    veh, ph = s.robots[i].vehicle, s.physics
-    r, w = ph.wheel_radius, ph.wheel_width
-    center = np.array([0.0, 0.0, 0.5 * ph.chassis_height])
-    half = np.array([0.5 * veh.wheelbase + r, max(0.5 * veh.track - 0.5 * w - 0.02, 0.1), 0.5 * ph.chassis_height])
-    if model is not None:
-        from models import names  # the MJCF names; only needed with a model
-
-        try:
-            g = model.geom(names.chassis_geom(i))
-            half, center = np.array(g.size, dtype=float), np.array(g.pos, dtype=float)
-        except (KeyError, ValueError):
-            pass
-    return center, half, np.array([r, 0.5 * w, r])
-
-
-def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun, model: Any) -> None:
-    """The run's (x, y, theta) as a box car in 3D: the ghost of the physics car for
-    kinematic, and the mujoco car itself when its body poses were not recorded."""
+def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
+    """The run's (x, y, theta) as a box car in 3D with the model's dimensions
+    (``models.car_geometry``): the ghost of the physics car for kinematic, and the mujoco
+    car itself when its body poses were not recorded."""
     t = np.asarray(run.t, dtype=float)
-    z = s.physics.wheel_radius
-    for i, robot in enumerate(s.robots):
+    for i in range(s.n_robots):
+        geo = models.car_geometry(s, i)
         base = scene_robot_path(engine, i)
         alpha = 90 if engine != "mujoco" else 160
         color = robot_color(i, alpha=alpha)
-        xyz = np.column_stack([run.state[:, i, X], run.state[:, i, Y], np.full(len(t), z)])
+        xyz = np.column_stack([run.state[:, i, X], run.state[:, i, Y], np.full(len(t), geo.wheel_radius)])
         log.columns(base, t, rr.Transform3D.columns(translation=xyz, quaternion=yaw_quat_xyzw(run.state[:, i, THETA])))
-        center, half, wheel = _car_dims(s, i, model)
-        L, l = robot.vehicle.wheelbase, robot.vehicle.track
-        log.static(f"{base}/chassis", rr.Boxes3D(centers=[center], half_sizes=[half], colors=[color], fill_mode="solid"))
+        log.static(f"{base}/chassis", rr.Boxes3D(centers=[[0.0, 0.0, geo.chassis_z]],
+                                                 half_sizes=[[0.5 * d for d in geo.chassis_size]], colors=[color],
+                                                 fill_mode="solid"))
+        L, l, r, w = geo.wheelbase, geo.track, geo.wheel_radius, geo.wheel_width
         wheels = [[sx * 0.5 * L, sy * 0.5 * l, 0.0] for sx in (1, -1) for sy in (1, -1)]
-        log.static(f"{base}/wheels", rr.Ellipsoids3D(centers=wheels, half_sizes=[wheel] * 4, colors=[color],
+        log.static(f"{base}/wheels", rr.Ellipsoids3D(centers=wheels, half_sizes=[[r, 0.5 * w, r]] * 4, colors=[color],
                                                     fill_mode="solid"))
 
 

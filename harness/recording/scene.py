@@ -8,6 +8,7 @@ import math
 import numpy as np
 import rerun as rr
 
+import models
 from harness.compare.report import ellipse_polyline
 from harness.engines.problem import Problem
 from harness.recording.paths import MAP_Y_UP_SCALE, STATIC_PATHS, TIMELINE, WORLD, plan_path
@@ -110,38 +111,23 @@ def yaw_quat_xyzw(theta: np.ndarray) -> np.ndarray:
     return np.stack([z, z, np.sin(h), np.cos(h)], axis=-1)
 
 
-def _prism(polygon: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of a vertical prism over a closed convex polygon."""
-    ring = polygon[:-1]
-    n = len(ring)
-    bottom = np.column_stack([ring, np.zeros(n)])
-    top = np.column_stack([ring, np.full(n, height)])
-    centers = np.array([[*ring.mean(axis=0), 0.0], [*ring.mean(axis=0), height]])
-    verts = np.vstack([bottom, top, centers])
-    k = np.arange(n)
-    k1 = (k + 1) % n
-    sides = np.concatenate([np.stack([k, k1, n + k1], -1), np.stack([k, n + k1, n + k], -1)])
-    caps = np.concatenate([np.stack([np.full(n, 2 * n), k1, k], -1), np.stack([np.full(n, 2 * n + 1), n + k, n + k1], -1)])
-    return verts, np.concatenate([sides, caps]).astype(np.uint32)
-
-
 def log_scene_static(log: Logger, s: Scenario) -> None:
-    eta1, eta2 = s.workspace
-    h, th = 1.0, 0.3
-    centers = [[0.5 * eta1, -0.5 * th, 0.5 * h], [eta1 + 0.5 * th, 0.5 * eta2, 0.5 * h],
-               [0.5 * eta1, eta2 + 0.5 * th, 0.5 * h], [-0.5 * th, 0.5 * eta2, 0.5 * h]]
-    half = [[0.5 * eta1 + th, 0.5 * th, 0.5 * h], [0.5 * th, 0.5 * eta2 + th, 0.5 * h]] * 2
-    log.static(STATIC_PATHS["scene_walls"], rr.Boxes3D(centers=centers, half_sizes=half, colors=[WALL_COLOR],
-                                                       fill_mode="solid"))
+    """The 3D scene as the MuJoCo model has it (``models``: wall boxes, obstacle collision
+    prisms), the landmarks and the target rings."""
+    walls = models.wall_boxes(s.workspace)
+    log.static(STATIC_PATHS["scene_walls"], rr.Boxes3D(
+        centers=[c for c, _ in walls.values()], half_sizes=[h for _, h in walls.values()], colors=[WALL_COLOR],
+        fill_mode="solid"))
     if s.obstacles:
         verts, tris, offset = [], [], 0
         for o in s.obstacles:
-            v, f = _prism(ellipse_polyline(o.center, o.semi_axes, o.angle, ELLIPSE_POINTS), h)
+            v, f = models.prism_mesh(o)
             verts.append(v)
             tris.append(f + offset)
             offset += len(v)
         log.static(STATIC_PATHS["scene_obstacles"], rr.Mesh3D(
-            vertex_positions=np.vstack(verts), triangle_indices=np.vstack(tris), albedo_factor=OBSTACLE_COLOR))
+            vertex_positions=np.vstack(verts), triangle_indices=np.vstack(tris).astype(np.uint32),
+            albedo_factor=OBSTACLE_COLOR))
     if s.landmarks:
         lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
         log.static(STATIC_PATHS["scene_landmarks"], rr.Points3D(
