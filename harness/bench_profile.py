@@ -147,7 +147,7 @@ def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: flo
     kinematic runs, physics, the rest of the MuJoCo runs (controller, mapping, checks,
     logging, building the runs) and the rest (planning, comparison, judging, rows,
     report)."""
-    from harness.sweep import sweep
+    from harness.sweeps import sweep
 
     vary = [("physics.friction[0]", f"lin:{1.0 - 0.01 * (variants - 1):g}:1.0:{variants}")]
     if duration is not None:

@@ -71,8 +71,8 @@ def against_bare(variants: list[Scenario], nthread: int) -> dict:
 def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None = None) -> dict:
     """Wall seconds of ``count`` full-length variants batched, one at a time, and one at
     a time in a process pool; see the module docstring."""
-    from harness.sweep.executors import CHUNK_PER_CORE
-    from harness.sweep.extras import runs_agree
+    from harness.sweeps.executors import CHUNK_PER_CORE
+    from harness.sweeps.extras import runs_agree
 
     cores = cores or os.cpu_count() or 1
     variants = variants_of(load(scenario), count)

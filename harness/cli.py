@@ -80,7 +80,7 @@ def _live_viewer(args) -> str | None:
 
 
 def cmd_run(args) -> int:
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
 
     scenario = cliargs.with_timeout(load(args.scenario), args.timeout)
     if args.duration is not None:
@@ -117,7 +117,7 @@ def _load_all(refs: list[str]):
 
 def cmd_validate(args) -> int:
     from harness.compare.validation import junit_xml, table
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
 
     # every file is checked before anything runs; one that cannot be loaded is reported
     # at once, the others still run, and the JUnit file lists it as an errored case
@@ -167,7 +167,7 @@ def cmd_model(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from harness.sweep import parse_vary, record_variants, sweep
+    from harness.sweeps import parse_vary, record_variants, sweep
 
     load(args.scenario)  # refuse a bad scenario before planning
     study = {  # what defines the study's variants, for the sweep and for re-recording them

@@ -12,7 +12,7 @@ class UsageError(Exception):
 
 class Interrupted(KeyboardInterrupt):
     """SIGTERM or SIGINT: unwinds like Ctrl-C, so that workers are ended and finished
-    rows kept (``harness.sweep.executors``); the exit status is 128 + the signal.
+    rows kept (``harness.sweeps.executors``); the exit status is 128 + the signal.
     ``last`` is the last signal received (Ray turns this error into a plain
     ``KeyboardInterrupt`` on its way through ``ray.wait``)."""
 

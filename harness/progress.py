@@ -110,7 +110,7 @@ class RunProgress:
 
 
 def sweep_text(status) -> str:
-    """One line for a ``harness.sweep.SweepStatus``, in the words of the study's summary."""
+    """One line for a ``harness.sweeps.SweepStatus``, in the words of the study's summary."""
     if status.done >= status.total:
         left = "done"
     elif status.eta is None:
@@ -128,7 +128,7 @@ def status_counts(passed: int, failed: int, error: int, invalid: int) -> str:
 
 
 class SweepProgress:
-    """Shows ``harness.sweep.SweepStatus`` updates (per finished variant and while waiting)."""
+    """Shows ``harness.sweeps.SweepStatus`` updates (per finished variant and while waiting)."""
 
     def __init__(self, display: Display):
         self.display = display

@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from harness import sweep as sw
+from harness import sweeps as sw
 from harness.cli import main
 from harness.engines.results import EngineRun, RobotOutcome
 from harness.scenario import ScenarioError

@@ -102,7 +102,7 @@ def test_run_folder_of_the_ladder(tmp_path):
     import pyarrow.parquet as pq
     from rerun.chunk import RrdReader
 
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
 
     s = one_robot(0.5, duration=4.0)
     result = run_scenario(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), out=tmp_path)
@@ -135,7 +135,7 @@ def test_paper_fig5_ladder(tmp_path):
     up: on this run most of the gap is already in kinematic -> bicycle)."""
     import json
 
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
     from harness.scenario import load
 
     s = load("paper-fig5")

@@ -11,14 +11,14 @@ import time
 import numpy as np
 import pytest
 
-from harness import sweep as sw
+from harness import sweeps as sw
 from harness.cliargs import unique_labels
 from harness.engines.integrators import Dopri5, IntegratorStop, step_floor
 from harness.scenario import ScenarioError, Simulation, loads, parse, split_key
 from harness.scenario.limits import run_size
 from harness.scenario.walk import describe
-from harness.sweep.executors import plan_chunks
-from harness.sweep.folder import study_lock
+from harness.sweeps.executors import plan_chunks
+from harness.sweeps.folder import study_lock
 
 BASE = {"name": "b", "workspace": [30, 30], "robots": [{"start": [5, 5], "target": [20, 12]}]}
 

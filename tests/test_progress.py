@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 
 from harness.progress import Display, RunProgress, SweepProgress, clock_text, status_counts, sweep_text
-from harness.sweep import SweepStatus
+from harness.sweeps import SweepStatus
 
 
 class Clock:

@@ -20,10 +20,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from harness import sweep as sw
+from harness import sweeps as sw
 from harness.engines.results import EngineRun, RobotOutcome
 from harness.scenario import ScenarioError, parse
-from harness.sweep.report import groups, stats, wilson
+from harness.sweeps.report import groups, stats, wilson
 
 ME = __name__
 FAKE = sw.Engines(mujoco=ME, kinematic=f"{ME}:fake_kinematic")

@@ -87,7 +87,7 @@ def test_fraction_near_the_grip_limit_by_hand():
 
 
 def test_run_folder_states_the_car(tmp_path):
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
 
     s = _one(0.0, friction=[0.6, 0.005, 0.0001])
     run_scenario(s, out=tmp_path, record=False)
@@ -105,7 +105,7 @@ def test_run_folder_states_the_car(tmp_path):
 
 
 def test_friction_sweep_with_the_compliant_tyre_names_it(tmp_path):
-    from harness.sweep import sweep
+    from harness.sweeps import sweep
 
     result = sweep("paper-fig5", vary=[("physics.friction[0]", "0.3,1.0"), ("simulation.duration", "1.0")],
                    out=tmp_path / "study", jobs=1)

@@ -23,7 +23,7 @@ PRESETS = ("paper-fig4", "paper-fig5")
 
 
 def facts(result) -> dict:
-    """The figures the README quotes, from a ``harness.run.RunResult`` of both engines."""
+    """The figures the README quotes, from a ``harness.runner.RunResult`` of both engines."""
     kin, phys = result.runs["kinematic"], result.runs["mujoco"]
     robots = result.comparison.to_dict()["robots"]  # keys as in summary.json
     periods = phys.info["physics_steps"] // phys.info["substeps"]
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 when the section is out of date")
     args = parser.parse_args(argv)
 
-    from harness.run import run_scenario
+    from harness.runner import run_scenario
     from harness.scenario import load
 
     rows = []

@@ -12,10 +12,10 @@ import numpy as np
 
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario, ScenarioError
-from harness.sweep.config import Engines, resolve
-from harness.sweep.executors import CHUNK_PER_CORE
-from harness.sweep.plan import plan
-from harness.sweep.store import read_results
+from harness.sweeps.config import Engines, resolve
+from harness.sweeps.executors import CHUNK_PER_CORE
+from harness.sweeps.plan import plan
+from harness.sweeps.store import read_results
 
 
 def runs_agree(a: EngineRun, b: EngineRun) -> tuple[bool, float]:
@@ -75,8 +75,8 @@ def record_variants(scenario, vary: Sequence[tuple[str, str]], out: Path | str, 
     """Run chosen variants of a finished study again, one at a time, each into a full
     run folder with its recording: ``DIR/recordings/<variant id>/`` (run.rrd, report,
     parquet files). ``worst``: that many of the worst variants; ``ids``: these too."""
-    from harness.run import run_scenario
-    from harness.sweep.report import worst_variants
+    from harness.runner import run_scenario
+    from harness.sweeps.report import worst_variants
 
     out = Path(out)
     p = plan(scenario, vary, seeds, samples, mode, sample_seed)

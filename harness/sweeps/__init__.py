@@ -1,4 +1,5 @@
-"""Robustness studies: one scenario run over many variants of its parameters.
+"""Robustness studies (``lbcs-harness sweep``, ``harness.sweep``): one scenario run over
+many variants of its parameters.
 
 A study varies scenario keys (``physics.friction[0]``, ``physics.max_torque``,
 ``lbcs.gains.robots`` ...) over a grid or random draws, and the generated layout over
@@ -10,8 +11,8 @@ by import path), ``tasks`` (one chunk), ``rows`` (result rows), ``store`` (parqu
 ``executors`` (local pool, Ray), ``study`` (``sweep`` itself), ``report`` (report.md and
 plots), ``extras`` (re-recording variants, bench helpers).
 
-Speed: variants that share a layout (``mujoco_engine.layout_key``) run together through
-``mujoco_engine.run_batch`` in chunks; chunks run in a process pool (spawn), or as Ray
+Speed: variants that share a layout (``harness.engines.mujoco.layout_key``) run together through
+``run_batch`` in chunks; chunks run in a process pool (spawn), or as Ray
 tasks with ``ray_address``.  The kinematic run depends on fewer keys than the MuJoCo run,
 so it runs once per distinct kinematic-relevant variant (``kinematic_key``) and is shared.
 
@@ -25,18 +26,18 @@ and its chunk retried one variant at a time.
 
 Files (DIR): ``study.json`` (arguments and the base scenario), ``parts/``,
 ``results.parquet`` (one row per variant, columns in ``row_columns``), ``report.md`` and
-PNG plots (``harness.sweep_report``).
+PNG plots (``report``).
 """
 
-from harness.sweep.config import Engines
-from harness.sweep.executors import CHUNK_PER_CORE
-from harness.sweep.extras import record_variants, runs_agree, throughput
-from harness.sweep.plan import Plan, Variant, kinematic_key, plan, study_hash, variant_id
-from harness.sweep.rows import ROBOT_METRICS, result_row
-from harness.sweep.spec import Axis, parse_axes, parse_spec, parse_vary
-from harness.sweep.store import Store, read_results
-from harness.sweep.study import SCHEMA_VERSION, SweepResult, SweepStatus, chunk_size_for, sweep
-from harness.sweep.tasks import chunk_task, kinematic_task
+from harness.sweeps.config import Engines
+from harness.sweeps.executors import CHUNK_PER_CORE
+from harness.sweeps.extras import record_variants, runs_agree, throughput
+from harness.sweeps.plan import Plan, Variant, kinematic_key, plan, study_hash, variant_id
+from harness.sweeps.rows import ROBOT_METRICS, result_row
+from harness.sweeps.spec import Axis, parse_axes, parse_spec, parse_vary
+from harness.sweeps.store import Store, read_results
+from harness.sweeps.study import SCHEMA_VERSION, SweepResult, SweepStatus, chunk_size_for, sweep
+from harness.sweeps.tasks import chunk_task, kinematic_task
 
 __all__ = [
     "CHUNK_PER_CORE", "ROBOT_METRICS", "SCHEMA_VERSION", "Axis", "Engines", "Plan", "Store",

@@ -11,7 +11,7 @@ import numpy as np
 from harness.compare.comparison import Comparison
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
-from harness.sweep.config import Engines, error_text, resolve
+from harness.sweeps.config import Engines, error_text, resolve
 
 ROBOT_METRICS = ("reached", "arrival_time", "final_distance", "min_clearance", "collisions")
 

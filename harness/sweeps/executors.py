@@ -18,10 +18,10 @@ from typing import Any
 from harness.engines.results import EngineRun
 from harness.scenario import ScenarioError
 from harness.scenario.limits import run_size
-from harness.sweep.config import Engines, error_text
-from harness.sweep.plan import Plan, Variant, kinematic_key
-from harness.sweep.rows import result_row
-from harness.sweep.tasks import chunk_task, kinematic_task
+from harness.sweeps.config import Engines, error_text
+from harness.sweeps.plan import Plan, Variant, kinematic_key
+from harness.sweeps.rows import result_row
+from harness.sweeps.tasks import chunk_task, kinematic_task
 
 # Variants per batch per core: a batch shares one controller call per control period
 # across its variants (8 on 2 cores ran 1.9x faster than one at a time, 4 ran 1.4x); a

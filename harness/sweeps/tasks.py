@@ -9,9 +9,9 @@ import time
 
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
-from harness.sweep.config import Engines, error_text, resolve
-from harness.sweep.plan import kinematic_key
-from harness.sweep.rows import result_row
+from harness.sweeps.config import Engines, error_text, resolve
+from harness.sweeps.plan import kinematic_key
+from harness.sweeps.rows import result_row
 
 
 def with_wall_time(s: Scenario, timeout: float | None) -> Scenario:

@@ -12,11 +12,11 @@ from pathlib import Path
 from typing import Literal
 
 from harness.scenario import Scenario, ScenarioError
-from harness.sweep.config import Engines, resolve
-from harness.sweep.executors import CHUNK_PER_CORE, plan_chunks, run_local, run_ray
-from harness.sweep.folder import SCHEMA_VERSION, check_resume, read_study, study_lock, write_study
-from harness.sweep.plan import Plan, kinematic_key, plan
-from harness.sweep.store import Store
+from harness.sweeps.config import Engines, resolve
+from harness.sweeps.executors import CHUNK_PER_CORE, plan_chunks, run_local, run_ray
+from harness.sweeps.folder import SCHEMA_VERSION, check_resume, read_study, study_lock, write_study
+from harness.sweeps.plan import Plan, kinematic_key, plan
+from harness.sweeps.store import Store
 
 
 @dataclass
@@ -92,7 +92,7 @@ def sweep(
     ``planning(done, total)`` while variants are planned.  ``timeout``: seconds of wall
     time per variant's engine run (``limits.wall_time``); a variant past it is recorded as
     an error and the study goes on.  One study at a time per ``out``
-    (``harness.sweep.folder``); ``resume`` refuses a study whose definition differs from
+    (``harness.sweeps.folder``); ``resume`` refuses a study whose definition differs from
     ``out/study.json``.  Bad arguments raise ``ScenarioError`` naming the argument."""
     out = Path(out)
     with study_lock(out):
@@ -180,7 +180,7 @@ def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume,
     report_path = None
     notes: list[str] = []
     if report:
-        from harness.sweep import report as sweep_report
+        from harness.sweeps import report as sweep_report
 
         # the cars are measured only where the real MuJoCo engine ran them
         measured = engines.mujoco == Engines().mujoco
