@@ -1,12 +1,45 @@
-"""lbcs-harness: the LbCS landmark controller on the kinematic model and on MuJoCo.
+"""lbcs-harness: the LbCS landmark controller on the paper's kinematic model, planar car
+models and MuJoCo rigid-body cars, compared, judged, recorded and swept.
 
-``__version__`` is the installed package's version (from its metadata, so that it has
-one source: ``pyproject.toml``).
+The Python API (what the ``lbcs-harness`` command line uses too)::
+
+    import harness
+
+    s = harness.load("paper-fig4")                       # a preset name or a YAML path
+    s = harness.override(s, "simulation.duration", 30.0)  # any key path, checked
+    result = harness.run(s)                               # the scenario's engines; writes nothing
+    result.passed, result.comparison.robots[0].max_path_deviation
+    rows = result.table("mujoco")                         # pyarrow.Table (.to_pandas())
+    result.write("logs/fig4")                             # the run folder
+    study = harness.sweep("paper-fig4", [("physics.friction[0]", "0.5,1.0")], out="logs/mu")
+
+Scenarios: ``load``, ``parse`` (from plain data), ``override``, ``Scenario``,
+``ScenarioError`` (every problem of a bad scenario, each naming its key). Runs:
+``run`` -> ``RunResult`` (an ``EngineRun`` per engine, the ``Comparison``). Studies:
+``sweep`` -> ``SweepResult`` (``results.parquet``, ``report.md``). ``__version__`` is the
+installed package's version (from its metadata: one source, ``pyproject.toml``).
+
+Packages: ``scenario`` (schema, files, keys), ``engines`` (kinematic, planar, mujoco and
+what they share: problem, navigation, mapping, rows), ``compare`` (metrics, ladder,
+verdicts, report, plot), ``recording`` (rerun), ``sweeps`` (robustness studies), ``card``
+(the vehicle card); at the top ``runner`` (``run``), ``runfolder``, ``progress``, ``cli``
+and ``bench``.
 """
 
 from importlib import metadata
+
+from harness.compare.comparison import Comparison, RobotComparison
+from harness.engines.results import EngineRun
+from harness.runner import RunResult, run
+from harness.scenario import Scenario, ScenarioError, load, override, parse, preset_names
+from harness.sweeps import SweepResult, sweep
 
 try:
     __version__ = metadata.version("lbcs-harness")
 except metadata.PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0+unknown"
+
+__all__ = [
+    "Comparison", "EngineRun", "RobotComparison", "RunResult", "Scenario", "ScenarioError", "SweepResult",
+    "__version__", "load", "override", "parse", "preset_names", "run", "sweep",
+]

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import harness
-from harness import cliargs
+from harness import cliargs, runfolder
 from harness.cliargs import UsageError
 from harness.compare.tables import format_table
 from harness.failures import OutputError
@@ -80,7 +80,7 @@ def _live_viewer(args) -> str | None:
 
 
 def cmd_run(args) -> int:
-    from harness.runner import run_scenario
+    from harness import run
 
     scenario = cliargs.with_timeout(load(args.scenario), args.timeout)
     if args.duration is not None:
@@ -88,9 +88,10 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else _default_out(scenario)
     url = _live_viewer(args)
     progress = RunProgress(_display(args), scenario.simulation.duration)
+    runfolder.begin_run_folder(out)  # before the engines: a folder that cannot be made fails now
     try:
-        result = run_scenario(scenario, engines=args.engine, out=out, record=not args.no_record,
-                              connect=url, progress=progress)
+        result = run(scenario, engines=args.engine, record=not args.no_record, progress=progress)
+        result.write(out, connect=url, progress=progress)
     finally:
         progress.finish()
     print((out / "report.txt").read_text(), end="")
@@ -116,8 +117,8 @@ def _load_all(refs: list[str]):
 
 
 def cmd_validate(args) -> int:
+    from harness import run
     from harness.compare.validation import junit_xml, table
-    from harness.runner import run_scenario
 
     # every file is checked before anything runs; one that cannot be loaded is reported
     # at once, the others still run, and the JUnit file lists it as an errored case
@@ -129,14 +130,16 @@ def cmd_validate(args) -> int:
         out = Path(args.out) / label
         started = time.perf_counter()
         progress = RunProgress(_display(args), s.simulation.duration)
+        runfolder.begin_run_folder(out)  # marked incomplete while its engines run
         try:
-            result = run_scenario(s, out=out, record=not args.no_record, progress=progress)
+            result = run(s, record=not args.no_record, progress=progress)
+            result.write(out, progress=progress)
         finally:
             progress.finish()
         times[label] = time.perf_counter() - started
-        results[label] = result.criteria
+        results[label] = list(result.criteria)
         ok &= result.passed
-        print(table(result.criteria, f"{label}: {'PASS' if result.passed else 'FAIL'}"))
+        print(table(list(result.criteria), f"{label}: {'PASS' if result.passed else 'FAIL'}"))
         print(f"run folder: {out}\n")
     if args.junit:
         Path(args.junit).parent.mkdir(parents=True, exist_ok=True)

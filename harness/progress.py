@@ -71,9 +71,10 @@ def clock_text(seconds: float) -> str:
 
 
 class RunProgress:
-    """``run_scenario``'s progress as phases: each engine with its simulated time (a run
-    ends when the robots rest, so no bar scaled to the duration), a line when it has
-    finished, then the comparison, the run folder, the plot and the recording."""
+    """The progress of ``harness.run`` and ``RunResult.write`` as phases: each engine
+    with its simulated time (a run ends when the robots rest, so no bar scaled to the
+    duration), a line when it has finished, then the comparison, the run folder, the plot
+    and the recording."""
 
     def __init__(self, display: Display, duration: float, clock: Callable[[], float] = time.monotonic):
         self.display = display

@@ -102,10 +102,11 @@ def test_run_folder_of_the_ladder(tmp_path):
     import pyarrow.parquet as pq
     from rerun.chunk import RrdReader
 
-    from harness.runner import run_scenario
+    from harness.runner import run
 
     s = one_robot(0.5, duration=4.0)
-    result = run_scenario(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), out=tmp_path)
+    result = run(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), record=True)
+    result.write(tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert list(summary["engines"]) == ["kinematic", "bicycle", "single-track", "mujoco"]
     lad = summary["comparison"]["ladder"]
@@ -135,14 +136,15 @@ def test_paper_fig5_ladder(tmp_path):
     up: on this run most of the gap is already in kinematic -> bicycle)."""
     import json
 
-    from harness.runner import run_scenario
+    from harness.runner import run
     from harness.scenario import load
 
     s = load("paper-fig5")
-    result = run_scenario(s, engines=("kinematic", "bicycle", "single-track", "mujoco"), out=tmp_path, record=False)
-    for engine, run in result.runs.items():
-        assert run.failure is None, engine
-        for i, r in enumerate(run.robots):
+    result = run(s, engines=("kinematic", "bicycle", "single-track", "mujoco"))
+    result.write(tmp_path)
+    for engine, one in result.runs.items():
+        assert one.failure is None, engine
+        for i, r in enumerate(one.robots):
             assert r.reached_target, f"{engine}: robot {i} stopped {r.final_distance:.2f} m short"
             assert tuple(v.landmark for v in r.visited) == r.selected_landmarks
     lad = json.loads((tmp_path / "summary.json").read_text())["comparison"]["ladder"]

@@ -1,7 +1,9 @@
-"""The README's scenario example is a valid scenario (docs that cannot rot silently)."""
+"""The README's examples work: the scenario loads, the Python API example runs (docs that
+cannot rot silently)."""
 
 from pathlib import Path
 
+import pytest
 import yaml
 
 from harness.scenario import parse
@@ -21,3 +23,14 @@ def test_readme_scenario_example_loads():
 def test_readme_starts_with_the_two_commands():
     lines = [ln for ln in README.read_text().splitlines() if ln.strip()]
     assert lines[2].startswith("make run") and lines[3].startswith("make test")
+
+
+def test_readme_python_api_example_runs(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("pandas")
+    block = README.read_text().split("## Python API", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].split()[0] in ("True", "False") and float(printed[0].split()[1]) >= 0.0
+    assert (tmp_path / "logs" / "fig4-api" / "summary.json").exists()
+    assert (tmp_path / "logs" / "fig4-api" / "mujoco.parquet").exists()

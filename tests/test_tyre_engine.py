@@ -87,10 +87,10 @@ def test_fraction_near_the_grip_limit_by_hand():
 
 
 def test_run_folder_states_the_car(tmp_path):
-    from harness.runner import run_scenario
+    from harness.runner import run
 
     s = _one(0.0, friction=[0.6, 0.005, 0.0001])
-    run_scenario(s, out=tmp_path, record=False)
+    run(s).write(tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     car = summary["cars"][0]
     assert (car["tyre"], car["cornering_stiffness"], car["friction"]) == ("compliant", 20.9, 0.6)

@@ -96,13 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 when the section is out of date")
     args = parser.parse_args(argv)
 
-    from harness.runner import run_scenario
+    from harness.runner import run
     from harness.scenario import load
 
     rows = []
     for name in args.presets:
         print(f"running {name} ...", file=sys.stderr)
-        rows.append(facts(run_scenario(load(name), engines=("kinematic", "mujoco"), record=False)))
+        rows.append(facts(run(load(name), engines=("kinematic", "mujoco"))))
     readme = Path(args.readme)
     old = readme.read_text()
     new = rewrite(old, render(rows, versions()))

@@ -75,7 +75,7 @@ def record_variants(scenario, vary: Sequence[tuple[str, str]], out: Path | str, 
     """Run chosen variants of a finished study again, one at a time, each into a full
     run folder with its recording: ``DIR/recordings/<variant id>/`` (run.rrd, report,
     parquet files). ``worst``: that many of the worst variants; ``ids``: these too."""
-    from harness.runner import run_scenario
+    from harness.runner import run
     from harness.sweeps.report import worst_variants
 
     out = Path(out)
@@ -91,6 +91,6 @@ def record_variants(scenario, vary: Sequence[tuple[str, str]], out: Path | str, 
         s = p.scenarios[vid]
         if isinstance(s, Scenario):
             folder = out / "recordings" / vid
-            run_scenario(s, out=folder, record=True)
+            run(s, record=True).write(folder)
             folders.append(folder)
     return folders
