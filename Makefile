@@ -11,7 +11,7 @@ $(BIN)/lbcs-harness: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-.PHONY: run test lint check mutation readme-results screenshots
+.PHONY: run test lint typecheck check mutation readme-results screenshots
 run: $(BIN)/lbcs-harness  ## both engines on a paper preset; recording and report in logs/
 	$(BIN)/lbcs-harness run $(SCENARIO)
 
@@ -20,6 +20,9 @@ test: $(BIN)/lbcs-harness  ## the whole test suite
 
 lint: $(BIN)/lbcs-harness
 	$(BIN)/ruff check .
+
+typecheck: $(BIN)/lbcs-harness  ## pyright (basic mode, [tool.pyright] in pyproject.toml; basedpyright's build) with the venv's packages
+	$(BIN)/basedpyright --pythonpath $(BIN)/python
 
 mutation: $(BIN)/lbcs-harness  ## seeded bugs against the tests that cover them; last line: the score
 	$(BIN)/python tools/mutation.py

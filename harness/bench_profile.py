@@ -55,6 +55,8 @@ class Timers:
         self._depth = 0
 
     def wrap(self, category: str, fn, loop: bool = True):
+        """``fn`` timed into ``category`` (outermost calls only); ``loop``: a call of the
+        control loop, which moves the loop's first and last instants."""
         @functools.wraps(fn)
         def timed(*args, **kwargs):
             if self._depth:
@@ -111,6 +113,7 @@ def period_profile(s: Scenario, batch: int, duration: float = 20.0) -> dict:
         mujoco_engine.run_batch(variants, nthread=1)
         ended = time.process_time()
     periods = timers.calls["physics"]
+    assert timers.first is not None and timers.last is not None, "the control loop was never timed"
     loop = timers.last - timers.first
     parts = {k: timers.seconds.get(k, 0.0) for k in PERIOD_PARTS[:-1]}
     parts["checks and bookkeeping"] = loop - sum(parts.values())

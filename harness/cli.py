@@ -8,7 +8,6 @@ a bench target (``bench --check``) or a write failed, 2 bad input, 128 + N after
 
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 import sys
@@ -16,23 +15,17 @@ import threading
 import time
 from pathlib import Path
 
-import harness
 from harness import cliargs, runfolder
 from harness.cliargs import UsageError
+from harness.cliparser import build_parser
 from harness.compare.tables import format_table
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
-from harness.scenario import ScenarioError, load, override, preset_names
-
-
-def _scenario_arg(p: argparse.ArgumentParser, nargs=None):
-    p.add_argument(
-        "scenario", nargs=nargs,
-        help=f"a preset name ({', '.join(preset_names())}) or a path to a YAML scenario",
-    )
+from harness.scenario import ScenarioError, load, override
 
 
 def cmd_check(args) -> int:
+    """``check``: print the resolved scenario as YAML."""
     scenario = load(args.scenario)
     sys.stdout.write(scenario.to_yaml())
     return 0
@@ -40,20 +33,6 @@ def cmd_check(args) -> int:
 
 def _display(args) -> Display:
     return Display(enabled=not args.quiet)
-
-
-def _engines(value: str) -> tuple[str, ...]:
-    """A comma-separated subset of the engines, or ``both`` (kinematic and mujoco) or
-    ``ladder`` (all of them); in ladder order."""
-    from harness.engines import ENGINES
-
-    names = {"both": ("kinematic", "mujoco"), "ladder": ENGINES}.get(value) or tuple(value.split(","))
-    bad = [n for n in names if n not in ENGINES]
-    if bad:
-        raise argparse.ArgumentTypeError(
-            f"unknown engine {bad[0]!r}, expected a comma-separated subset of {', '.join(ENGINES)}, "
-            "both (kinematic,mujoco) or ladder (all)")
-    return tuple(e for e in ENGINES if e in names)
 
 
 def _default_out(scenario) -> Path:
@@ -80,6 +59,8 @@ def _live_viewer(args) -> str | None:
 
 
 def cmd_run(args) -> int:
+    """``run``: the scenario on its engines through ``harness.run``, the run folder written,
+    the report printed; exit 1 when a run failed (or, with ``--check``, a criterion)."""
     from harness import run
 
     scenario = cliargs.with_timeout(load(args.scenario), args.timeout)
@@ -117,6 +98,8 @@ def _load_all(refs: list[str]):
 
 
 def cmd_validate(args) -> int:
+    """``validate``: each scenario run and judged; JUnit with ``--junit``; exit 0 pass,
+    1 a criterion failed, 2 a scenario could not be loaded."""
     from harness import run
     from harness.compare.validation import junit_xml, table
 
@@ -152,6 +135,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_model(args) -> int:
+    """``model``: the MJCF XML of the scenario, to a file or standard output."""
     from models import to_xml
 
     scenario = load(args.scenario)
@@ -170,6 +154,7 @@ def cmd_model(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    """``sweep``: a robustness study through ``harness.sweep``; the summary printed."""
     from harness.sweeps import parse_vary, record_variants, sweep
 
     load(args.scenario)  # refuse a bad scenario before planning
@@ -200,6 +185,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_characterize(args) -> int:
+    """``characterize``: the vehicle card of one robot's car."""
     scenario = load(args.scenario)
     if not 0 <= args.robot < scenario.n_robots:
         raise UsageError(f"--robot {args.robot}: the scenario has robots 0 to {scenario.n_robots - 1}")
@@ -226,6 +212,7 @@ def cmd_characterize(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    """``bench``: the speed rows, as a table or JSON."""
     from harness.bench import run_bench
 
     if args.profile:
@@ -244,6 +231,7 @@ def cmd_bench(args) -> int:
 
 
 def _bench_profile(args) -> int:
+    """``bench --profile``: where a control period and a study spend their time."""
     from harness.bench_profile import format_profile, period_profile, study_profile
 
     s = load(args.scenario)
@@ -255,126 +243,10 @@ def _bench_profile(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="lbcs-harness",
-        description="Run the LbCS landmark controller on the kinematic model and on MuJoCo, "
-        "compare, record, validate and sweep.",
-    )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {harness.__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    p = sub.add_parser("check", help="validate a scenario and print it resolved, as YAML",
-                       description="Validate SCENARIO and print the resolved scenario (every "
-                       "default and generated item written out) as YAML.")
-    _scenario_arg(p)
-    p.set_defaults(func=cmd_check)
-
-    p = sub.add_parser("run", help="run a scenario on both engines, write the run folder",
-                       description="Run SCENARIO on the kinematic model and on MuJoCo (by default), "
-                       "compare the two runs, write summary.json, <engine>.parquet, report.txt, "
-                       "paths.png and run.rrd into the run folder. Exit 0 even when the validation "
-                       "table shows FAIL, unless --check; in CI use the validate command.")
-    _scenario_arg(p)
-    p.add_argument("--engine", type=_engines, default=None,
-                   help="comma-separated engines of kinematic, bicycle, single-track, mujoco; both "
-                   "(kinematic,mujoco) or ladder (all four) (default: the scenario's simulation.engines)")
-    p.add_argument("--out", help="run folder (default: logs/<scenario name>)")
-    p.add_argument("--duration", type=cliargs.seconds, help="override simulation.duration (s)")
-    p.add_argument("--no-record", action="store_true", help="do not write run.rrd")
-    p.add_argument("--connect", nargs="?", const="", default=None, metavar="URL",
-                   help="also stream to a running rerun viewer (default rerun+http://127.0.0.1:9876/proxy)")
-    p.add_argument("--spawn", action="store_true",
-                   help="also start a rerun viewer (the one beside this Python) and stream to it; without "
-                   "a display the run goes on without it")
-    p.add_argument("--check", action="store_true", help="exit 1 when a validation criterion fails")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
-    cliargs.timeout_arg(p, "each engine run")
-    p.set_defaults(func=cmd_run)
-
-    p = sub.add_parser("validate", help="run scenarios and judge them against their criteria (CI)",
-                       description="Run each SCENARIO on both engines and judge it against its "
-                       "validation section. Exit 0 when every criterion passes, 1 when one fails, "
-                       "2 when a scenario cannot be loaded (the others still run; the JUnit file "
-                       "lists it as an errored case).")
-    _scenario_arg(p, nargs="+")
-    p.add_argument("--junit", metavar="FILE", help="write JUnit XML to FILE")
-    p.add_argument("--out", default="logs/validate",
-                   help="a run folder per scenario (with its recording) under this folder (default: logs/validate)")
-    p.add_argument("--no-record", action="store_true", help="no run.rrd in the run folders")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
-    cliargs.timeout_arg(p, "each engine run")
-    p.set_defaults(func=cmd_validate)
-
-    p = sub.add_parser("model", help="write the MuJoCo model (MJCF XML) of a scenario",
-                       description="Write the MJCF XML generated for SCENARIO; it loads in MuJoCo's "
-                       "own viewer. The same scenario gives a byte-identical file.")
-    _scenario_arg(p)
-    p.add_argument("-o", "--output", help="output file (default: standard output)")
-    p.set_defaults(func=cmd_model)
-
-    p = sub.add_parser("sweep", help="robustness study: many variants of a scenario",
-                       description="Run SCENARIO under every variation given by --vary and judge "
-                       "each variant by the scenario's validation criteria; results.parquet and "
-                       "report.md in --out.")
-    _scenario_arg(p)
-    p.add_argument("--vary", action="append", default=[], metavar="KEY=SPEC",
-                   help="scenario key and values: a,b,c | lin:a:b:n | log:a:b:n | uniform:a:b | "
-                   "normal:mu:sigma (random ones need --samples)")
-    p.add_argument("--seeds", type=cliargs.count(1), default=1, help="number of generated layouts (seed, seed+1, ...)")
-    p.add_argument("--samples", type=cliargs.count(1), help="random sampling: number of variants per layout")
-    p.add_argument("--mode", choices=("grid", "random"), default=None,
-                   help="grid (cartesian product) or random sampling (default: random when --samples)")
-    p.add_argument("--sample-seed", type=cliargs.count(0), default=0, help="seed of the random sampling")
-    p.add_argument("--out", required=True, help="study folder")
-    p.add_argument("--resume", action="store_true", help="continue a study, skipping finished variants")
-    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
-    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
-    p.add_argument("--record", type=cliargs.count(0), default=0, metavar="N",
-                   help="afterwards, run the N worst variants again with recording (DIR/recordings/)")
-    p.add_argument("--record-variant", action="append", default=[], metavar="ID",
-                   help="afterwards, run this variant again with recording (repeatable)")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
-    cliargs.timeout_arg(p, "each variant (its engine runs); a variant that takes longer is recorded as an error "
-                 "and the study goes on")
-    p.set_defaults(func=cmd_sweep)
-
-    p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
-                       description="Drive one robot's car alone on an empty floor (the scenario's physics, "
-                       "tyre and control period) through a steady-state skidpad, a step steer, straight "
-                       "runs at full torque and full braking and a steering step, beside CommonRoad's KS "
-                       "and ST models; write card.json, card.md and PNG plots.")
-    _scenario_arg(p)
-    p.add_argument("--robot", type=int, default=0, metavar="I", help="which robot's car (default 0)")
-    p.add_argument("--friction", type=float, action="append", default=[], metavar="MU",
-                   help="floor friction to measure at (repeatable; default: the scenario's)")
-    p.add_argument("--out", help="folder for the card (default: logs/characterize/<scenario>/robot<I>)")
-    p.add_argument("--json", action="store_true", help="print the card as JSON (SI units)")
-    p.set_defaults(func=cmd_characterize)
-
-    p = sub.add_parser("bench", help="speed figures of the engines, printed as rows",
-                       description="Measure the kinematic engine, the controller, the MuJoCo engine "
-                       "against a bare mj_step loop, recording cost and sweep throughput, in one run.")
-    p.add_argument("scenario", nargs="?", default="paper-fig4", help="scenario (default: paper-fig4)")
-    p.add_argument("--json", action="store_true",
-                   help="rows as a JSON list of {name, value, unit, target, result}")
-    p.add_argument("--check", action="store_true", help="exit 1 when a row misses its target")
-    p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
-    p.add_argument("--long", action="store_true",
-                   help="also 8 full-length paper-fig5 variants batched, one at a time and in a process pool "
-                   "(tens of minutes)")
-    p.add_argument("--scaling", action="store_true",
-                   help="also the cost against 3-24 robots and 15 or 60 obstacles on both engines (minutes)")
-    p.add_argument("--profile", action="store_true",
-                   help="instead of the rows: where a control period (1 and 8 variants) and a study of 8 "
-                   "paper-fig5 variants spend their CPU time")
-    p.set_defaults(func=cmd_bench)
-
-    return parser
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser({"check": cmd_check, "run": cmd_run, "validate": cmd_validate, "model": cmd_model,
+                           "sweep": cmd_sweep, "characterize": cmd_characterize, "bench": cmd_bench})
     args = parser.parse_args(argv)
     previous = {}
     if threading.current_thread() is threading.main_thread():  # handlers can only be set there

@@ -24,6 +24,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 def on_signal(signum, _frame):
+    """The handler of SIGTERM and SIGINT: unwind by raising ``Interrupted``."""
     Interrupted.last = signum
     raise Interrupted(signum)
 

@@ -62,6 +62,7 @@ class Display:
 
 
 def clock_text(seconds: float) -> str:
+    """A duration of ``seconds`` as s, min or h."""
     seconds = max(0.0, seconds)
     if seconds < 90:
         return f"{seconds:.0f} s"
@@ -85,6 +86,7 @@ class RunProgress:
         self.phase_started = self.last_update = clock()
 
     def __call__(self, phase: str, t: float | None = None) -> None:
+        """An engine's simulated time ``t`` (s), or a phase when ``t`` is None."""
         if phase != self.phase:
             self._end_phase()
             self.phase, self.t, self.phase_started = phase, None, self.clock()
@@ -105,6 +107,7 @@ class RunProgress:
                               f"{clock_text(self.last_update - self.phase_started)}")
 
     def finish(self) -> None:
+        """Close the last phase and the display."""
         self._end_phase()
         self.phase = None
         self.display.finish()
@@ -142,8 +145,10 @@ class SweepProgress:
         self.planned = True
 
     def __call__(self, status) -> None:
+        """Show one ``SweepStatus``."""
         self.display.show(sweep_text(status), new_phase=not self.shown)
         self.shown = True
 
     def finish(self) -> None:
+        """Close the display."""
         self.display.finish()

@@ -45,6 +45,7 @@ def engine_table(run: EngineRun) -> pa.Table:
 
 
 def read_engine_table(path: Path) -> dict[str, np.ndarray]:
+    """``<engine>.parquet`` as column name -> array (T * n,)."""
     table = pq.read_table(path)
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
@@ -103,6 +104,7 @@ def write_engine_tables(out: Path, runs: dict[str, EngineRun]) -> list[str]:
 
 
 def write_parquet(path: Path, table: pa.Table) -> None:
+    """Write ``table`` to ``path`` whole (``atomic_write``)."""
     atomic_write(path, lambda p: pq.write_table(table, p))
 
 
@@ -120,6 +122,7 @@ def _json_safe(obj):
 
 
 def write_json(path: Path, data) -> None:
+    """Write ``data`` as JSON to ``path`` whole, NaN and inf as null."""
     text = json.dumps(_json_safe(data), indent=2, allow_nan=False)
     atomic_write(path, lambda p: p.write_text(text + "\n"))
 

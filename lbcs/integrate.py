@@ -37,6 +37,15 @@ def rk4(state, h: float, k1, rhs):
     return state + (h / 6.0) * (ks[0] + 2.0 * ks[1] + 2.0 * ks[2] + ks[3]), None
 
 
+def rk4_defined(state, h: float, k1, rhs) -> np.ndarray:
+    """One :func:`rk4` step for a right-hand side ``rhs`` that never returns None (it is
+    defined everywhere, or raises): the new state."""
+    new, _ = rk4(state, h, k1, rhs)
+    if new is None:
+        raise ValueError("rhs returned None: a right-hand side that can stop needs rk4 itself")
+    return new
+
+
 def rk4_step(state, dt: float, waypoint, point_mask, params: Params, *, check: bool = True) -> np.ndarray:
     """One RK4 step of length ``dt`` from ``state`` ``(..., n, 5)``.
 
@@ -47,4 +56,4 @@ def rk4_step(state, dt: float, waypoint, point_mask, params: Params, *, check: b
     def rhs(x):
         return closed_loop_rhs(x, waypoint, point_mask, params, check=check)
 
-    return rk4(state, dt, rhs(state), rhs)[0]
+    return rk4_defined(state, dt, rhs(state), rhs)

@@ -53,6 +53,16 @@ class Avoidance(NamedTuple):
     limits: np.ndarray  # (..., n, 2)  U_i1 (m^2/s^2), U_i2 (1/s^2)
 
 
+class Columns(NamedTuple):
+    """The slice of each kind's block of columns in the layout of :func:`values`."""
+
+    walls: slice
+    robots: slice
+    obstacles: slice
+    landmarks: slice
+    limits: slice
+
+
 class Layout(NamedTuple):
     """The state-independent parts of all potentials of one parameter set, in the column
     layout of :func:`values` (batch axes of the parameters in front)."""
@@ -60,7 +70,7 @@ class Layout(NamedTuple):
     n: int
     batch: tuple[int, ...]  # the parameters' broadcast batch shape
     width: int  # K = 4 + n + q + r + 2
-    columns: Avoidance  # the slice of each kind's block (an Avoidance of slices)
+    columns: Columns  # the slice of each kind's block
     linear: np.ndarray  # (..., 1, 4 + q) complex: W = Re(z linear + offset), (u + i w) = z linear + offset
     offset: np.ndarray  # (..., n, 4 + q) complex: the wall offsets w_m, the centres in their own frames (negated)
     inv_axes: np.ndarray  # (..., n, 2q): 1 / (r_V + a), 1 / (r_V + b) interleaved
@@ -112,7 +122,7 @@ def build_layout(r_v, workspace, center, semi_axes, angle, landmarks, v_max, ome
     batch = np.broadcast_shapes(r_v.shape[:-1], workspace.shape[:-1], center.shape[:-2], semi_axes.shape[:-2],
                                 angle.shape[:-1], landmarks.shape[:-2], v_max.shape[:-1], omega_max.shape[:-1])
     bounds = np.cumsum([0, 4, n, q, r, 2])
-    columns = Avoidance(*(slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)))
+    columns = Columns(*(slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)))
     width = int(bounds[-1])
     cos, sin = np.cos(angle), np.sin(angle)
     turn = np.empty(angle.shape, dtype=complex)  # e^{-i varphi_l}, (..., q)
@@ -220,7 +230,7 @@ def values(state: np.ndarray, waypoint, mask: np.ndarray, lay: Layout):
     half_sq = np.add(square[..., 0::2], square[..., 1::2])
     np.multiply(half_sq, 0.5, out=half_sq)
     np.subtract(half_sq, _offsets(mask, lay), out=out)  # MO (4), FO (5), H (6); walls and limits overwritten
-    out[..., cols.walls] = linear.real[..., :4]  # W (3a-d)
+    out[..., cols.walls] = np.real(linear)[..., :4]  # W (3a-d)
     lim = out[..., cols.limits]
     np.subtract(lay.limits_sq, square[..., 2 * last :], out=lim)
     np.multiply(lim, 0.5, out=lim)  # U (5a-b)

@@ -51,6 +51,7 @@ class Route:
 
     @property
     def n(self) -> int:
+        """Number of robots."""
         return len(self.waypoints)
 
     def current(self) -> np.ndarray:

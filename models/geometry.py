@@ -84,6 +84,7 @@ class CarGeometry:
 
     @property
     def total_mass(self) -> float:
+        """Mass of the car (kg): chassis, four wheels and two steering knuckles."""
         return self.chassis_mass + 4.0 * self.wheel_mass + 2.0 * self.kingpin_mass
 
     @property

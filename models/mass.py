@@ -33,10 +33,12 @@ class CarMass:
 
     @property
     def wheelbase(self) -> float:
+        """Distance between the axles (m): the centre of mass's distances to them added."""
         return self.front + self.rear
 
     @property
     def ahead(self) -> float:
+        """How far the centre of mass lies ahead of the midpoint between the axles (m)."""
         return 0.5 * (self.rear - self.front)
 
     @property

@@ -16,6 +16,7 @@ TYRE_STIFFNESS = "tyre_cornering_stiffness"  # custom numeric: C_S, 1/rad
 
 
 def wall(side: str) -> str:
+    """Fixed body (and its box geom) of the wall on ``side`` (one of ``WALL_SIDES``)."""
     if side not in WALL_SIDES:
         raise ValueError(f"unknown wall side {side!r}, expected one of {WALL_SIDES}")
     return f"wall_{side}"
@@ -27,6 +28,7 @@ def obstacle(q: int) -> str:
 
 
 def obstacle_mesh(q: int) -> str:
+    """Mesh asset of obstacle ``q``'s collision prism."""
     return f"obstacle{q}_prism"
 
 
@@ -41,6 +43,7 @@ def target(i: int) -> str:
 
 
 def prefix(i: int) -> str:
+    """The prefix of every name robot ``i`` owns (``name.startswith(prefix(i))``)."""
     return f"car{i}_"
 
 
@@ -50,10 +53,12 @@ def car(i: int) -> str:
 
 
 def free_joint(i: int) -> str:
+    """Free joint of robot ``i``'s chassis."""
     return f"car{i}_free"
 
 
 def chassis_geom(i: int) -> str:
+    """Box geom of robot ``i``'s chassis (its mass and bumper)."""
     return f"car{i}_chassis"
 
 
@@ -74,6 +79,7 @@ def _side(side: str) -> str:
 
 
 def wheel_body(i: int, side: str) -> str:
+    """Body of wheel ``side`` (one of ``WHEEL_SIDES``) of robot ``i``."""
     return f"car{i}_{_side(side)}_wheel"
 
 
@@ -117,35 +123,43 @@ def steer_joint(i: int, side: str) -> str:
 
 
 def rear_left_joint(i: int) -> str:
+    """Spin hinge of robot ``i``'s rear-left (driven) wheel."""
     return wheel_joint(i, "rear_left")
 
 
 def rear_right_joint(i: int) -> str:
+    """Spin hinge of robot ``i``'s rear-right (driven) wheel."""
     return wheel_joint(i, "rear_right")
 
 
 def steer_left_joint(i: int) -> str:
+    """Steering hinge of robot ``i``'s front-left wheel."""
     return steer_joint(i, "front_left")
 
 
 def steer_right_joint(i: int) -> str:
+    """Steering hinge of robot ``i``'s front-right wheel."""
     return steer_joint(i, "front_right")
 
 
 # actuators, in ctrl order per robot (see models.readers.CTRL_FIELDS)
 def torque_left(i: int) -> str:
+    """Motor on robot ``i``'s rear-left wheel: ctrl is its torque (N m)."""
     return f"car{i}_torque_left"
 
 
 def torque_right(i: int) -> str:
+    """Motor on robot ``i``'s rear-right wheel: ctrl is its torque (N m)."""
     return f"car{i}_torque_right"
 
 
 def servo_left(i: int) -> str:
+    """Position servo of robot ``i``'s front-left steering: ctrl is its angle (rad)."""
     return f"car{i}_servo_left"
 
 
 def servo_right(i: int) -> str:
+    """Position servo of robot ``i``'s front-right steering: ctrl is its angle (rad)."""
     return f"car{i}_servo_right"
 
 
@@ -157,6 +171,7 @@ def actuators(i: int) -> tuple[str, str, str, str]:
 
 # sensors
 def sensor(i: int, what: str) -> str:
+    """Sensor ``what`` (one of ``SENSORS``) of robot ``i``."""
     if what not in SENSORS:
         raise ValueError(f"unknown sensor {what!r}, expected one of {SENSORS}")
     return f"car{i}_{what}"

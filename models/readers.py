@@ -174,6 +174,7 @@ class CarReader:
         return np.hypot(vel[..., 0] - omega * ry, vel[..., 1] + omega * rx)
 
     def __call__(self, data: mujoco.MjData) -> CarState:
+        """The ``CarState`` of every robot in ``data`` (its ``sensordata``)."""
         return self.read(data.sensordata)
 
     def read(self, sensordata: np.ndarray) -> CarState:

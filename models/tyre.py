@@ -119,6 +119,7 @@ class TyreLayout:
 
     @property
     def scheduled(self) -> bool:
+        """Whether the engine schedules the friction damping (the compliant tyre)."""
         return self.model == "compliant"
 
     def damping(self, wheel_speed: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ import pytest
 
 import models
 from harness.compare.metrics import fraction_near_grip_limit
-from harness.engines.mujoco import run_mujoco, torque_cap
+from harness.engines.mapping import torque_cap
+from harness.engines.mujoco import run_mujoco
 from harness.engines.results import EngineRun
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import load, override, parse

@@ -31,8 +31,9 @@ import models
 from harness.card.manoeuvres import Program, Traces, drive, solo_scenario
 from harness.card.reference import CarParameters, car_parameters, ks_yaw_rate, st_response
 from harness.scenario import Scenario
+from models.geometry import GRAVITY
 
-G = models.geometry.GRAVITY
+G = GRAVITY
 SKIDPAD_SPEEDS = (3.0, 5.0, 7.0, 9.0)  # m/s
 SKIDPAD_LEVELS = (0.1, 0.25, 0.4)  # kinematic lateral acceleration / (mu g)
 SKIDPAD_TIME, AVERAGE = 3.0, 1.0  # s: settled to 0.5 % by 2 s
@@ -44,6 +45,8 @@ SERVO_SPEED, SERVO_STEP, SERVO_AT, SERVO_TIME, SERVO_TOLERANCE = 1.0, 0.5, 0.2, 
 
 @dataclass(frozen=True)
 class SkidpadPoint:
+    """One steady circle of the skidpad: friction, speed (m/s), steering (rad), the
+    lateral acceleration reached (m/s^2) and what the reference model gives there."""
     friction: float
     speed: float  # m/s, reference point
     steer: float  # rad, commanded bicycle angle
@@ -58,6 +61,7 @@ class SkidpadPoint:
 
 @dataclass(frozen=True)
 class Limit:
+    """The largest steady lateral acceleration (m/s^2) at one friction, from the steering ramps."""
     friction: float
     max_lateral_acceleration: float  # m/s^2, the largest steady value over the ramps
     fraction_of_mu_g: float
@@ -66,6 +70,7 @@ class Limit:
 
 @dataclass(frozen=True)
 class StepSteer:
+    """A steering step at one friction: the yaw-rate response's timing (s) and overshoot."""
     friction: float
     speed: float
     steer: float
@@ -77,6 +82,7 @@ class StepSteer:
 
 @dataclass(frozen=True)
 class Straight:
+    """Straight-line acceleration and braking (m/s^2) at full torque, at one friction."""
     friction: float
     acceleration: float  # m/s^2 at full torque from rest
     braking: float  # m/s^2 (positive) at full braking torque
@@ -86,12 +92,14 @@ class Straight:
 
 @dataclass(frozen=True)
 class Servo:
+    """The steering servo's step response: step (rad), rise time and settling (s)."""
     step: float  # rad
     time_to_reach: float  # s
 
 
 @dataclass(frozen=True)
 class Card:
+    """The vehicle card of one robot's car: its parameters and every manoeuvre's figures."""
     scenario: str
     robot: int
     model_hash: str  # of the car alone on its floor (the first friction)
@@ -107,6 +115,7 @@ class Card:
     curves: dict = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict:
+        """The card as plain data (JSON), sequences as lists."""
         out = asdict(self)
         out.pop("curves")
         out["car"]["wheelbase"], out["car"]["rear_load_share"] = self.car.wheelbase, self.car.rear_load_share
@@ -147,6 +156,13 @@ class Trial:
     speed: float
     program: Program
     trace: Traces | None = None
+
+    @property
+    def traced(self) -> Traces:
+        """The trace, once ``run_trials`` has driven the trial."""
+        if self.trace is None:
+            raise ValueError(f"the {self.kind} trial at mu = {self.friction} has not been driven (run_trials)")
+        return self.trace
 
 
 FINE = ("step", "servo")  # traced at every physics step (rise times); the rest per control period
@@ -222,7 +238,7 @@ def car_summary(s: Scenario, robot: int = 0, nthread: int = 0) -> dict:
     car, tyre, digest = _car(s, robot, mu)
     limit = _limit([t for t in done if t.kind == "ramp"])
     accel = next(t for t in done if t.kind == "accel")
-    return stated(tyre, car.cornering_stiffness, limit, _fit_acceleration(accel.trace), digest)
+    return stated(tyre, car.cornering_stiffness, limit, _fit_acceleration(accel.traced), digest)
 
 
 def _last(x: np.ndarray, t: np.ndarray, seconds: float) -> float:
@@ -230,7 +246,7 @@ def _last(x: np.ndarray, t: np.ndarray, seconds: float) -> float:
 
 
 def _skidpad(car: CarParameters, trial: Trial) -> SkidpadPoint:
-    tr, mu = trial.trace, trial.friction
+    tr, mu = trial.traced, trial.friction
 
     def mean(x):
         return _last(x, tr.t, AVERAGE)
@@ -255,7 +271,7 @@ def moving_average(x: np.ndarray, t: np.ndarray, seconds: float) -> np.ndarray:
 
 def _limit(ramps: list[Trial]) -> Limit:
     """The largest ``SMOOTH``-s average of |speed x yaw rate| over the ramps of one friction."""
-    best = max((float(moving_average(np.abs(t.trace.lateral_acceleration), t.trace.t, SMOOTH).max()), t.speed)
+    best = max((float(moving_average(np.abs(t.traced.lateral_acceleration), t.traced.t, SMOOTH).max()), t.speed)
                for t in ramps)
     mu = ramps[0].friction
     return Limit(friction=mu, max_lateral_acceleration=best[0], fraction_of_mu_g=best[0] / (mu * G), speed=best[1])
@@ -276,7 +292,7 @@ def rise_and_overshoot(t: np.ndarray, x: np.ndarray, t0: float, final: float) ->
 
 
 def _step(car: CarParameters, trial: Trial) -> StepSteer:
-    tr, p = trial.trace, trial.program
+    tr, p = trial.traced, trial.program
     rise, over = rise_and_overshoot(tr.t, tr.omega, p.steer_at, _last(tr.omega, tr.t, 0.5))
     st = st_response(car, p.friction, p.speed, tr.t, tr.steer)
     st_rise, st_over = rise_and_overshoot(st.t, st.yaw_rate, p.steer_at, _last(st.yaw_rate, st.t, 0.5))
@@ -295,7 +311,7 @@ def _fit_acceleration(tr: Traces) -> float:
 
 def _straight(car: CarParameters, geo, accel: Trial, brake: Trial) -> Straight:
     mu = accel.friction
-    return Straight(friction=mu, acceleration=_fit_acceleration(accel.trace), braking=-_fit_acceleration(brake.trace),
+    return Straight(friction=mu, acceleration=_fit_acceleration(accel.traced), braking=-_fit_acceleration(brake.traced),
                     traction_limit=mu * G * car.rear_load_share,
                     torque_limit=2.0 * geo.max_torque / (geo.wheel_radius * geo.effective_mass))
 
@@ -303,7 +319,7 @@ def _straight(car: CarParameters, geo, accel: Trial, brake: Trial) -> Straight:
 def _servo(trial: Trial) -> Servo:
     """The time after the step from which the measured angle stays within
     ``SERVO_TOLERANCE`` of the command."""
-    tr, p = trial.trace, trial.program
+    tr, p = trial.traced, trial.program
     outside = np.flatnonzero((np.abs(tr.steer - p.steer) > SERVO_TOLERANCE * abs(p.steer)) | (tr.t < p.steer_at))
     last = outside[-1] + 1 if outside.size else 0
     reach = tr.t[last] if last < tr.t.size else float("nan")
@@ -314,7 +330,7 @@ def _curves(car: CarParameters, done: list[Trial]) -> dict:
     """Time series for the card's plots: name -> {"t", "friction", "speed", series...}."""
     out = {}
     for trial in done:
-        tr, key = trial.trace, trial.kind
+        tr, key = trial.traced, trial.kind
         c = {"t": tr.t, "friction": trial.friction, "speed": trial.speed}
         if key == "step":
             c["yaw_rate"] = tr.omega

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from lbcs.integrate import rk4
+from lbcs.integrate import rk4_defined
 from models import names
 
 # ST state indices (vehiclemodels.vehicle_dynamics_st)
@@ -37,6 +37,7 @@ class CarParameters:
 
     @property
     def wheelbase(self) -> float:
+        """Distance between the axles (m)."""
         return self.front + self.rear
 
     @property
@@ -126,7 +127,7 @@ def st_response(car: CarParameters, friction: float, speed: float, t, steer, max
         beta_rate.append(rhs(x, [0.0, 0.0])[ST_BETA])
         for j in range(n):  # the steering moves linearly to the next sample
             u = [(steer[k] + (j + 1) / n * (steer[k + 1] - steer[k]) - x[ST_STEER]) / h, 0.0]
-            x = rk4(x, h, rhs(x, u), lambda state, u=u: rhs(state, u))[0]
+            x = rk4_defined(x, h, rhs(x, u), lambda state, u=u: rhs(state, u))
         out.append(x)
     beta_rate.append(rhs(x, [0.0, 0.0])[ST_BETA])
     X = np.array(out)

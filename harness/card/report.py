@@ -79,6 +79,7 @@ def write_card(card: Card, out: Path | str) -> list[Path]:
 
 
 def card_markdown(card: Card) -> str:
+    """The card as Markdown: the car's parameters, then a table per manoeuvre."""
     c = card.car
     lines = [
         f"# Vehicle card: {card.scenario}, robot {card.robot}", "",

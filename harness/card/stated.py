@@ -12,6 +12,7 @@ import models
 from harness.card.card import car_summary
 from harness.card.manoeuvres import solo_scenario
 from harness.scenario import Scenario
+from models.geometry import GRAVITY
 
 
 def car_key(s: Scenario, robot: int) -> str:
@@ -45,6 +46,6 @@ def car_lines(cars: list[dict], robots: bool = True) -> list[str]:
         lines.append(
             f"{which}{c['tyre']} tyre, C_S {c['cornering_stiffness']:g} /rad, friction {c['friction']:g}; "
             f"largest steady lateral acceleration {c['max_lateral_acceleration']:.2f} m/s^2 "
-            f"({c['max_lateral_acceleration'] / (c['friction'] * models.geometry.GRAVITY):.2f} mu g), "
+            f"({c['max_lateral_acceleration'] / (c['friction'] * GRAVITY):.2f} mu g), "
             f"full-torque acceleration {c['traction_limited_acceleration']:.2f} m/s^2")
     return lines

@@ -54,6 +54,7 @@ class Step:
 
     @property
     def name(self) -> str:
+        """``lower -> upper``."""
         return f"{self.lower} -> {self.upper}"
 
     def worst(self, key: str) -> float:
@@ -64,18 +65,22 @@ class Step:
     def arrival_time_difference(self) -> float | None:
         """The largest |difference| over the robots; None if a robot did not arrive."""
         diffs = [r.arrival_time_difference for r in self.robots]
-        return None if None in diffs else max(abs(d) for d in diffs)
+        known = [abs(d) for d in diffs if d is not None]
+        return max(known) if len(known) == len(diffs) else None
 
     @property
     def same_landmarks(self) -> bool:
+        """Every robot visited the same landmarks in the same order on both engines."""
         return all(r.same_landmarks for r in self.robots)
 
     @property
     def lyapunov_rises(self) -> tuple[int, int]:
+        """Rises of L counted over the robots: (lower engine, upper engine)."""
         return (sum(r.lyapunov_rises[0] for r in self.robots), sum(r.lyapunov_rises[1] for r in self.robots))
 
     def to_dict(self) -> dict:
-        run = {key: self.worst(key) for key in DEVIATIONS}
+        """The JSON form: ``lower``, ``upper``, the run's worst figures, per-robot figures."""
+        run: dict[str, object] = {key: self.worst(key) for key in DEVIATIONS}
         run.update(arrival_time_difference=self.arrival_time_difference, same_landmarks=self.same_landmarks,
                    lyapunov_rises=list(self.lyapunov_rises))
         return {"lower": self.lower, "upper": self.upper, "run": run,
@@ -93,6 +98,7 @@ class Ladder:
 
     @property
     def end_to_end(self) -> Step | None:
+        """Kinematic against the highest engine that ran, or None."""
         return self.from_kinematic[-1] if self.from_kinematic else None
 
     def step_sum(self, key: str, robot: int | None = None) -> float:
@@ -103,6 +109,7 @@ class Ladder:
         return sum(getattr(step.robots[robot], key) for step in self.steps)
 
     def to_dict(self) -> dict:
+        """The JSON form (``summary.json``: ``comparison.ladder``)."""
         out = {"engines": list(self.engines), "steps": [s.to_dict() for s in self.steps],
                "from_kinematic": [s.to_dict() for s in self.from_kinematic]}
         end = self.end_to_end
@@ -125,7 +132,7 @@ def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:
         mean_t, max_t = time_aligned_deviation(upper.t, upper.state[:, i, :2], lower.t, lower.state[:, i, :2])
         arrival = (b.arrival_time - a.arrival_time
                    if a.arrival_time is not None and b.arrival_time is not None else None)
-        rises = tuple(int(run.info.get("lyapunov_rises_robot", [0] * lower.n_robots)[i]) for run in (lower, upper))
+        rises = (_rises(lower, i), _rises(upper, i))
         robots.append(RobotStep(
             max_path_deviation=max_p, mean_path_deviation=mean_p, max_time_aligned_deviation=max_t,
             mean_time_aligned_deviation=mean_t, arrival_time_difference=arrival,
@@ -133,6 +140,11 @@ def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:
             lyapunov_rises=rises,
         ))
     return Step(lower.engine, upper.engine, tuple(robots))
+
+
+def _rises(run: EngineRun, i: int) -> int:
+    """Robot ``i``'s count of Lyapunov rises in ``run`` (0 where the engine counts none)."""
+    return int(run.info.get("lyapunov_rises_robot", [0] * run.n_robots)[i])
 
 
 def ladder(runs: dict[str, EngineRun]) -> Ladder | None:

@@ -3,6 +3,8 @@ arrivals, landmarks, infeasible commands, slip and limits."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from harness.compare.comparison import Comparison, RobotComparison
@@ -86,7 +88,7 @@ def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) ->
     a, b = kin.robots[i], phys.robots[i]
     mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
     mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
-    optional: dict[str, float] = {}
+    optional: dict[str, Any] = {}  # the fields a run has the columns or info for
     for name in ("lateral_slip", "slip_ratio"):
         if name in phys.columns:
             optional[f"max_{name}"] = float(np.nanmax(np.abs(phys.columns[name][:, i])))

@@ -23,6 +23,7 @@ LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3
 
 
 def line_style(engine: str) -> tuple[str, str]:
+    """(matplotlib line style, its word) of ``engine``'s paths."""
     return ENGINE_LINES.get(engine, (":", "dotted"))
 
 
@@ -54,6 +55,7 @@ def place_labels(ax, points: np.ndarray, texts: list[str], fontsize: float = 7) 
                 ann.remove()
             if cost == 0.0:
                 break
+        assert best is not None  # LABEL_OFFSETS is not empty
         placed.append(best[2])
         out.append(best[1])
     return out
@@ -97,14 +99,15 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
 
     import models  # MuJoCo is imported for the wall geometry only when a plot is drawn
 
     eta1, eta2 = s.workspace
     fig, ax = plt.subplots(figsize=(10.2, max(4.0, 7.0 * eta2 / eta1)), dpi=DPI)
     for (cx, cy, _), (hx, hy, _) in models.wall_boxes(s.workspace).values():  # as thick as the model's
-        ax.add_patch(plt.Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=WALL_GREY, lw=0, zorder=1))
-    ax.add_patch(plt.Rectangle((0, 0), eta1, eta2, fill=False, lw=1.5, color="k"))
+        ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=WALL_GREY, lw=0, zorder=1))
+    ax.add_patch(Rectangle((0, 0), eta1, eta2, fill=False, lw=1.5, color="k"))
     for ob in s.obstacles:
         ax.fill(*ellipse_polyline(ob.center, ob.semi_axes, ob.angle).T, color=OBSTACLE_GREY, zorder=1)
     lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
@@ -112,7 +115,7 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
         ax.plot(lm[:, 0], lm[:, 1], "^", color=GREY, ms=5, mfc="none", zorder=3)
     for i, r in enumerate(s.robots):
         col = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
-        ax.add_patch(plt.Circle(r.target, r.target_radius, color=col, alpha=0.3, zorder=2))
+        ax.add_patch(Circle(r.target, r.target_radius, color=col, alpha=0.3, zorder=2))
         ax.plot(*r.target, "+", color=col, ms=7, zorder=4)
         ax.plot(*r.start, "o", color=col, ms=6, zorder=5)
         if routes is not None and len(routes[i]):

@@ -19,12 +19,14 @@ from harness.scenario import Scenario
 
 @dataclass(frozen=True)
 class Criterion:
+    """One validation criterion: its name, the run's value, the limit and the verdict."""
     name: str
     actual: object
     limit: object
     passed: bool
 
     def row(self) -> tuple[str, str, str, str]:
+        """(name, actual, limit, pass/FAIL) as text, for a table."""
         return self.name, _fmt(self.actual), _fmt(self.limit), "pass" if self.passed else "FAIL"
 
 
@@ -80,6 +82,7 @@ def _pair_criteria(v, step) -> list[Criterion]:
 
 
 def table(criteria: list[Criterion], title: str = "") -> str:
+    """The criteria as a text table under ``title``."""
     return format_table(["criterion", "actual", "limit", "result"], [list(c.row()) for c in criteria], title)
 
 

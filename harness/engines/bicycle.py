@@ -53,6 +53,8 @@ class Held:
 
 
 def hold(x, u_delta, u_a, car: PlanarCar) -> Held:
+    """The inputs held over one period: the steering rate (rad/s, within the limits) and
+    the acceleration ``u_a`` (m/s^2); states ``x`` (B, n, DIM), inputs (B, n)."""
     return Held(steering_rate(x[..., STEER], u_delta, car.max_steer, car.steer_rate), u_a)
 
 

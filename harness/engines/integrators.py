@@ -78,6 +78,7 @@ class Dopri5:
         self.max_steps, self.tried = max_steps, 0
 
     def first_step(self, y, k1):
+        """The first step (s) from the state ``y`` and its rate ``k1`` (Hairer's rule, at most 0.1 s)."""
         scale = self.atol + self.rtol * np.abs(y)
         with np.errstate(over="ignore", invalid="ignore"):
             d0, d1 = _rms(y / scale), _rms(k1 / scale)
@@ -164,6 +165,8 @@ class Rk4:
         self.field, self.dt = field, sim.dt
 
     def step(self, t, y, k1, h_max):
+        """One RK4 step of ``simulation.dt`` (at most ``h_max``) from (t, y), f(y) = ``k1``:
+        (h, y_new, (L_i(y_new), f(y_new))), or (None, state) with a stage outside D."""
         h = min(self.dt, h_max)
 
         def rhs(x):
@@ -180,12 +183,15 @@ class Rk4:
         return h, y_new, (lyap, k_new)
 
     def samples(self):
+        """The dense output at ``SAMPLES``."""
         return self.interpolate(SAMPLES)
 
     def position_reach(self) -> float | None:
+        """None: the Hermite interpolant has no bound, so events are always sampled."""
         return None  # no bound for the Hermite interpolant: events are always sampled
 
     def interpolate(self, s):
+        """States at ``t + s h`` of the last step, ``s`` (m,) in [0, 1]: (m, *y.shape)."""
         s = np.asarray(s, dtype=float)[:, None, None, None]
         h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
         h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2

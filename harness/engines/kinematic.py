@@ -108,7 +108,7 @@ class _Events:
                 hi = mid
             else:
                 lo = mid
-        return hi
+        return float(hi)
 
 
 def run_kinematic(s: Problem | Scenario, progress=None) -> EngineRun:
@@ -157,9 +157,9 @@ class _Run:
         """Step until rest, the duration or a failure (``deadline``: the
         ``time.perf_counter()`` of ``limits.wall_time``)."""
         sim, integrator = self.sim, self.integrator
-        lyap, k1, ok = self.field(self.y)
+        lyap, k1, _ = self.field(self.y)
         self.log(self.t, self.y)
-        if not ok:
+        if lyap is None:  # outside D or not finite
             return self.fail(self.y)
         if self.resting(self.y[None])[0]:
             return
@@ -192,8 +192,8 @@ class _Run:
                 return
             self.t, self.y = t_new, y_new
             if cut is not None:
-                lyap, k1, ok = self.switch()
-                if not ok:
+                lyap, k1, _ = self.switch()
+                if lyap is None:
                     return self.fail(self.y)
             if progress is not None and self.t >= next_progress:
                 progress(self.t)

@@ -32,14 +32,20 @@ All arrays are (B, n): B variants, n robots.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import models
+    from harness.scenario import Scenario
 
 HOLD_SPEED = 0.05  # m/s: below this the floor keeps the previous direction
 
 
 @dataclass(frozen=True)
 class MappingParams:
+    """The mapping's settings, each (B, n): variants by robots."""
     wheelbase: np.ndarray
     max_steer: np.ndarray
     steer_rate: np.ndarray  # rad/s
@@ -56,6 +62,7 @@ class MappingParams:
 
 @dataclass
 class MappingState:
+    """The reference model's state, each (B, n); ``map_controls`` advances it in place."""
     v_ref: np.ndarray
     omega_ref: np.ndarray
     steer: np.ndarray  # last commanded bicycle angle
@@ -64,6 +71,8 @@ class MappingState:
 
     @classmethod
     def start(cls, v0: np.ndarray, omega0: np.ndarray) -> MappingState:
+        """The state at t = 0: the references at the measured speed (m/s) and yaw rate
+        (rad/s), straight steering, no integral, the floor's direction that of the speed."""
         v0 = np.array(v0, dtype=float)
         return cls(v_ref=v0, omega_ref=np.array(omega0, dtype=float), steer=np.zeros_like(v0),
                    integral=np.zeros_like(v0), direction=np.where(v0 < 0, -1.0, 1.0))
@@ -71,6 +80,7 @@ class MappingState:
 
 @dataclass(frozen=True)
 class Command:
+    """One control period's command, each (B, n), and the limits it reached."""
     torque: np.ndarray  # per rear wheel (both wheels get it), N m
     steer: np.ndarray  # bicycle steering angle, rad (Ackermann split by the caller)
     v_cmd: np.ndarray  # speed the loop tracks
@@ -121,3 +131,35 @@ def map_controls(sigma1, sigma2, v_measured, omega_measured, st: MappingState, p
     torque = np.clip(raw, -p.max_torque, p.max_torque)
     return Command(torque=torque, steer=st.steer.copy(), v_cmd=v_cmd, at_torque_limit=at_torque,
                    at_steer_limit=at_steer, at_rate_limit=at_rate, floor_active=floor_active)
+
+
+def mapping_params(variants: list[Scenario], geo) -> MappingParams:
+    """The mapping's settings as (B, n) arrays, per variant and robot, for the MuJoCo and
+    the planar engines; ``geo[b][i]`` is ``models.car_geometry`` of robot i of variant b."""
+
+    def per(fn):
+        return np.array([[fn(v, r, g) for r, g in zip(v.robots, gs)] for v, gs in zip(variants, geo)], dtype=float)
+
+    return MappingParams(
+        wheelbase=per(lambda v, r, g: r.vehicle.wheelbase),
+        max_steer=per(lambda v, r, g: r.vehicle.max_steer),
+        steer_rate=per(lambda v, r, g: v.physics.steer_rate_limit),
+        max_torque=per(lambda v, r, g: torque_cap(v, g)),
+        effective_mass=per(lambda v, r, g: g.effective_mass),
+        wheel_radius=per(lambda v, r, g: v.physics.wheel_radius),
+        speed_kp=per(lambda v, r, g: v.control.speed_kp),
+        speed_ki=per(lambda v, r, g: v.control.speed_ki),
+        turn_speed_cap=per(lambda v, r, g: v.control.turn_speed_cap),
+        turn_floor=per(lambda v, r, g: v.control.turn_floor).astype(bool),
+        leash=per(lambda v, r, g: v.control.reference_leash),
+        yaw_leash=per(lambda v, r, g: v.control.yaw_rate_leash),
+    )
+
+
+def torque_cap(s: Scenario, g: models.CarGeometry) -> float:
+    """The torque limit the mapping applies, N m per rear wheel: ``physics.max_torque``,
+    or less with ``control.traction_limit`` (mu F_z r at the friction it assumes)."""
+    if not s.control.traction_limit:
+        return s.physics.max_torque
+    mu = s.control.traction_friction if s.control.traction_friction is not None else s.physics.friction[0]
+    return min(s.physics.max_torque, g.traction_torque(mu))

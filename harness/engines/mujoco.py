@@ -45,7 +45,7 @@ import numpy as np
 from mujoco.batch import Batch, SimulationError
 
 import models
-from harness.engines.mapping import MappingParams, MappingState, map_controls, turnable_yaw_rate
+from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
@@ -86,38 +86,6 @@ def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress
     run = _Batch(problems, nthread)
     run.loop(progress, started)
     return run.runs(time.perf_counter() - started)
-
-
-def mapping_params(variants: list[Scenario], geo) -> MappingParams:
-    """The mapping's settings as (B, n) arrays, per variant and robot, for the MuJoCo and
-    the planar engines; ``geo[b][i]`` is ``models.car_geometry`` of robot i of variant b."""
-
-    def per(fn):
-        return np.array([[fn(v, r, g) for r, g in zip(v.robots, gs)] for v, gs in zip(variants, geo)], dtype=float)
-
-    return MappingParams(
-        wheelbase=per(lambda v, r, g: r.vehicle.wheelbase),
-        max_steer=per(lambda v, r, g: r.vehicle.max_steer),
-        steer_rate=per(lambda v, r, g: v.physics.steer_rate_limit),
-        max_torque=per(lambda v, r, g: torque_cap(v, g)),
-        effective_mass=per(lambda v, r, g: g.effective_mass),
-        wheel_radius=per(lambda v, r, g: v.physics.wheel_radius),
-        speed_kp=per(lambda v, r, g: v.control.speed_kp),
-        speed_ki=per(lambda v, r, g: v.control.speed_ki),
-        turn_speed_cap=per(lambda v, r, g: v.control.turn_speed_cap),
-        turn_floor=per(lambda v, r, g: v.control.turn_floor).astype(bool),
-        leash=per(lambda v, r, g: v.control.reference_leash),
-        yaw_leash=per(lambda v, r, g: v.control.yaw_rate_leash),
-    )
-
-
-def torque_cap(s: Scenario, g: models.CarGeometry) -> float:
-    """The torque limit the mapping applies, N m per rear wheel: ``physics.max_torque``,
-    or less with ``control.traction_limit`` (mu F_z r at the friction it assumes)."""
-    if not s.control.traction_limit:
-        return s.physics.max_torque
-    mu = s.control.traction_friction if s.control.traction_friction is not None else s.physics.friction[0]
-    return min(s.physics.max_torque, g.traction_torque(mu))
 
 
 class _Batch:
@@ -229,7 +197,7 @@ class _Batch:
         near = np.hypot(estimate[..., 0] - self.wp[..., 0], estimate[..., 1] - self.wp[..., 1]) < self.reach
         if not near.any():
             return
-        for b in np.flatnonzero(self.active & near.any(axis=1)):
+        for b in np.flatnonzero(self.active & near.any(axis=1)).tolist():
             nav = self.navs[b]
             for i, landmark in nav.update(t, estimate[b, :, :2]):
                 self.events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
@@ -256,7 +224,7 @@ class _Batch:
             | (self.batch.warning[:, :, 1] > 0).any(axis=1) | ~ev.in_domain.all(axis=1)
         )
         if suspect.any():
-            for b in np.flatnonzero(suspect):
+            for b in np.flatnonzero(suspect).tolist():
                 self.fail(b, t, _failure(b, t, measured, upright, ev, self.batch))
             self.failed |= suspect
 
@@ -336,7 +304,7 @@ class _Batch:
         try:
             self.batch.step(ids=self.ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except SimulationError as err:
-            for b in getattr(err, "ids", self.ids):
+            for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
                 self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
                 self.failed[b] = True
 

@@ -46,15 +46,15 @@ import numpy as np
 import models
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
-from harness.engines.mapping import MappingState, map_controls, turnable_yaw_rate
-from harness.engines.mujoco import layout_key, mapping_params
+from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
+from harness.engines.mujoco import layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineRun, Event, EventKind
 from harness.engines.rows import LyapunovRises, RowLog, failure_reason, wall_budget, wall_time_failure
 from harness.scenario import Scenario
 from lbcs.control import evaluate
-from lbcs.integrate import rk4
+from lbcs.integrate import rk4_defined
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
 
@@ -94,7 +94,7 @@ class Plant:
             return m.flow(y, held, car)
 
         for _ in range(n):
-            x = rk4(x, h, f(x), f)[0]
+            x = rk4_defined(x, h, f(x), f)
         return x
 
 
@@ -111,8 +111,10 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     """Variants of one layout (``mujoco.layout_key``) together on ``engine``. A variant
     that fails ends alone, with its reason in ``EngineRun.failure``.
 
-    Longer than 60 lines: one control period's steps share a dozen arrays, and split
-    into functions they would pass them all each time (the MuJoCo loop reads the same).
+    Over 60 lines: one control period's steps share a dozen arrays. The MuJoCo engine's
+    loop, which this one follows step by step, holds them in a class (``mujoco._Batch``)
+    whose methods are the named steps; a base class of the two loops would give both the
+    same steps once (a change still to make).
     """
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
@@ -167,7 +169,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
             estimate[b] += rngs[b].normal(0.0, 1.0, (n, STATE_DIM)) * noise[b]
         # the navigators only need a call where a robot is near its current waypoint
         near = np.hypot(estimate[..., 0] - wp[..., 0], estimate[..., 1] - wp[..., 1]) < reach
-        for b in np.flatnonzero(active & near.any(axis=1)):
+        for b in np.flatnonzero(active & near.any(axis=1)).tolist():
             for i, landmark in navs[b].update(t, estimate[b, :, :2]):
                 events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                 rises.switch(b)
@@ -178,12 +180,14 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
 
         failed = active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(failed):
-            failure[b] = failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
-            events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
+            reason = failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
+            failure[b] = reason
+            events[b].append(Event(t, None, EventKind.FAILURE, reason))
         if budget is not None and k % 8 == 0:  # limits.wall_time
             for b in np.flatnonzero(active & ~failed & (time.perf_counter() - started > budget)):
-                failed[b], failure[b] = True, wall_time_failure(variants[b].limits.wall_time, t)
-                events[b].append(Event(t, None, EventKind.FAILURE, failure[b]))
+                reason = wall_time_failure(variants[b].limits.wall_time, t)
+                failed[b], failure[b] = True, reason
+                events[b].append(Event(t, None, EventKind.FAILURE, reason))
         ending = failed | (active & (k >= duration_ticks))
         if k % log_every == 0:
             ending |= active & at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., V],

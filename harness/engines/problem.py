@@ -66,6 +66,7 @@ class Problem:
 
     @property
     def n_robots(self) -> int:
+        """Number of robots."""
         return len(self.targets)
 
     @property

@@ -15,6 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from harness.scenario.schema import EngineKind  # the engines' names are the scenario's words
+
+__all__ = ["COLUMNS", "EngineKind", "EngineRun", "Event", "EventKind", "RobotOutcome", "Visit"]
+
 # The per-robot channels of every engine's ``<engine>.parquet``, after t, robot, the state,
 # lyapunov and waypoint; NaN where an engine has no such quantity (the kinematic robot has
 # no steering, the single-track model no wheel spin).
@@ -23,18 +27,6 @@ COLUMNS = (
     "torque_left", "torque_right", "lateral_slip", "slip_ratio", "at_torque_limit", "at_steer_limit",
     "at_rate_limit", "at_traction_limit", "turn_floor", "turnable", "clearance",
 )
-
-
-class EngineKind(StrEnum):
-    """The engines a scenario runs on (``simulation.engines``); equal to their names. In
-    the order of the fidelity ladder: each adds to the one before (the bicycle the
-    front-steer geometry and the actuators, the single-track model tyres, MuJoCo the rigid
-    body and its contacts)."""
-
-    KINEMATIC = "kinematic"
-    BICYCLE = "bicycle"
-    SINGLE_TRACK = "single-track"
-    MUJOCO = "mujoco"
 
 
 class EventKind(StrEnum):
@@ -138,6 +130,7 @@ class EngineRun:
 
     @property
     def n_robots(self) -> int:
+        """Number of robots."""
         return self.state.shape[1]
 
     def summary(self) -> dict[str, Any]:

@@ -28,9 +28,9 @@ def wall_budget(variants) -> np.ndarray | None:
     return limits * len(variants) if np.isfinite(limits).any() else None
 
 
-def wall_time_failure(wall_time: float, t: float) -> str:
+def wall_time_failure(wall_time: float | None, t: float) -> str:
     """The failure reason of a run stopped by ``limits.wall_time`` at simulated time ``t``."""
-    return f"timed out: wall-time limit of {wall_time:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
+    return f"timed out: wall-time limit of {wall_time or 0.0:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
 
 
 class RowLog:
@@ -44,6 +44,8 @@ class RowLog:
         self.columns: dict[str, list[np.ndarray]] = defaultdict(list)
 
     def add(self, t, state, lyapunov, waypoint, **columns) -> None:
+        """One logged instant: ``t`` (s), ``state`` (n, 5), ``lyapunov`` and ``waypoint`` (n,),
+        further per-robot channels (n,) by name."""
         self.t.append(float(t))
         self.state.append(np.array(state, dtype=float))
         self.lyapunov.append(np.array(lyapunov, dtype=float))
@@ -146,6 +148,7 @@ class LyapunovRises:
         self.largest_robot = np.zeros((batch, n))
 
     def switch(self, b: int = 0) -> None:
+        """Run ``b`` switched waypoints: its next sample is not compared with the last."""
         self.previous[b] = np.nan
 
     def add(self, lyapunov_terms: np.ndarray, active=None, switched: bool = False) -> None:

@@ -35,6 +35,7 @@ class TyreSchedule:
 
     @property
     def active(self) -> bool:
+        """Whether any variant has the compliant tyre (a schedule to apply)."""
         return bool(self.scheduled.any())
 
     def apply(self, sensordata: np.ndarray, ids=None) -> None:

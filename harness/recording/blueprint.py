@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import rerun.blueprint as rrb
@@ -35,7 +36,7 @@ def plot_groups(channels) -> dict[str, list[str]]:
     return groups
 
 
-def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -> dict[str, object]:
+def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -> dict[str, Any]:
     """The views of the stored layout by short name: ``map`` (both engines now),
     ``trails`` (paths so far), ``scene`` (3D), ``events``, and one per plot group
     (``plots-lyapunov``, ``plots-speeds``, ...). ``channels``: the runs' column names."""

@@ -86,10 +86,12 @@ def plot_path(group: str, channel: str, engine: str, i: int | None = None) -> st
 
 
 def events_path(engine: str) -> str:
+    """The event log of ``engine``: ``events/<engine>``."""
     return f"{EVENTS}/{engine}"
 
 
 def safe_name(name: str) -> str:
+    """``name`` with every character but letters, digits, ``_`` and ``-`` as ``_``."""
     return re.sub(r"[^A-Za-z0-9_\-]", "_", name) or "_"
 
 
@@ -129,6 +131,7 @@ GROUP_TITLES = {
 
 
 def channel_group(name: str) -> str:
+    """The plot group of channel ``name``: ``CHANNEL_GROUPS``, ``flags`` for ``at_*``, else ``other``."""
     if name in CHANNEL_GROUPS:
         return CHANNEL_GROUPS[name]
     if name.startswith("at_"):  # at_torque_limit, at_steer_limit, ...

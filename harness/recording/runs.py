@@ -56,7 +56,7 @@ def log_run(
             _log_kinematic_car_3d(log, scenario, engine, run)
         _log_plots(log, scenario, engine, run)
         _log_events(log, engine, run)
-    if bodies:
+    if body_engine is not None:  # there are bodies
         _log_bodies(log, body_engine, runs[body_engine].t, bodies, model)
     _log_properties(rec, scenario, runs, comparison)
     return len(log.paths)
@@ -177,19 +177,25 @@ def _log_bodies(log: Logger, engine: str, t: np.ndarray, bodies, model: Any) -> 
             )
         path = scene_body_path(engine, _robot_of_body(name), name)
         log.columns(path, t, rr.Transform3D.columns(translation=xpos, quaternion=xquat[:, [1, 2, 3, 0]]))
-        drawn = 0
-        for g in geoms.get(name, []):
-            rgba = np.clip(np.array(model.geom_rgba[g]) * 255, 0, 255).astype(int).tolist()
-            shape = _geom_archetype(model, g, rgba)
-            if shape is None:
-                continue
-            quat = np.array(model.geom_quat[g], dtype=float)[[1, 2, 3, 0]]
-            gname = model.geom(g).name or f"geom{g}"
-            log.static(f"{path}/{safe_name(gname)}",
-                       rr.Transform3D(translation=np.array(model.geom_pos[g], dtype=float), quaternion=quat), shape)
-            drawn += 1
+        drawn = _log_geoms(log, path, model, geoms.get(name, [])) if model is not None else 0
         if not drawn:
             log.static(f"{path}/frame", rr.TransformAxes3D(0.5))
+
+
+def _log_geoms(log: Logger, path: str, model: Any, geoms: list[int]) -> int:
+    """The drawable geoms ``geoms`` of ``model`` under the body frame ``path``; how many."""
+    drawn = 0
+    for g in geoms:
+        rgba = np.clip(np.array(model.geom_rgba[g]) * 255, 0, 255).astype(int).tolist()
+        shape = _geom_archetype(model, g, rgba)
+        if shape is None:
+            continue
+        quat = rr.Quaternion(xyzw=np.array(model.geom_quat[g], dtype=float)[[1, 2, 3, 0]])
+        gname = model.geom(g).name or f"geom{g}"
+        log.static(f"{path}/{safe_name(gname)}",
+                   rr.Transform3D(translation=np.array(model.geom_pos[g], dtype=float), quaternion=quat), shape)
+        drawn += 1
+    return drawn
 
 
 def _series(log: Logger, path: str, t: np.ndarray, values: np.ndarray, color, name: str, width: float) -> None:

@@ -26,16 +26,19 @@ ELLIPSE_POINTS = 64
 
 
 class Logger:
+    """Sends to a recording stream and remembers every entity path it sent."""
     def __init__(self, rec: rr.RecordingStream):
         self.rec = rec
         self.paths: set[str] = set()
 
     def static(self, path: str, *archetypes) -> None:
+        """Log ``archetypes`` at ``path`` once, with no time."""
         self.paths.add(path)
         for a in archetypes:
             self.rec.log(path, a, static=True)
 
     def columns(self, path: str, t: np.ndarray, columns) -> None:
+        """Send ``columns`` at ``path`` for the rows at ``t`` (s), on ``sim_time``."""
         self.paths.add(path)
         self.rec.send_columns(path, indexes=[time_column(t)], columns=columns)
 
@@ -106,6 +109,7 @@ def log_static(log: Logger, problem: Problem) -> None:
 
 
 def yaw_quat_xyzw(theta: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) in x, y, z, w order of rotations by ``theta`` (rad) about z."""
     h = 0.5 * np.asarray(theta, dtype=float)
     z = np.zeros_like(h)
     return np.stack([z, z, np.sin(h), np.cos(h)], axis=-1)

@@ -35,6 +35,7 @@ EVENT_LEVELS = {EventKind.FAILURE: "ERROR", EventKind.COLLISION: "ERROR", EventK
 
 
 def robot_color(i: int, engine: str | None = None, alpha: int | None = None) -> list[int]:
+    """Robot ``i``'s colour as RGBA (0-255); ``alpha`` defaults by ``engine``."""
     if alpha is None:
         alpha = ENGINE_ALPHA.get(engine or "", 200)
     return [*(int(c) for c in PALETTE[i % len(PALETTE)]), int(alpha)]

@@ -28,6 +28,7 @@ class ViewerUnavailable(RuntimeError):
 
 
 def viewer_url(port: int = DEFAULT_PORT, host: str = "127.0.0.1") -> str:
+    """The gRPC URL of a rerun viewer at ``host``:``port``."""
     return f"rerun+http://{host}:{port}/proxy"
 
 

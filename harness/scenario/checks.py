@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from harness.scenario.schema import Scenario
+from harness.scenario.schema import EngineKind, Scenario
 from harness.scenario.walk import describe
 from lbcs import potentials
 
@@ -55,7 +55,14 @@ def timing_problems(s: Scenario) -> list[str]:
 def geometry_problems(s: Scenario) -> list[str]:
     """Starts and targets inside the shrunk workspace and outside obstacles; start and
     target discs apart; obstacle centres and landmarks inside the workspace, landmarks outside
-    obstacles. Field ranges are checked by the schema walk."""
+    obstacles; known engine names. Field ranges are checked by the schema walk, the name by
+    ``name_problems``."""
+    return _robot_problems(s) + _layout_problems(s) + _engine_problems(s)
+
+
+def _robot_problems(s: Scenario) -> list[str]:
+    """Each robot's start and target in the domain, its speed below its limit, the start
+    and target discs apart."""
     errors = []
     eta = s.workspace
     for k, r in enumerate(s.robots):
@@ -101,6 +108,13 @@ def geometry_problems(s: Scenario) -> list[str]:
                     f"robots[{j}].target: found {list(b.target)}, {gap:.3f} m from robots[{i}].target, "
                     f"expected more than {max(need, reach):.3f} m ({why})"
                 )
+    return errors
+
+
+def _layout_problems(s: Scenario) -> list[str]:
+    """Obstacle centres and landmarks inside the workspace, landmarks outside obstacles."""
+    errors = []
+    eta = s.workspace
     for q, ob in enumerate(s.obstacles):
         if not all(0 <= c <= e for c, e in zip(ob.center, eta, strict=True)):
             errors.append(f"obstacles[{q}].center: found {list(ob.center)}, expected inside the workspace")
@@ -109,16 +123,20 @@ def geometry_problems(s: Scenario) -> list[str]:
             errors.append(f"landmarks[{q}]: found {list(p)}, expected inside the workspace")
         for o in np.flatnonzero(inside_obstacles(p, s.obstacles)):
             errors.append(f"landmarks[{q}]: found {list(p)}, expected a point outside obstacles[{o}]")
-    from harness.engines import ENGINES  # the names only: no engine is imported
+    return errors
 
+
+def _engine_problems(s: Scenario) -> list[str]:
+    """``simulation.engines`` and each pair of ``validation.pairs`` of known engine names."""
+    errors = []
+    names = [e.value for e in EngineKind]
     engines = set(s.simulation.engines)
-    if not engines or not engines <= set(ENGINES):
+    if not engines or not engines <= set(names):
         errors.append(
             f"simulation.engines: found {list(s.simulation.engines)}, expected a non-empty "
-            f"subset of {list(ENGINES)}"
+            f"subset of {names}"
         )
     for k, pair in enumerate(s.validation.pairs):
-        if not set(pair) <= set(ENGINES) or pair[0] == pair[1]:
-            errors.append(f"validation.pairs[{k}]: found {list(pair)}, expected two different engines of "
-                          f"{list(ENGINES)}")
+        if not set(pair) <= set(names) or pair[0] == pair[1]:
+            errors.append(f"validation.pairs[{k}]: found {list(pair)}, expected two different engines of {names}")
     return errors

@@ -30,6 +30,7 @@ MAX_VALUES = 100_000  # values after expanding aliases; the largest default scen
 
 
 def preset_names() -> list[str]:
+    """Names of the presets shipped with the package, sorted."""
     files = resources.files("harness.presets").iterdir()
     return sorted(p.name[:-5] for p in files if p.name.endswith(".yaml"))
 
@@ -134,7 +135,8 @@ def load_yaml(text: str, source: str = "scenario"):
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader)
     except _Refused as err:
-        raise ScenarioError([f"line {err.problem_mark.line + 1}: {err.problem}"], source) from None
+        line = err.problem_mark.line + 1 if err.problem_mark is not None else "?"
+        raise ScenarioError([f"line {line}: {err.problem}"], source) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -149,6 +151,7 @@ def load_yaml(text: str, source: str = "scenario"):
 
 
 def loads(text: str, source: str = "scenario") -> Scenario:
+    """The resolved ``Scenario`` of YAML ``text``; ``source`` names it in problems."""
     return parse(load_yaml(text, source), source)
 
 

@@ -39,71 +39,75 @@ def parse(data: Any, source: str = "scenario") -> Scenario:
     errors += name_problems(data.get("name"))
     # for the geometric checks when some unrelated section is bad
     base = scenario if scenario is not None and not errors else _probe(data)
-    vehicle = base.vehicle if base is not None else Vehicle()
     # counts over their bounds are refused before a list is walked or a generator runs
     limits = base.limits if base is not None else Limits()
     over = {key: count_problem(key, spec, limits) for key, spec in
             (("robots", robot_spec), ("obstacles", obstacle_spec), ("landmarks", landmark_spec))}
     errors += [p for p in over.values() if p]
-
-    robots: list[Robot] = []
-    robots_ok = False
-    if over["robots"]:
-        pass
-    elif robot_spec is None:
-        errors.append("robots: found nothing (the key is missing), expected a list of robots")
-    elif not isinstance(robot_spec, list) or not robot_spec:
-        errors.append(f"robots: found {describe(robot_spec)}, expected a non-empty list")
-    else:
-        for k, spec in enumerate(robot_spec):
-            if isinstance(spec, dict) and "vehicle" in spec:
-                veh = build(Vehicle, spec["vehicle"], f"robots[{k}].vehicle", errors, vehicle)
-                spec = {**spec, "vehicle": {}}
-            else:
-                veh = vehicle
-            robot = build(Robot, spec, f"robots[{k}]", errors)
-            if robot is not None and veh is not None:
-                # resolved: the heading written out (facing the target when omitted)
-                robots.append(dataclasses.replace(robot, vehicle=veh, heading=robot.initial_heading))
-        # a robot's value out of range (kept by the schema walk) breaks no later check
-        robots_ok = len(robots) == len(robot_spec)
+    robots = None if over["robots"] else _robots(robot_spec, base.vehicle if base is not None else Vehicle(), errors)
 
     # obstacles and landmarks are used by the later checks only when they had no problem
     # (a semi-axis out of range, say, would break the ellipse test)
     n_before = len(errors)
     obstacles = None if over["obstacles"] else _list_or_generate(
         obstacle_spec, "obstacles", Obstacle, ObstacleGenerator, errors)
-    obstacles_ok = len(errors) == n_before and _list_ok(obstacles)
+    obstacles = obstacles if len(errors) == n_before and _list_ok(obstacles) else None
     n_before = len(errors)
     landmarks = None if over["landmarks"] else _list_or_generate(
         landmark_spec, "landmarks", tuple[float, float], LandmarkGenerator, errors)
-    landmarks_ok = len(errors) == n_before and _list_ok(landmarks)
-    if base is not None and robots_ok:
-        if obstacles_ok and isinstance(obstacles, ObstacleGenerator):
-            obstacles = _generated(
-                lambda: generate_obstacles(obstacles, base.workspace, robots, base.seed), errors
-            )
-            obstacles_ok = obstacles is not None
-        if landmarks_ok and isinstance(landmarks, LandmarkGenerator):
-            landmarks_gen, landmarks = landmarks, None
-            if obstacles_ok:
-                r_v = max(r.vehicle.protective_radius for r in robots)
-                landmarks = _generated(
-                    lambda: generate_landmarks(landmarks_gen, base.workspace, obstacles, r_v, base.seed),
-                    errors,
-                )
-            landmarks_ok = landmarks is not None
-        whole = dataclasses.replace(
-            base, robots=tuple(robots),
-            obstacles=tuple(obstacles) if obstacles_ok else (),
-            landmarks=tuple(landmarks) if landmarks_ok else (),
-        )
-        errors += geometry_problems(whole) + timing_problems(whole) + cost_problems(whole)
-    if errors or scenario is None:
+    landmarks = landmarks if len(errors) == n_before and _list_ok(landmarks) else None
+    if base is not None and robots is not None:
+        obstacles, landmarks = _generate_and_check(base, robots, obstacles, landmarks, errors)
+    if errors or scenario is None or robots is None:
         raise ScenarioError(errors, source)
     return dataclasses.replace(
-        scenario, robots=tuple(robots), obstacles=tuple(obstacles), landmarks=tuple(landmarks)
+        scenario, robots=tuple(robots), obstacles=tuple(obstacles or ()), landmarks=tuple(landmarks or ())
     )
+
+
+def _robots(robot_spec, vehicle: Vehicle, errors: list[str]) -> list[Robot] | None:
+    """The robots of ``robot_spec``, each with its vehicle resolved over ``vehicle`` and its
+    heading written out (facing the target when omitted); None when one has a problem."""
+    if robot_spec is None:
+        errors.append("robots: found nothing (the key is missing), expected a list of robots")
+        return None
+    if not isinstance(robot_spec, list) or not robot_spec:
+        errors.append(f"robots: found {describe(robot_spec)}, expected a non-empty list")
+        return None
+    robots: list[Robot] = []
+    for k, spec in enumerate(robot_spec):
+        if isinstance(spec, dict) and "vehicle" in spec:
+            veh = build(Vehicle, spec["vehicle"], f"robots[{k}].vehicle", errors, vehicle)
+            spec = {**spec, "vehicle": {}}
+        else:
+            veh = vehicle
+        robot = build(Robot, spec, f"robots[{k}]", errors)
+        if robot is not None and veh is not None:
+            robots.append(dataclasses.replace(robot, vehicle=veh, heading=robot.initial_heading))
+    # a robot's value out of range (kept by the schema walk) breaks no later check
+    return robots if len(robots) == len(robot_spec) else None
+
+
+def _generate_and_check(base: Scenario, robots: list[Robot], obstacles, landmarks, errors: list[str]):
+    """Run the generators of ``obstacles`` and ``landmarks`` (lists, generators, or None
+    where they had problems), then the geometric checks on what is valid; returns the
+    obstacles and landmarks (None where a generator failed)."""
+    if isinstance(obstacles, ObstacleGenerator):
+        obstacle_gen = obstacles
+        obstacles = _generated(lambda: generate_obstacles(obstacle_gen, base.workspace, robots, base.seed), errors)
+    if isinstance(landmarks, LandmarkGenerator):
+        landmark_gen, landmarks = landmarks, None
+        if obstacles is not None:
+            placed = obstacles
+            r_v = max(r.vehicle.protective_radius for r in robots)
+            landmarks = _generated(
+                lambda: generate_landmarks(landmark_gen, base.workspace, placed, r_v, base.seed), errors,
+            )
+    whole = dataclasses.replace(
+        base, robots=tuple(robots), obstacles=tuple(obstacles or ()), landmarks=tuple(landmarks or ()),
+    )
+    errors += geometry_problems(whole) + timing_problems(whole) + cost_problems(whole)
+    return obstacles, landmarks
 
 
 def _probe(data: dict) -> Scenario | None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Literal
 
 import yaml
@@ -34,6 +35,7 @@ def _sub(cls):
 
 @dataclass(frozen=True)
 class Vehicle:
+    """A robot's vehicle, the paper's car: lengths in m, speed in m/s, angles in rad."""
     wheelbase: float = _f(1.6, lo=0, lo_open=True)  # L
     track: float = _f(1.2, lo=0, lo_open=True)  # l
     # eps1 covers the wheels' overhang past the axles (wheel radius 0.3 m), eps2 half a
@@ -44,15 +46,18 @@ class Vehicle:
 
     @property
     def protective_radius(self) -> float:
+        """r_V (m): the disc around the reference point that holds the car and its clearance."""
         return float(protective_radius(self.wheelbase, self.track, *self.clearance))
 
     @property
     def max_yaw_rate(self) -> float:
+        """omega_max = v_max tan(phi_max) / L (rad/s)."""
         return float(max_yaw_rate(self.max_speed, self.max_steer, self.wheelbase))
 
 
 @dataclass(frozen=True)
 class Robot:
+    """One robot: start and target (m), heading (rad), initial speed (m/s), target radius (m)."""
     start: Pair
     target: Pair
     heading: float | None = None  # None = facing the target
@@ -62,6 +67,7 @@ class Robot:
 
     @property
     def initial_heading(self) -> float:
+        """The heading at t = 0 (rad): ``heading``, or facing the target when None."""
         if self.heading is not None:
             return self.heading
         return math.atan2(self.target[1] - self.start[1], self.target[0] - self.start[0])
@@ -69,6 +75,7 @@ class Robot:
 
 @dataclass(frozen=True)
 class Obstacle:
+    """An elliptic obstacle: centre (m), semi-axes (m), angle of its first axis (rad)."""
     center: Pair
     semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
     angle: float = _f(0.0)
@@ -76,6 +83,7 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class ObstacleGenerator:
+    """Seeded obstacles: how many, their sizes (m) and the margins they keep (m)."""
     count: int = _f(0, lo=0)
     max_semi_axes: Pair = _f((3.0, 3.0), lo=0, lo_open=True)
     min_semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
@@ -88,6 +96,7 @@ class ObstacleGenerator:
 
 @dataclass(frozen=True)
 class LandmarkGenerator:
+    """Seeded landmarks: how many and their margin outside the obstacles (m)."""
     count: int = _f(0, lo=0)
     # a landmark stays this far (beyond r_V) outside every obstacle, so it can be reached
     obstacle_margin: float = _f(1.0, lo=0)
@@ -95,6 +104,7 @@ class LandmarkGenerator:
 
 @dataclass(frozen=True)
 class Gains:
+    """The controller's gains (per robot, the same for all): alpha, beta, gamma, xi, kappa, delta."""
     walls: float = _f(0.05, lo=0, lo_open=True)  # alpha
     robots: float = _f(0.5, lo=0, lo_open=True)  # beta
     obstacles: float = _f(0.5, lo=0, lo_open=True)  # gamma
@@ -105,14 +115,28 @@ class Gains:
 
 @dataclass(frozen=True)
 class Lbcs:
+    """The scheme's settings: field of view (rad), D* (m), arrival radius (m), gains."""
     field_of_view: float = _f(math.pi / 10, lo=0, hi=math.pi, lo_open=True, hi_open=True)
     min_separation: float = _f(10.0, lo=0, lo_open=True)  # D*
     arrival_radius: float = _f(1.0, lo=0, lo_open=True)
     gains: Gains = _sub(Gains)
 
 
+class EngineKind(StrEnum):
+    """The engines a scenario runs on (``simulation.engines``); equal to their names. In
+    the order of the fidelity ladder: each adds to the one before (the bicycle the
+    front-steer geometry and the actuators, the single-track model tyres, MuJoCo the rigid
+    body and its contacts)."""
+
+    KINEMATIC = "kinematic"
+    BICYCLE = "bicycle"
+    SINGLE_TRACK = "single-track"
+    MUJOCO = "mujoco"
+
+
 @dataclass(frozen=True)
 class Simulation:
+    """How long and how finely a run is simulated and logged (s), and on which engines."""
     duration: float = _f(300.0, lo=0, lo_open=True)
     # Kinematic engine (harness.engines.kinematic): "dopri5", adaptive Dormand-Prince 5(4) with the
     # tolerances below, or "rk4", fixed-step classical RK4 with step dt (a reference).
@@ -198,6 +222,7 @@ class Physics:
 
     @property
     def delay_periods(self) -> int:
+        """The actuation delay in whole control periods."""
         return round(self.actuation_delay / self.control_period)
 
 
@@ -222,6 +247,7 @@ class Control:
 
 @dataclass(frozen=True)
 class Validation:
+    """The criteria a run is judged by (lengths in m, times in s)."""
     require_reached: bool = True
     max_collisions: int = _f(0, lo=0)
     min_clearance: float = _f(-0.05)  # m, smallest allowed disc gap on MuJoCo
@@ -263,6 +289,7 @@ class Limits:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A resolved scenario: every key of the file with its default, generated items written out."""
     name: str
     seed: int = _f(0, lo=0)  # numpy's SeedSequence takes non-negative integers
     # at most 100 km a side: past that the metre-scale geometry (r_V, the plots) is noise
@@ -280,6 +307,7 @@ class Scenario:
 
     @property
     def n_robots(self) -> int:
+        """Number of robots."""
         return len(self.robots)
 
     def to_dict(self) -> dict[str, Any]:
@@ -287,13 +315,16 @@ class Scenario:
         return to_plain(self)
 
     def to_yaml(self) -> str:
+        """The resolved scenario as YAML (loads back to an equal scenario)."""
         return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
 
     def replace(self, **changes) -> Scenario:
+        """A copy with ``changes`` (field name -> value), not checked: see ``override``."""
         return dataclasses.replace(self, **changes)
 
 
-def to_plain(obj):
+def to_plain(obj) -> Any:
+    """Dataclasses as dicts, tuples as lists, floats as Python floats, recursively."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, tuple):

@@ -8,6 +8,7 @@ import math
 import re
 import types
 import typing
+from collections.abc import Mapping
 from typing import Any, Literal
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -62,7 +63,7 @@ def _join_items(items, opening: str, closing: str, budget: list[int]) -> str:
     return opening + ", ".join(parts) + closing
 
 
-def convert(tp, value, path: str, meta: dict, errors: list[str]):
+def convert(tp, value, path: str, meta: Mapping, errors: list[str]):
     """Check ``value`` against type ``tp``; return the converted value (or None)."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):

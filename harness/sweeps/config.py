@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -21,12 +22,14 @@ class Engines:
     compare: str = "harness.compare.metrics:compare"
 
 
-def resolve(ref: str):
+def resolve(ref: str) -> Any:
+    """The module ``ref`` names, or its function with ``module:function``."""
     module, _, name = ref.partition(":")
     mod = importlib.import_module(module)
     return getattr(mod, name) if name else mod
 
 
 def error_text(err: BaseException) -> str:
+    """``err`` as ``Type: message``, at most 500 characters."""
     text = f"{type(err).__name__}: {err}"
     return text if len(text) <= 500 else text[:497] + "..."

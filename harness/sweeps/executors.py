@@ -130,76 +130,104 @@ def run_local(chunks: list[_Chunk], first_scenario: dict, engines: Engines, jobs
     called about every ``WAIT_TICK`` seconds while nothing finishes (a progress display);
     ``timeout`` is each variant's ``limits.wall_time``. On an exception (SIGTERM, Ctrl-C,
     a progress callback that raised) the workers are ended at once."""
-    pool = _make_pool(jobs)
-    queue = deque(chunks)
-    kin: dict[str, EngineRun | str] = {}
-    kin_pending: set[str] = set()
-    kin_tries: dict[str, int] = {}
-    in_flight: dict[cf.Future, tuple[str, Any]] = {}
-    window = max(2, 2 * jobs)
+    run = _LocalRun(chunks, first_scenario, engines, jobs, nthread, on_rows, timeout)
     try:
-        while queue or in_flight:
-            while len(in_flight) < window and queue:
-                if any(kind == "chunk" and c.isolate for kind, c in in_flight.values()):
-                    break  # a suspect runs alone
-                ready = next((c for c in queue if all(k in kin for k in c.kin_keys)), None)
-                if ready is not None and ready.isolate and in_flight:
-                    break  # wait until the pool is idle
-                if ready is not None:
-                    queue.remove(ready)
-                    need = {k: kin[k] for k in ready.kin_keys}
-                    fut = pool.submit(chunk_task, ready.items, need, engines, nthread, ready.single, timeout)
-                    in_flight[fut] = ("chunk", ready)
-                    continue
-                key = next((k for c in queue for k in c.kin_keys if k not in kin and k not in kin_pending), None)
-                if key is None:
-                    break
-                kin_pending.add(key)
-                fut = pool.submit(kinematic_task, first_scenario[key], engines, timeout)
-                in_flight[fut] = ("kin", key)
-            done, _ = cf.wait(list(in_flight), timeout=WAIT_TICK, return_when=cf.FIRST_COMPLETED)
+        while run.queue or run.in_flight:
+            run.submit()
+            done, _ = cf.wait(list(run.in_flight), timeout=WAIT_TICK, return_when=cf.FIRST_COMPLETED)
             if not done and on_wait is not None:
                 on_wait()
-            broken = False
-            for fut in done:
-                kind, what = in_flight.pop(fut)
-                err = fut.exception()
-                if isinstance(err, BrokenProcessPool):
-                    broken = True
-                if kind == "kin":
-                    kin_pending.discard(what)
-                    if err is None:
-                        kin[what] = fut.result()
-                    elif not isinstance(err, BrokenProcessPool) or kin_tries.get(what, 0) >= 1:
-                        kin[what] = "kinematic run failed: " + error_text(err)
-                    kin_tries[what] = kin_tries.get(what, 0) + 1  # a lost run is tried once more
-                elif err is None:
-                    on_rows(fut.result(), what)
-                elif isinstance(err, BrokenProcessPool) and not what.single:
-                    queue.extendleft(_split(what))  # find the variant that kills its process
-                elif isinstance(err, BrokenProcessPool) and not what.isolate:
-                    queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
-                else:
-                    reason = ("worker process died" if isinstance(err, BrokenProcessPool)
-                              else "chunk raised " + error_text(err))
-                    on_rows([result_row(vid, seed, params, s, {}, reason, engines)
-                             for vid, seed, params, s in what.items], what)
-            if broken:
-                for fut, (kind, what) in list(in_flight.items()):  # the pool lost them all
-                    in_flight.pop(fut)
-                    if kind == "kin":
-                        kin_pending.discard(what)
-                    elif not what.single:
-                        queue.extendleft(_split(what))
-                    else:  # it may have been the victim of another task's crash: try it alone
-                        queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
-                pool.shutdown(wait=False, cancel_futures=True)
-                pool = _make_pool(jobs)
+            if run.collect(done):
+                run.recover()
     except BaseException:
-        _end_workers(pool)
+        _end_workers(run.pool)  # the running chunks were not recorded: a resume runs them
         raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        run.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _LocalRun:
+    """The state of ``run_local``: the queue of chunks, the kinematic runs known and
+    pending, the futures in flight, and the pool."""
+
+    def __init__(self, chunks, first_scenario, engines: Engines, jobs: int, nthread: int, on_rows, timeout):
+        self.first_scenario, self.engines, self.jobs, self.nthread = first_scenario, engines, jobs, nthread
+        self.timeout = timeout
+        self.on_rows = on_rows
+        self.pool = _make_pool(jobs)
+        self.queue = deque(chunks)
+        self.kin: dict[str, EngineRun | str] = {}
+        self.kin_pending: set[str] = set()
+        self.kin_tries: dict[str, int] = {}
+        self.in_flight: dict[cf.Future, tuple[str, Any]] = {}
+        self.window = max(2, 2 * jobs)
+
+    def submit(self) -> None:
+        """Fill the window: chunks whose kinematic runs are known, else the next kinematic
+        run a chunk needs; a suspect of a crash runs alone."""
+        kin, in_flight = self.kin, self.in_flight
+        while len(in_flight) < self.window and self.queue:
+            if any(kind == "chunk" and c.isolate for kind, c in in_flight.values()):
+                break  # a suspect runs alone
+            ready = next((c for c in self.queue if all(k in kin for k in c.kin_keys)), None)
+            if ready is not None and ready.isolate and in_flight:
+                break  # wait until the pool is idle
+            if ready is not None:
+                self.queue.remove(ready)
+                need = {k: kin[k] for k in ready.kin_keys}
+                fut = self.pool.submit(chunk_task, ready.items, need, self.engines, self.nthread, ready.single,
+                                       self.timeout)
+                in_flight[fut] = ("chunk", ready)
+                continue
+            key = next((k for c in self.queue for k in c.kin_keys if k not in kin and k not in self.kin_pending),
+                       None)
+            if key is None:
+                break
+            self.kin_pending.add(key)
+            fut = self.pool.submit(kinematic_task, self.first_scenario[key], self.engines, self.timeout)
+            in_flight[fut] = ("kin", key)
+
+    def collect(self, done) -> bool:
+        """Take the finished futures ``done``: rows to ``on_rows``, kinematic runs kept, a
+        chunk that killed its process split or isolated. Returns whether the pool broke."""
+        broken = False
+        for fut in done:
+            kind, what = self.in_flight.pop(fut)
+            err = fut.exception()
+            if isinstance(err, BrokenProcessPool):
+                broken = True
+            if kind == "kin":
+                self.kin_pending.discard(what)
+                if err is None:
+                    self.kin[what] = fut.result()
+                elif not isinstance(err, BrokenProcessPool) or self.kin_tries.get(what, 0) >= 1:
+                    self.kin[what] = "kinematic run failed: " + error_text(err)
+                self.kin_tries[what] = self.kin_tries.get(what, 0) + 1  # a lost run is tried once more
+            elif err is None:
+                self.on_rows(fut.result(), what)
+            elif isinstance(err, BrokenProcessPool) and not what.single:
+                self.queue.extendleft(_split(what))  # find the variant that kills its process
+            elif isinstance(err, BrokenProcessPool) and not what.isolate:
+                self.queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
+            else:
+                reason = ("worker process died" if isinstance(err, BrokenProcessPool)
+                          else "chunk raised " + error_text(err))
+                self.on_rows([result_row(vid, seed, params, s, {}, reason, self.engines)
+                              for vid, seed, params, s in what.items], what)
+        return broken
+
+    def recover(self) -> None:
+        """After a broken pool: every task in flight queued again, a new pool."""
+        for fut, (kind, what) in list(self.in_flight.items()):  # the pool lost them all
+            self.in_flight.pop(fut)
+            if kind == "kin":
+                self.kin_pending.discard(what)
+            elif not what.single:
+                self.queue.extendleft(_split(what))
+            else:  # it may have been the victim of another task's crash: try it alone
+                self.queue.appendleft(_Chunk(what.items, what.kin_keys, single=True, isolate=True))
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        self.pool = _make_pool(self.jobs)
 
 
 def _split(chunk: _Chunk) -> list[_Chunk]:
@@ -236,7 +264,7 @@ def run_ray(chunks: list[_Chunk], first_scenario: dict, engines: Engines, addres
         for c in chunks:
             for k in c.kin_keys:
                 if k not in kin_refs:
-                    kin_refs[k] = kin_remote.remote(first_scenario[k], engines, timeout)
+                    kin_refs[k] = kin_remote.remote(first_scenario[k], engines, timeout)  # pyright: ignore[reportCallIssue]
         for c in chunks:
             ref = chunk_remote.remote(c.items, c.kin_keys, engines, nthread, c.single, timeout,
                                       *[kin_refs[k] for k in c.kin_keys])

@@ -66,7 +66,7 @@ def read_study(out: Path) -> dict | None:
         problem = None if isinstance(meta, dict) else f"found {describe(meta)}"
     except (OSError, ValueError) as err:
         meta, problem = None, describe(str(err), 80)
-    if problem is None and (meta.get("schema") != SCHEMA_VERSION or any(k not in meta for k in DEFINITION)):
+    if isinstance(meta, dict) and (meta.get("schema") != SCHEMA_VERSION or any(k not in meta for k in DEFINITION)):
         problem = f"found schema {describe(meta.get('schema'))} without the keys {list(DEFINITION)}"
     if problem is not None:
         raise ScenarioError([f"{path}: not a study definition ({problem}), expected the study.json a sweep "
@@ -101,4 +101,5 @@ def _argument(key: str, value) -> str:
 
 
 def write_study(out: Path, meta: dict) -> None:
+    """Write ``out/study.json``, the study's definition ``meta``, whole."""
     atomic_write(out / "study.json", lambda f: f.write_text(json.dumps(meta, indent=2, default=str) + "\n"))

@@ -21,6 +21,7 @@ PHYSICS_ONLY_SECTIONS = ("physics", "control", "validation")
 
 @dataclass(frozen=True)
 class Variant:
+    """One variant of a study: its id, layout seed and parameter values."""
     variant_id: str
     seed: int
     params: dict  # key -> value, in the order of the axes
@@ -83,6 +84,7 @@ def _raw_data(scenario: Scenario | str | Path | dict) -> tuple[dict, str, bool]:
 
 @dataclass
 class Plan:
+    """A study's base scenario, axes, variants and each variant's scenario (or why invalid)."""
     raw: dict
     source: str
     base: Scenario

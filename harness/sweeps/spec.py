@@ -26,9 +26,11 @@ class Axis:
 
     @property
     def arg(self) -> str:
+        """The axis as its command-line argument."""
         return f"--vary {self.key}={self.spec}"
 
     def draw(self, rng: np.random.Generator):
+        """One random value of the axis's distribution from ``rng``."""
         if self.dist is None:
             return self.values[int(rng.integers(len(self.values)))]
         name, a, b = self.dist
@@ -119,6 +121,7 @@ def parse_spec(key: str, spec: str, most: int | None = None) -> Axis:
 
 
 def current_value(s: Scenario, key: str):
+    """The value of key path ``key`` in the resolved scenario ``s``."""
     target: Any = s.to_dict()
     for part in split_key(key):
         target = target[part]

@@ -30,6 +30,7 @@ class Store:
         self.next_part = 0
 
     def load(self) -> None:
+        """Read the rows of every part already written (for ``resume``)."""
         files = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
         for f in files:
             number = f.stem.removeprefix("part-")
@@ -45,6 +46,7 @@ class Store:
                     self.rows.setdefault(r["variant_id"], r)
 
     def add(self, rows: list[dict]) -> None:
+        """Write ``rows`` not yet recorded as a new part, then ``results.parquet``."""
         if not rows:
             return
         self.parts.mkdir(parents=True, exist_ok=True)
@@ -59,6 +61,7 @@ class Store:
         self.write_results()
 
     def table(self) -> pa.Table:
+        """Every recorded row, ordered by seed, the varied keys and variant id."""
         rows = sorted(self.rows.values(), key=self._order)
         return _table(rows)
 
@@ -68,6 +71,7 @@ class Store:
         return (r.get("seed", 0), *[k(r.get(key)) for key in self.keys], r["variant_id"])
 
     def write_results(self) -> None:
+        """Rewrite ``results.parquet`` from the recorded rows (whole, renamed into place)."""
         table = self.table()
         atomic_write(self.out / "results.parquet", lambda p: pq.write_table(table, p))
 

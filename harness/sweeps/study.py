@@ -21,6 +21,7 @@ from harness.sweeps.store import Store
 
 @dataclass
 class SweepResult:
+    """What ``sweep`` did: counts by status, wall time (s), the files it wrote."""
     out: Path
     total: int  # variants in the plan
     ran: int  # run by this call (the rest were already recorded)
@@ -36,6 +37,7 @@ class SweepResult:
 
     @property
     def pass_rate(self) -> float:
+        """Passed over judged variants (invalid ones left out); NaN with none judged."""
         n = self.passed + self.failed + self.errors
         return self.passed / n if n else float("nan")
 
@@ -104,6 +106,41 @@ def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume,
            chunk_size, report, engines: Engines, planning, timeout) -> SweepResult:
     """``sweep`` with the folder locked (the arguments are ``sweep``'s)."""
     t0 = time.perf_counter()
+    old = _previous_study(out, resume)
+    p = plan(scenario, vary, seeds, samples, mode, sample_seed, progress=planning)
+    meta = {
+        "schema": SCHEMA_VERSION, "source": p.source, "scenario": p.raw, "scenario_hash": p.base_hash,
+        "vary": [[a.key, a.spec] for a in p.axes], "seeds": seeds, "samples": samples, "mode": mode,
+        "sample_seed": sample_seed,
+    }
+    if old is not None:
+        check_resume(out, old, meta)
+    store = Store(out, [a.key for a in p.axes])
+    if resume:
+        store.load()
+    write_study(out, meta)
+
+    todo = [v for v in p.variants if v.variant_id not in store.rows]
+    chunks, invalid_rows, workers, nthread, first_scenario = _schedule(p, todo, engines, jobs, ray_address,
+                                                                       chunk_size)
+    tally = _Tally(store, p, progress)
+    tally.report()
+    if invalid_rows:
+        tally.on_rows(invalid_rows, None)
+    if chunks:
+        if ray_address:
+            run_ray(chunks, first_scenario, engines, ray_address, nthread, tally.on_rows, on_wait=tally.report,
+                    timeout=timeout)
+        else:
+            run_local(chunks, first_scenario, engines, workers, nthread, tally.on_rows, on_wait=tally.report,
+                      timeout=timeout)
+    store.write_results()
+    return _finish(out, p, store, {**meta, "measure_cars": engines.mujoco == Engines().mujoco}, report, tally, t0)
+
+
+def _previous_study(out: Path, resume: bool) -> dict | None:
+    """The definition in ``out/study.json`` of the study to resume (None for a new one);
+    refused when ``out`` holds rows and this is no resume, or rows of an unknown study."""
     has_parts = (out / "parts").is_dir() and any((out / "parts").glob("part-*.parquet"))
     if has_parts and not resume:
         raise ScenarioError([f"--out {out}: holds a study already; pass --resume to continue it, "
@@ -112,28 +149,36 @@ def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume,
     if resume and has_parts and old is None:
         raise ScenarioError([f"--resume: {out} holds rows but no study.json, so the study they belong to "
                              "is unknown; choose another --out"], "sweep")
-    p = plan(scenario, vary, seeds, samples, mode, sample_seed, progress=planning)
-    keys = [a.key for a in p.axes]
-    meta = {
-        "schema": SCHEMA_VERSION, "source": p.source, "scenario": p.raw, "scenario_hash": p.base_hash,
-        "vary": [[a.key, a.spec] for a in p.axes], "seeds": seeds, "samples": samples, "mode": mode,
-        "sample_seed": sample_seed,
-    }
-    if old is not None:
-        check_resume(out, old, meta)
-    store = Store(out, keys)
-    if resume:
-        store.load()
-    write_study(out, meta)
+    return old
 
-    todo = [v for v in p.variants if v.variant_id not in store.rows]
-    wanted = {v.variant_id for v in p.variants}
-    total = len(p.variants)
+
+def _finish(out: Path, p: Plan, store: Store, meta: dict, report: bool, tally: _Tally, t0: float) -> SweepResult:
+    """The study's counts, and ``report.md`` with its plots when ``report``; the cars are
+    measured (``meta["measure_cars"]``) only where the real MuJoCo engine ran them."""
+    rows = [store.rows[v.variant_id] for v in p.variants if v.variant_id in store.rows]
+    statuses = [r["status"] for r in rows]
+    report_path = None
+    notes: list[str] = []
+    if report:
+        from harness.sweeps import report as sweep_report
+
+        report_path, notes = sweep_report.write_report(out, p, rows, meta)
+    return SweepResult(
+        out=out, total=len(p.variants), ran=tally.ran, passed=statuses.count("passed"),
+        failed=statuses.count("failed"), errors=statuses.count("error"), invalid=statuses.count("invalid"),
+        wall_time=time.perf_counter() - t0, results=out / "results.parquet", report=report_path,
+        batched_fallbacks=tally.fallbacks, notes=notes,
+    )
+
+
+def _schedule(p: Plan, todo: list, engines: Engines, jobs: int, ray_address: str | None, chunk_size: int | None):
+    """The chunks of the variants ``todo``, the rows of those the schema refused, how they
+    run (worker processes, 1 with Ray; MuJoCo threads per batch) and, per kinematic key,
+    the first variant that needs that kinematic run."""
     cores = os.cpu_count() or 1
     jobs = jobs or cores
     size = chunk_size or chunk_size_for(len(todo), 1 if ray_address else jobs, cores)
-    layout_key = _layout_key_fn(engines, p)
-    chunks, invalid_rows = plan_chunks(p, todo, size, layout_key)
+    chunks, invalid_rows = plan_chunks(p, todo, size, _layout_key_fn(engines, p))
     first_scenario = {}
     for c in chunks:
         for it in c.items:
@@ -142,54 +187,36 @@ def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume,
     n_tasks = max(1, len(chunks), len(first_scenario))
     workers = 1 if ray_address else min(jobs, n_tasks)
     nthread = max(1, cores // workers) if not ray_address else 1
+    return chunks, invalid_rows, workers, nthread, first_scenario
 
-    status = Counter(store.rows[vid]["status"] for vid in wanted if vid in store.rows)
-    counts = {"ran": 0, "fallbacks": 0}
-    run_started = time.perf_counter()
 
-    def report_progress():
-        if progress is None:
+class _Tally:
+    """The study's counts as chunks finish: rows into the store, status counts, and the
+    ``progress`` callback with the time left estimated from the rate so far."""
+
+    def __init__(self, store: Store, p: Plan, progress: Callable[[SweepStatus], None] | None):
+        self.store, self.progress, self.total = store, progress, len(p.variants)
+        self.status = Counter(store.rows[v.variant_id]["status"] for v in p.variants if v.variant_id in store.rows)
+        self.ran = self.fallbacks = 0
+        self.started = time.perf_counter()
+
+    def report(self) -> None:
+        """Call ``progress`` with the counts now (nothing without a callback)."""
+        if self.progress is None:
             return
-        done = sum(status.values())
-        elapsed = time.perf_counter() - run_started
-        eta = 0.0 if done >= total else (elapsed / counts["ran"] * (total - done) if counts["ran"] else None)
-        progress(SweepStatus(done, total, status["passed"], status["failed"], status["error"], status["invalid"],
-                             elapsed, eta))
+        done, total, status = sum(self.status.values()), self.total, self.status
+        elapsed = time.perf_counter() - self.started
+        eta = 0.0 if done >= total else (elapsed / self.ran * (total - done) if self.ran else None)
+        self.progress(SweepStatus(done, total, status["passed"], status["failed"], status["error"],
+                                  status["invalid"], elapsed, eta))
 
-    def on_rows(rows: list[dict], _chunk) -> None:
-        store.add(rows)
-        counts["ran"] += len(rows)
-        status.update(r["status"] for r in rows)
-        counts["fallbacks"] += int(any(r.get("note") for r in rows))
-        report_progress()
-
-    report_progress()
-    if invalid_rows:
-        on_rows(invalid_rows, None)
-    if chunks:
-        if ray_address:
-            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows, on_wait=report_progress,
-                    timeout=timeout)
-        else:
-            run_local(chunks, first_scenario, engines, workers, nthread, on_rows, on_wait=report_progress,
-                      timeout=timeout)
-    store.write_results()
-
-    rows = [store.rows[v.variant_id] for v in p.variants if v.variant_id in store.rows]
-    statuses = [r["status"] for r in rows]
-    report_path = None
-    notes: list[str] = []
-    if report:
-        from harness.sweeps import report as sweep_report
-
-        # the cars are measured only where the real MuJoCo engine ran them
-        measured = engines.mujoco == Engines().mujoco
-        report_path, notes = sweep_report.write_report(out, p, rows, {**meta, "measure_cars": measured})
-    return SweepResult(
-        out=out, total=total, ran=counts["ran"], passed=statuses.count("passed"), failed=statuses.count("failed"),
-        errors=statuses.count("error"), invalid=statuses.count("invalid"), wall_time=time.perf_counter() - t0,
-        results=out / "results.parquet", report=report_path, batched_fallbacks=counts["fallbacks"], notes=notes,
-    )
+    def on_rows(self, rows: list[dict], _chunk) -> None:
+        """A finished chunk's rows: stored, counted, reported."""
+        self.store.add(rows)
+        self.ran += len(rows)
+        self.status.update(r["status"] for r in rows)
+        self.fallbacks += int(any(r.get("note") for r in rows))
+        self.report()
 
 
 def _layout_key_fn(engines: Engines, p: Plan):
