@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from harness.compare.metrics import path_deviation, time_aligned_deviation
+from harness.compare.metrics import pair_deviations
 from harness.engines import ENGINES
 from harness.engines.results import EngineRun
 
@@ -125,20 +125,8 @@ class Ladder:
 
 def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:
     """The ``upper`` run against the ``lower`` one, robot by robot."""
-    robots = []
-    for i in range(lower.n_robots):
-        a, b = lower.robots[i], upper.robots[i]
-        mean_p, max_p = path_deviation(lower.state[:, i, :2], upper.state[:, i, :2])
-        mean_t, max_t = time_aligned_deviation(upper.t, upper.state[:, i, :2], lower.t, lower.state[:, i, :2])
-        arrival = (b.arrival_time - a.arrival_time
-                   if a.arrival_time is not None and b.arrival_time is not None else None)
-        rises = (_rises(lower, i), _rises(upper, i))
-        robots.append(RobotStep(
-            max_path_deviation=max_p, mean_path_deviation=mean_p, max_time_aligned_deviation=max_t,
-            mean_time_aligned_deviation=mean_t, arrival_time_difference=arrival,
-            same_landmarks=[v.landmark for v in a.visited] == [v.landmark for v in b.visited],
-            lyapunov_rises=rises,
-        ))
+    robots = [RobotStep(**pair_deviations(lower, upper, i), lyapunov_rises=(_rises(lower, i), _rises(upper, i)))
+              for i in range(lower.n_robots)]
     return Step(lower.engine, upper.engine, tuple(robots))
 
 

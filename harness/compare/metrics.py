@@ -70,6 +70,20 @@ def fraction_near_grip_limit(run: EngineRun, friction: float, level: float = 0.5
     return np.mean(a_y > level * friction * GRAVITY, axis=0)
 
 
+def pair_deviations(lower: EngineRun, upper: EngineRun, i: int) -> dict[str, Any]:
+    """Robot ``i`` of the ``upper`` run against the ``lower`` one: path and time-aligned
+    deviations (mean, max; m), the arrival difference upper minus lower (s; None unless
+    both arrived) and whether both visited the same landmarks. The one definition used by
+    the twin comparison and by every step of the ladder."""
+    a, b = lower.robots[i], upper.robots[i]
+    mean_p, max_p = path_deviation(lower.state[:, i, :2], upper.state[:, i, :2])
+    mean_t, max_t = time_aligned_deviation(upper.t, upper.state[:, i, :2], lower.t, lower.state[:, i, :2])
+    arrival = b.arrival_time - a.arrival_time if a.arrival_time is not None and b.arrival_time is not None else None
+    return {"mean_path_deviation": mean_p, "max_path_deviation": max_p, "mean_time_aligned_deviation": mean_t,
+            "max_time_aligned_deviation": max_t, "arrival_time_difference": arrival,
+            "same_landmarks": [v.landmark for v in a.visited] == [v.landmark for v in b.visited]}
+
+
 def compare(s: Problem | Scenario, kin: EngineRun, phys: EngineRun) -> Comparison:
     """Per-robot differences of the ``phys`` run from the ``kin`` run."""
     p = Problem.of(s)
@@ -86,8 +100,6 @@ def compare(s: Problem | Scenario, kin: EngineRun, phys: EngineRun) -> Compariso
 def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) -> RobotComparison:
     """Robot ``i``; ``infeasible`` and ``near`` (the grip-limit fraction): kinematic, mujoco."""
     a, b = kin.robots[i], phys.robots[i]
-    mean_dev, max_dev = path_deviation(kin.state[:, i, :2], phys.state[:, i, :2])
-    mean_t, max_t = time_aligned_deviation(phys.t, phys.state[:, i, :2], kin.t, kin.state[:, i, :2])
     optional: dict[str, Any] = {}  # the fields a run has the columns or info for
     for name in ("lateral_slip", "slip_ratio"):
         if name in phys.columns:
@@ -101,15 +113,8 @@ def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) ->
     if "time_above_traction_limit" in phys.info:
         optional["time_above_traction_limit"] = phys.info["time_above_traction_limit"][i]
     return RobotComparison(
-        mean_path_deviation=mean_dev,
-        max_path_deviation=max_dev,
-        mean_time_aligned_deviation=mean_t,
-        max_time_aligned_deviation=max_t,
-        arrival_time_difference=(
-            b.arrival_time - a.arrival_time if a.arrival_time is not None and b.arrival_time is not None else None
-        ),
+        **pair_deviations(kin, phys, i),
         final_distance_difference=b.final_distance - a.final_distance,
-        same_landmarks=[v.landmark for v in a.visited] == [v.landmark for v in b.visited],
         infeasible_omega_fraction_kinematic=infeasible[0],
         infeasible_omega_fraction_mujoco=infeasible[1],
         fraction_lateral_above_half_mu_g_kinematic=float(near[0]),

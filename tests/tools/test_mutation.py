@@ -1,6 +1,7 @@
 """The mutation check's list format and runner (on a toy tree, not the project)."""
 
 import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 
@@ -63,3 +64,13 @@ def test_runner_kills_survives_times_out_and_restores(tmp_path):
     got = {index: outcome.status for index, outcome in mutation.run_all([tree], jobs)}
     assert got == {0: "survived", 1: "killed", 2: "survived", 3: "timeout"}
     assert (tree / "toy.py").read_text() == source
+
+
+def test_the_project_lists_match_the_tree():
+    """Every mutant of tools/mutants/ finds its original text exactly once, so that a
+    refactor that moves a line cannot silently drop the bug it seeds."""
+    root = Path(__file__).parents[2]
+    proc = subprocess.run([sys.executable, str(root / "tools" / "mutation.py"), "--check"], cwd=root,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "each found once in its file" in proc.stdout
