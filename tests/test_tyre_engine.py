@@ -47,6 +47,32 @@ def test_schedule_writes_each_simulations_own_model():
     assert compiled[2].npair == 0
 
 
+
+def test_schedule_of_a_compliant_batch_equals_each_layouts_own():
+    """All simulations compliant (friction 1 and 0.5, 2 and 8 m/s): the damping computed for
+    the batch at once is bit for bit what each model's TyreLayout writes on its own, and
+    ``ids`` limits the writes to those simulations (b = mu k_1 / |v|: 108.2 at 2 m/s, mu 0.5)."""
+    scenes = [_one(2.0, friction=[0.5, 0.005, 0.0001]), _one(8.0)]
+    compiled = [models.build_model(s) for s in scenes]
+    alone = [models.build_model(s) for s in scenes]
+    data = mujoco.MjData(compiled[0])
+    rows = []
+    for m, s in zip(compiled, scenes, strict=True):
+        models.initial_state(m, data, s)
+        rows.append(data.sensordata.copy())
+    reader = models.CarReader(compiled[0])
+    schedule = TyreSchedule(compiled, reader)
+    before = compiled[0].pair_solreffriction.copy()
+    schedule.apply(np.array(rows), ids=np.array([1]))
+    np.testing.assert_array_equal(compiled[0].pair_solreffriction, before)  # not in ids: untouched
+    schedule.apply(np.array(rows))
+    speeds = reader.wheel_speeds(np.array(rows))
+    for b, m in enumerate(alone):
+        models.tyre.tyre_layout(m).apply(m, speeds[b])
+        np.testing.assert_array_equal(compiled[b].pair_solreffriction, m.pair_solreffriction)
+    k = 0.5 * 207.1 * 20.9 / 20.0  # the gain at mu 0.5, C_S 20.9
+    np.testing.assert_allclose(compiled[0].pair_solreffriction[:, 1], -k / 2.0, rtol=1e-12)
+
 def test_traction_cap_by_hand():
     s = load("paper-fig5")
     geo = models.car_geometry(s, 0)

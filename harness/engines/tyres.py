@@ -32,6 +32,14 @@ class TyreSchedule:
         self.reader = reader
         self.layouts = [models.tyre.tyre_layout(m) for m in compiled]
         self.scheduled = np.array([lay.scheduled for lay in self.layouts], dtype=bool)
+        # every simulation compliant (a batch shares its tyre model): the damping of all of
+        # them in one array operation, then one write per model into its damping column
+        self._together = bool(self.scheduled.all())
+        if self._together:
+            self._gain = np.stack([lay.gain for lay in self.layouts])  # (nsim, n, 4)
+            self._min_speed = np.stack([lay.min_speed for lay in self.layouts])
+            self._pairs = self.layouts[0].pairs  # the same ids in every model of one layout
+            self._columns = [m.pair_solreffriction[:, 1] for m in compiled]  # views into the models
 
     @property
     def active(self) -> bool:
@@ -44,6 +52,11 @@ class TyreSchedule:
         if not self.active:
             return
         speeds = self.reader.wheel_speeds(sensordata)  # (nsim, n, 4)
+        if self._together:  # the same numbers as TyreLayout.apply per simulation
+            damping = np.negative(models.tyre.friction_damping(speeds, self._gain, self._min_speed))
+            for b in range(len(self.models)) if ids is None else ids:
+                self._columns[b][self._pairs] = damping[b]
+            return
         for b in np.flatnonzero(self.scheduled) if ids is None else ids:
             if self.scheduled[b]:
                 self.layouts[b].apply(self.models[b], speeds[b])
