@@ -54,9 +54,9 @@ class Timers:
         self.last: float | None = None
         self._depth = 0
 
-    def wrap(self, category: str, fn, loop: bool = True):
-        """``fn`` timed into ``category`` (outermost calls only); ``loop``: a call of the
-        control loop, which moves the loop's first and last instants."""
+    def wrap(self, category, fn, loop: bool = True):
+        """``fn`` timed into ``category`` (a name, or a function of no arguments that
+        names it at call time); ``loop``: a call of the control loop (``first``, ``last``)."""
         @functools.wraps(fn)
         def timed(*args, **kwargs):
             if self._depth:
@@ -70,18 +70,20 @@ class Timers:
             finally:
                 now = time.process_time()
                 self._depth -= 1
-                self.seconds[category] = self.seconds.get(category, 0.0) + now - started
-                self.calls[category] = self.calls.get(category, 0) + 1
+                name = category() if callable(category) else category
+                self.seconds[name] = self.seconds.get(name, 0.0) + now - started
+                self.calls[name] = self.calls.get(name, 0) + 1
                 if loop:
                     self.last = now
         return timed
 
 
 @contextlib.contextmanager
-def timed_engine(timers: Timers):
-    """Wrap what the MuJoCo engine calls (see the module docstring); undone on exit."""
+def timed_engine(timers: Timers, physics="physics"):
+    """Wrap what the MuJoCo engine calls (see the module docstring); undone on exit.
+    ``physics``: the category of ``Batch.step`` (as for ``Timers.wrap``)."""
     targets = [
-        (Batch, "step", "physics"),
+        (Batch, "step", physics),
         (tyres.TyreSchedule, "apply", "tyre schedule"),
         (models.CarReader, "essentials", "sensor gather"),
         (mujoco_engine, "evaluate", "controller"),
@@ -148,15 +150,17 @@ def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: flo
     """A study of ``variants`` variants (friction 1.0 down to 0.93) in this process, one
     chunk: its CPU seconds as pool start-up (wall, measured apart), model start-up,
     kinematic runs, physics, the rest of the MuJoCo runs (controller, mapping, checks,
-    logging, building the runs) and the rest (planning, comparison, judging, rows,
-    report)."""
+    logging, building the runs), the physics of the vehicle card in the report, and the
+    rest (planning, comparison, judging, rows, report)."""
     from harness.sweeps import sweep
 
     vary = [("physics.friction[0]", f"lin:{1.0 - 0.01 * (variants - 1):g}:1.0:{variants}")]
     if duration is not None:
         vary.append(("simulation.duration", f"{duration:g}"))
     timers, outer = Timers(), Timers()  # the engine's calls; the MuJoCo runs around them
-    with tempfile.TemporaryDirectory() as tmp, timed_engine(timers):
+    # physics outside the MuJoCo runs: the vehicle card that the study's report states
+    physics = lambda: "physics" if outer._depth else "car card physics"  # noqa: E731
+    with tempfile.TemporaryDirectory() as tmp, timed_engine(timers, physics):
         saved = mujoco_engine._start_batch, mujoco_engine.run_batch
         mujoco_engine._start_batch = timers.wrap("model start-up", saved[0], loop=False)
         mujoco_engine.run_batch = outer.wrap("mujoco runs", saved[1], loop=False)
@@ -166,7 +170,8 @@ def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: flo
             total = time.process_time() - started
         finally:
             mujoco_engine._start_batch, mujoco_engine.run_batch = saved
-    parts = {k: timers.seconds.get(k, 0.0) for k in ("model start-up", "kinematic runs", "physics")}
+    parts = {k: timers.seconds.get(k, 0.0) for k in ("model start-up", "kinematic runs", "physics",
+                                                     "car card physics")}
     parts["closed loop but physics"] = outer.seconds.get("mujoco runs", 0.0) - parts["model start-up"] - parts["physics"]
     parts["rest"] = total - sum(parts.values())
     return {"variants": variants, "total_cpu_s": total, "cpu_s": parts,
