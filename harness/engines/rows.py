@@ -165,11 +165,13 @@ class LyapunovRises:
             rise = rise_robot.sum(axis=1)
             up = take & (rise > limit)
             up_robot = take[:, None] & (rise_robot > limit[:, None])
-        self.count += up
-        self.largest = np.where(up, np.maximum(self.largest, rise), self.largest)
-        self.count_robot += up_robot
-        self.largest_robot = np.where(up_robot, np.maximum(self.largest_robot, rise_robot), self.largest_robot)
-        self.previous = np.where(take[:, None], now, self.previous)
+        if up.any():  # most samples rise nowhere: then only the previous samples change
+            self.count += up
+            self.largest = np.where(up, np.maximum(self.largest, rise), self.largest)
+        if up_robot.any():
+            self.count_robot += up_robot
+            self.largest_robot = np.where(up_robot, np.maximum(self.largest_robot, rise_robot), self.largest_robot)
+        self.previous = now.copy() if take.all() else np.where(take[:, None], now, self.previous)
 
     def summary(self, b: int = 0) -> dict:
         """Counts and largest rises of run ``b``, and the threshold they were counted
