@@ -30,6 +30,7 @@ import contextlib
 import functools
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from mujoco.batch import Batch
@@ -54,7 +55,7 @@ class Timers:
         self.last: float | None = None
         self._depth = 0
 
-    def wrap(self, category, fn, loop: bool = True):
+    def wrap(self, category: str | Callable[[], str], fn, loop: bool = True):
         """``fn`` timed into ``category`` (a name, or a function of no arguments that
         names it at call time); ``loop``: a call of the control loop (``first``, ``last``)."""
         @functools.wraps(fn)
@@ -70,7 +71,7 @@ class Timers:
             finally:
                 now = time.process_time()
                 self._depth -= 1
-                name = category() if callable(category) else category
+                name = str(category() if callable(category) else category)
                 self.seconds[name] = self.seconds.get(name, 0.0) + now - started
                 self.calls[name] = self.calls.get(name, 0) + 1
                 if loop:
@@ -79,7 +80,7 @@ class Timers:
 
 
 @contextlib.contextmanager
-def timed_engine(timers: Timers, physics="physics"):
+def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
     """Wrap what the MuJoCo engine calls (see the module docstring); undone on exit.
     ``physics``: the category of ``Batch.step`` (as for ``Timers.wrap``)."""
     targets = [

@@ -95,8 +95,9 @@ def close_stream(rec: rr.RecordingStream) -> None:
     is written here, and a write that fails (a full disk) raises ``OSError``."""
     rec.flush(timeout_sec=_FLUSH_TIMEOUT_S)
     rec.disconnect()
-    path, stream = _FILES.pop(rec, (None, None))
-    if path is not None:
+    file = _FILES.pop(rec, None)
+    if file is not None:
+        path, stream = file
         with open(path, "wb") as f:
             f.write(stream.read(flush=True, flush_timeout_sec=_FLUSH_TIMEOUT_S) or b"")
 
