@@ -1,6 +1,7 @@
 """The README's examples work: the scenario loads, the Python API example runs (docs that
 cannot rot silently)."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -34,3 +35,13 @@ def test_readme_python_api_example_runs(tmp_path, monkeypatch, capsys):
     assert printed[0].split()[0] in ("True", "False") and float(printed[0].split()[1]) >= 0.0
     assert (tmp_path / "logs" / "fig4-api" / "summary.json").exists()
     assert (tmp_path / "logs" / "fig4-api" / "mujoco.parquet").exists()
+
+
+def test_tour_names_every_room_of_the_harness():
+    """The README's tour names each subpackage of harness/ and no folder that is gone."""
+    tour = README.read_text().split("## Tour", 1)[1].split("\n## ", 1)[0]
+    harness_part = tour.split("- `harness/`", 1)[1].split("\n- `tests/`", 1)[0]
+    named = set(re.findall(r"`(\w+)/`", harness_part))
+    root = README.parent / "harness"
+    rooms = {p.parent.name for p in root.glob("*/__init__.py")} - {"presets"}
+    assert named == rooms
