@@ -3,7 +3,8 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 SCENARIO ?= paper-fig4
-RUN ?= logs/$(SCENARIO)
+# the run folder of SCENARIO: logs/<its name> (a preset's name is the preset's)
+RUN ?= logs/$(shell $(BIN)/python -c 'import sys, harness; print(harness.load(sys.argv[1]).name)' $(SCENARIO))
 
 $(BIN)/lbcs-harness: pyproject.toml
 	$(PY) -m venv $(VENV)

@@ -3,6 +3,9 @@ values and errored cases, bench targets, run folders named after the scenario.""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 from importlib import metadata
 from pathlib import Path
 from xml.etree import ElementTree
@@ -53,6 +56,17 @@ def test_run_folder_is_named_after_the_scenario(tmp_path, monkeypatch):
 def test_make_run_leaves_the_folder_name_to_the_scenario():
     recipe = (ROOT / "Makefile").read_text().split("\nrun:", 1)[1].split("\n\n", 1)[0]
     assert "lbcs-harness run $(SCENARIO)" in recipe and "--out" not in recipe
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_screenshots_finds_the_folder_make_run_wrote(tmp_path):
+    """``make screenshots SCENARIO=file.yaml`` renders logs/<the scenario's name>, where
+    ``make run SCENARIO=file.yaml`` wrote (not logs/file.yaml)."""
+    path = write(tmp_path, dict(SHORT, name="shot-case"), "file.yaml")
+    out = subprocess.run(["make", "-n", "screenshots", f"SCENARIO={path}", f"BIN={Path(sys.executable).parent}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "tools/screenshots.py logs/shot-case" in out.stdout
 
 
 def test_validate_with_a_bad_file_writes_junit_with_an_errored_case(tmp_path, capsys):

@@ -164,7 +164,7 @@ def parse_axes(base: Scenario, vary: Sequence[tuple[str, str]], mode: str, sampl
     size = plan_size(axes, mode, samples, seeds)
     if not problems and size > base.limits.variants:
         shape = " x ".join([*(str(len(a.values) if a.dist is None else samples) for a in axes), f"{seeds} seeds"])
-        raise ScenarioError([f"--vary: found {size} variants ({shape}), expected at most {base.limits.variants} "
+        raise ScenarioError([f"--vary and --seeds: found {size} variants ({shape}), expected at most {base.limits.variants} "
                              f"(limits.variants; {RAISE_HINT})"], "sweep")
     for arg, axis in found:
         for v in axis.values:
