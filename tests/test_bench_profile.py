@@ -1,0 +1,72 @@
+"""``bench --profile``: the timers count each piece once, leave the engine as it was, and
+the period profile's parts add up to its loop."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from harness import bench_profile
+from harness.bench_profile import PERIOD_PARTS, Timers, period_profile, timed_engine
+from harness.engines import mujoco as mujoco_engine
+from harness.scenario import parse
+
+SMALL = {"name": "small", "seed": 1, "workspace": [30, 30],
+         "robots": [{"start": [5, 5], "target": [20, 12], "speed": 1.0}],
+         "simulation": {"duration": 2.0, "engines": ["mujoco"]}}
+
+
+def _spin(seconds: float) -> None:
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass
+
+
+def test_nested_calls_count_once_in_the_outer_category():
+    timers = Timers()
+    inner = timers.wrap("inner", lambda: _spin(0.02))
+    outer = timers.wrap("outer", lambda: (_spin(0.03), inner()))
+    outer()
+    inner()
+    # the outer call holds both spins (0.05 s); the inner category only its own call
+    assert timers.calls == {"outer": 1, "inner": 1}
+    assert timers.seconds["outer"] == pytest.approx(0.05, abs=0.02)  # CPU clock granularity and load
+    assert timers.seconds["inner"] == pytest.approx(0.02, abs=0.015)
+    assert timers.first is not None and timers.last is not None and timers.last > timers.first
+
+
+def test_a_category_named_at_call_time():
+    timers, state = Timers(), {"where": "a"}
+    fn = timers.wrap(lambda: state["where"], lambda: None, loop=False)
+    fn()
+    state["where"] = "b"
+    fn()
+    fn()
+    assert timers.calls == {"a": 1, "b": 2} and timers.first is None  # loop=False: no loop instants
+
+
+def test_timed_engine_restores_what_it_wrapped_and_changes_no_result():
+    s = parse(SMALL)
+    before = (mujoco_engine.evaluate, mujoco_engine.map_controls, mujoco_engine.Batch.step)
+    plain = mujoco_engine.run_mujoco(s)
+    with timed_engine(Timers()) as timers:
+        timed = mujoco_engine.run_mujoco(s)
+    assert (mujoco_engine.evaluate, mujoco_engine.map_controls, mujoco_engine.Batch.step) == before
+    np.testing.assert_array_equal(timed.state, plain.state)  # bit for bit: the wrappers only time
+    ticks = int(np.ceil(2.0 / 0.02 - 1e-9))  # the default 20 ms period over 2 s
+    assert timers.calls["physics"] == ticks and timers.calls["controller"] == ticks + 1  # the last row too
+
+
+def test_period_profile_parts_add_up_to_the_loop():
+    prof = period_profile(parse(SMALL), batch=2, duration=1.0)
+    assert prof["variants"] == 2 and prof["periods"] == 50
+    assert list(prof["us_per_period"]) == list(PERIOD_PARTS)
+    loop_us = 1e6 * prof["loop_s"] / prof["periods"]
+    assert sum(prof["us_per_period"].values()) == pytest.approx(loop_us, rel=1e-9)
+    assert sum(prof["fraction_of_loop"].values()) == pytest.approx(1.0, rel=1e-9)
+    assert all(prof["us_per_period"][k] > 0 for k in PERIOD_PARTS[:-1])  # every wrapped part was reached
+    assert 0 < prof["physics_share"] < 1 and prof["startup_s"] > 0
+    text = bench_profile.format_profile([prof], None)
+    assert all(k in text for k in PERIOD_PARTS)
