@@ -11,7 +11,7 @@ counted once). The categories of a control period:
 - sensor gather: ``CarReader.essentials`` (the state the loop needs, every period);
 - controller: ``lbcs.control.evaluate`` as the engine calls it;
 - mapping: ``map_controls`` and ``models.ackermann``;
-- logging: ``CarReader.read`` and ``RowLog.add`` (at the logged instants);
+- logging: ``CarReader.read`` and ``BatchRowLog.add`` (at the logged instants);
 - checks and bookkeeping: the rest of the loop (waypoints, collisions, failures,
   clamps, Lyapunov rises, ctrl writes), the loop's time less the above.
 
@@ -91,7 +91,7 @@ def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
         (mujoco_engine, "map_controls", "mapping"),
         (models, "ackermann", "mapping"),
         (models.CarReader, "read", "logging"),
-        (rows.RowLog, "add", "logging"),
+        (rows.BatchRowLog, "add", "logging"),
         (kinematic_engine, "run_kinematic", "kinematic runs"),
     ]
     saved = [(obj, name, getattr(obj, name)) for obj, name, _ in targets]

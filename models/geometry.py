@@ -10,6 +10,7 @@ front axle at x = +L/2, wheels at y = +-l/2.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -158,6 +159,7 @@ def car_geometry(scenario: SceneLike, i: int) -> CarGeometry:
     )
 
 
+@functools.lru_cache(maxsize=256)  # a pure function of five numbers, asked for once per car and use
 def _footprint(L, l, r, w, steer_limit, n_outline=360, n_steer=181) -> float:
     """Largest distance from the reference point of the car's collision outline seen
     from above: the chassis box corners and the wheel ellipses (r by w/2), the front

@@ -49,7 +49,7 @@ from harness.engines.mapping import MappingState, map_controls, mapping_params, 
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog, failure_reason, wall_budget, wall_time_failure
+from harness.engines.rows import BatchRowLog, LyapunovRises, failure_reason, wall_budget, wall_time_failure
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
 from lbcs.control import evaluate
@@ -134,8 +134,7 @@ class _Batch:
         self.delayed = any(v.physics.delay_periods for v in variants)
         self.pending = [deque([None] * v.physics.delay_periods) for v in variants]
         self.command = np.zeros((B, n, 4))  # CTRL_FIELDS order
-        self.logs = [RowLog() for _ in range(B)]
-        self.body_rows: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(B)]
+        self.log = BatchRowLog()
         self.rises = LyapunovRises(n, B)
         self.events: list[list[Event]] = [[] for _ in range(B)]
         self.failure: list[str | None] = [None] * B
@@ -266,20 +265,19 @@ class _Batch:
             return
         cs = self.reader.read(self.sensordata)  # the full readout only at logged instants
         mapping, mp = self.mapping, self.mp
-        for b in np.flatnonzero(logging):
-            self.logs[b].add(
-                t, measured[b], ev.lyapunov[b], self.wp_index[b],
-                sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
-                v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
-                steer_cmd=cmd.steer[b], steer=cs.steer[b].mean(axis=-1),
-                steer_left=cs.steer[b, :, 0], steer_right=cs.steer[b, :, 1],
-                torque_left=cs.actuator_force[b, :, 0], torque_right=cs.actuator_force[b, :, 1],
-                lateral_slip=cs.lateral_slip[b], slip_ratio=np.abs(cs.slip_ratio[b]).max(axis=-1),
-                at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
-                at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
-                turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),
-            )
-            self.body_rows[b].append((self.xpos[b, self.body_index], self.xquat[b, self.body_index]))
+        self.log.add(
+            logging, t, measured, ev.lyapunov, self.wp_index,
+            sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
+            v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
+            steer_cmd=cmd.steer, steer=cs.steer.mean(axis=-1),
+            steer_left=cs.steer[..., 0], steer_right=cs.steer[..., 1],
+            torque_left=cs.actuator_force[..., 0], torque_right=cs.actuator_force[..., 1],
+            lateral_slip=cs.lateral_slip, slip_ratio=np.abs(cs.slip_ratio).max(axis=-1),
+            at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
+            at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
+            turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
+            body_pos=self.xpos[:, self.body_index], body_quat=self.xquat[:, self.body_index],
+        )
 
     def apply_commands(self, cmd) -> None:
         """Torques and Ackermann steering angles into ``ctrl``, ``physics.actuation_delay``
@@ -318,12 +316,13 @@ class _Batch:
                     "traction_torque": self.traction[b].tolist(),
                     "time_above_traction_limit": self.above_traction[b].tolist(),
                     "protective_radius": p.protective_radius.tolist()}
-            pos = np.stack([q for q, _ in self.body_rows[b]], axis=1)  # (nbody, T, 3)
-            quat = np.stack([q for _, q in self.body_rows[b]], axis=1)
-            out.append(self.logs[b].to_run(
-                EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
-                collisions=self.collisions[b], wall_time=wall / len(self.problems), info=info,
-                bodies={name: (pos[j], quat[j]) for j, name in enumerate(self.body_ids)},
+            _, logged = self.log.rows(b)
+            pos, quat = logged["body_pos"], logged["body_quat"]  # (T, nbody, 3), (T, nbody, 4)
+            out.append(self.log.to_run(
+                b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
+                collisions=self.collisions[b], exclude=("body_pos", "body_quat"), wall_time=wall / len(self.problems),
+                info=info, bodies={name: (np.ascontiguousarray(pos[:, j]), np.ascontiguousarray(quat[:, j]))
+                                   for j, name in enumerate(self.body_ids)},
             ))
         return out
 

@@ -51,7 +51,7 @@ from harness.engines.mujoco import layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, RowLog, failure_reason, wall_budget, wall_time_failure
+from harness.engines.rows import BatchRowLog, LyapunovRises, failure_reason, wall_budget, wall_time_failure
 from harness.scenario import Scenario
 from lbcs.control import evaluate
 from lbcs.integrate import rk4_defined
@@ -144,7 +144,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
     pending = [deque([None] * v.physics.delay_periods) for v in variants]
     applied = np.zeros((B, n, 2))  # steering angle, torque in force
-    logs = [RowLog() for _ in range(B)]
+    log = BatchRowLog()
     rises = LyapunovRises(n, B)
     events: list[list[Event]] = [[] for _ in range(B)]
     failure: list[str | None] = [None] * B
@@ -206,17 +206,16 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
             steer = x[..., plant.model.STEER]
             left, right = models.ackermann(steer, mp.wheelbase, track)
             slip, spin = plant.model.lateral_slip(x, car), plant.model.slip_ratio(x, car)
-        for b in np.flatnonzero(logging):
-            logs[b].add(
-                t, measured[b], ev.lyapunov[b], wp_index[b],
-                sigma1=ev.sigma[b, :, SIGMA_V], sigma2=ev.sigma[b, :, SIGMA_OMEGA],
-                v_ref=mapping.v_ref[b], omega_cmd=mapping.omega_ref[b], v_cmd=cmd.v_cmd[b],
-                steer_cmd=cmd.steer[b], steer=steer[b], steer_left=left[b], steer_right=right[b],
-                torque_left=applied[b, :, 1], torque_right=applied[b, :, 1], lateral_slip=slip[b], slip_ratio=spin[b],
-                at_torque_limit=cmd.at_torque_limit[b], at_steer_limit=cmd.at_steer_limit[b],
-                at_rate_limit=cmd.at_rate_limit[b], turn_floor=cmd.floor_active[b],
-                turnable=turnable_yaw_rate(measured[b, :, V], mp.wheelbase[b], mp.max_steer[b]),
-                at_traction_limit=traction[b],
+            log.add(
+                logging, t, measured, ev.lyapunov, wp_index,
+                sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
+                v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
+                steer_cmd=cmd.steer, steer=steer, steer_left=left, steer_right=right,
+                torque_left=applied[..., 1], torque_right=applied[..., 1], lateral_slip=slip, slip_ratio=spin,
+                at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
+                at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
+                turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
+                at_traction_limit=traction,
             )
         rises.add(ev.lyapunov, active)
         above_traction[active] += dt * (np.abs(cmd.torque[active]) > traction_torque[active])
@@ -245,5 +244,5 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
                 "traction_torque": traction_torque[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
                 "footprint_radius": [g.footprint_radius for g in geo[b]],
                 "protective_radius": p.protective_radius.tolist()}
-        runs.append(logs[b].to_run(engine, p, navs[b], events[b], failure[b], wall_time=wall / B, info=info))
+        runs.append(log.to_run(b, engine, p, navs[b], events[b], failure[b], wall_time=wall / B, info=info))
     return runs

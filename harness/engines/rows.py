@@ -33,34 +33,47 @@ def wall_time_failure(wall_time: float | None, t: float) -> str:
     return f"timed out: wall-time limit of {wall_time or 0.0:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
 
 
-class RowLog:
-    """Logged instants, appended during a run and stacked once at the end."""
+class BatchRowLog:
+    """The logged instants of B runs stepped together: at each instant one copy of the
+    batch's arrays (B, n, ...) and which runs logged it (``logged`` (B,)); split per run
+    by ``to_run``. One copy per column for all runs instead of one per run and column:
+    at 8-32 variants per batch, logging run by run cost as much as the controller."""
 
     def __init__(self):
         self.t: list[float] = []
-        self.state: list[np.ndarray] = []
-        self.lyapunov: list[np.ndarray] = []
-        self.waypoint: list[np.ndarray] = []
-        self.columns: dict[str, list[np.ndarray]] = defaultdict(list)
+        self.logged: list[np.ndarray] = []
+        self.arrays: dict[str, list[np.ndarray]] = defaultdict(list)
+        self._stacked: dict[str, np.ndarray] | None = None
 
-    def add(self, t, state, lyapunov, waypoint, **columns) -> None:
-        """One logged instant: ``t`` (s), ``state`` (n, 5), ``lyapunov`` and ``waypoint`` (n,),
-        further per-robot channels (n,) by name."""
+    def add(self, logged, t, state, lyapunov, waypoint, **columns) -> None:
+        """One instant ``t`` (s) for the runs ``logged`` (B,) bool: ``state`` (B, n, 5),
+        ``lyapunov`` and ``waypoint`` (B, n), further per-robot channels (B, n) by name
+        (and per-run arrays of any trailing shape, as the bodies' poses)."""
         self.t.append(float(t))
-        self.state.append(np.array(state, dtype=float))
-        self.lyapunov.append(np.array(lyapunov, dtype=float))
-        self.waypoint.append(np.array(waypoint, dtype=int))
+        self.logged.append(np.array(logged, dtype=bool))
+        self.arrays["state"].append(np.array(state, dtype=float))
+        self.arrays["lyapunov"].append(np.array(lyapunov, dtype=float))
+        self.arrays["waypoint"].append(np.array(waypoint, dtype=int))
         for name, value in columns.items():
-            self.columns[name].append(np.array(value, dtype=float))
+            self.arrays[name].append(np.array(value, dtype=float))
+        self._stacked = None
 
-    def to_run(self, engine: str, problem: Problem, nav: Navigator, events: list[Event], failure: str | None,
-               collisions=None, **facts) -> EngineRun:
-        """The ``EngineRun`` of the logged rows; ``facts`` as for :func:`engine_run`."""
-        return engine_run(
-            engine, problem, nav, np.array(self.t), np.stack(self.state), np.stack(self.lyapunov),
-            np.stack(self.waypoint), {k: np.stack(v) for k, v in self.columns.items()}, events, failure,
-            collisions, **facts,
-        )
+    def rows(self, b: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Run ``b``'s instants: t (T,) and each array (T, ...) by name."""
+        if self._stacked is None:
+            self._stacked = {k: np.stack(v) for k, v in self.arrays.items()}
+            self._stacked["logged"] = np.stack(self.logged)
+        idx = np.flatnonzero(self._stacked["logged"][:, b])
+        return np.array(self.t)[idx], {k: v[idx, b] for k, v in self._stacked.items() if k != "logged"}
+
+    def to_run(self, b: int, engine: str, problem: Problem, nav: Navigator, events: list[Event],
+               failure: str | None, collisions=None, exclude=(), **facts) -> EngineRun:
+        """Run ``b``'s ``EngineRun`` (``exclude``: arrays logged that are not columns);
+        ``facts`` as for :func:`engine_run`."""
+        t, a = self.rows(b)
+        columns = {k: v for k, v in a.items() if k not in ("state", "lyapunov", "waypoint", *exclude)}
+        return engine_run(engine, problem, nav, t, a["state"], a["lyapunov"], a["waypoint"], columns, events,
+                          failure, collisions, **facts)
 
 
 def engine_run(
