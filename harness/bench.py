@@ -84,7 +84,9 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))
-    batch_s = override(s, "simulation.duration", 5.0 if quick else 15.0)
+    # a minute each (or the whole run when shorter): model start-up, which a 300 s study
+    # variant pays once, takes a quarter of a 15 s variant's time
+    batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
     cores = os.cpu_count() or 1
     eight = against_bare(variants_of(batch_s, 8), nthread=cores)
     rows.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
