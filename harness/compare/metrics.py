@@ -102,8 +102,9 @@ def _compare_robot(i: int, kin: EngineRun, phys: EngineRun, infeasible, near) ->
     a, b = kin.robots[i], phys.robots[i]
     optional: dict[str, Any] = {}  # the fields a run has the columns or info for
     for name in ("lateral_slip", "slip_ratio"):
-        if name in phys.columns:
-            optional[f"max_{name}"] = float(np.nanmax(np.abs(phys.columns[name][:, i])))
+        if name in phys.columns:  # NaN where the engine has no such quantity (the kinematic robot)
+            values = np.abs(phys.columns[name][:, i])
+            optional[f"max_{name}"] = float(np.nanmax(values)) if not np.isnan(values).all() else float("nan")
     for name in ("at_torque_limit", "at_steer_limit", "at_rate_limit"):
         if name in phys.columns:
             optional[f"fraction_{name}"] = float(np.mean(phys.columns[name][:, i] > 0.5))
