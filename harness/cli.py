@@ -22,6 +22,8 @@ from harness.compare.tables import format_table
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override
+from harness.scenario.errors import printable
+from harness.scenario.walk import shown
 
 
 def cmd_check(args) -> int:
@@ -257,13 +259,14 @@ def main(argv: list[str] | None = None) -> int:
         print(err.report(), file=sys.stderr)
         return 2
     except UsageError as err:
-        print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
+        print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 2
     except OutputError as err:  # a full disk, a viewer that went away
-        print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
+        print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 1
     except OSError as err:  # an output folder that cannot be made, a file that vanished
-        print(f"lbcs-harness {args.command}: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        where = shown(str(err.filename or ""), 200)
+        print(f"lbcs-harness {args.command}: {where}: {printable(str(err.strerror or err))}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"lbcs-harness {args.command}: out of memory (lower the scenario's limits)", file=sys.stderr)

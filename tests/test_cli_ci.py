@@ -87,6 +87,27 @@ def test_validate_with_a_bad_file_writes_junit_with_an_errored_case(tmp_path, ca
     assert int(suites["short-case"].get("tests")) >= 3  # the good file ran
 
 
+def test_control_characters_in_a_key_or_a_file_name_are_escaped(tmp_path, capsys):
+    """An unknown key with a bell and a line break, and a file whose name holds an escape:
+    each problem is one line with the characters escaped, and the JUnit file parses."""
+    key = write(tmp_path, dict(SHORT, **{"bad\x07\nkey": 1}), "key.yaml")
+    esc = write(tmp_path, dict(SHORT, workspace=[-1, 30]), "b\x1bad.yaml")
+    junit = tmp_path / "junit.xml"
+    code = main(["validate", str(key), str(esc), "--junit", str(junit), "--out", str(tmp_path / "v"),
+                 "--no-record", "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert not any(c in err for c in "\x07\x1b"), err
+    lines = err.splitlines()
+    assert len(lines) == 3, lines  # two problems and the count, one line each
+    assert lines[0].startswith(f"{key}: 'bad\\x07\\nkey': found an unknown key, expected one of "), lines[0]
+    assert lines[1].startswith(repr(str(esc)) + ": workspace[0]: found -1"), lines[1]
+    suites = {s.get("name"): s for s in ElementTree.parse(junit).getroot().iter("testsuite")}
+    assert set(suites) == {str(key), str(esc).replace("\x1b", "\\x1b")}
+    messages = [e.get("message") for e in ElementTree.parse(junit).getroot().iter("error")]
+    assert any("'bad\\x07\\nkey': found an unknown key" in m for m in messages), messages
+
+
 def test_every_junit_case_carries_actual_and_limit(tmp_path):
     good = write(tmp_path, dict(SHORT, simulation={"duration": 60, "engines": ["kinematic"]}), "good.yaml")
     junit = tmp_path / "junit.xml"

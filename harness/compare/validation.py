@@ -8,6 +8,7 @@ failure reason on any engine.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
@@ -91,7 +92,9 @@ def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | Non
     """JUnit XML: one test suite per scenario, one test case per criterion, each carrying
     its actual value and limit (as properties and as output, passed or not); a scenario
     that could not run (``errors``: name -> why, such as a file the loader refused) is a
-    suite with one errored test case, so a CI reporter lists it."""
+    suite with one errored test case, so a CI reporter lists it. Every name, attribute and
+    text is made XML-safe (``xml_safe``): a file name with a control character still gives
+    a file that parses."""
     suites = ElementTree.Element("testsuites", name="lbcs-harness validate")
     for scenario, criteria in results.items():
         failures = sum(not c.passed for c in criteria)
@@ -114,5 +117,26 @@ def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | Non
                                        time="0.000")
         case = ElementTree.SubElement(suite, "testcase", classname=scenario, name="scenario loads and runs")
         ElementTree.SubElement(case, "error", message=why.splitlines()[0] if why else "error").text = why
+    _make_xml_safe(suites)
     ElementTree.indent(suites)
     return ElementTree.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
+
+
+# Characters XML 1.0 does not allow in a document (not even as a character reference).
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def xml_safe(text: str) -> str:
+    """``text`` with every character XML 1.0 forbids (control characters but tab and line
+    breaks, lone surrogates, U+FFFE, U+FFFF) written as a visible escape (``\\x1b``)."""
+    return _NOT_XML.sub(lambda m: repr(m.group())[1:-1], text)
+
+
+def _make_xml_safe(root: ElementTree.Element) -> None:
+    """Every tag, attribute and text under ``root`` made ``xml_safe``, in place."""
+    for el in root.iter():
+        el.attrib = {xml_safe(k): xml_safe(v) for k, v in el.attrib.items()}
+        if el.text is not None:
+            el.text = xml_safe(el.text)
+        if el.tail is not None:
+            el.tail = xml_safe(el.tail)

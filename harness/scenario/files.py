@@ -74,9 +74,7 @@ def read_text(ref: str | Path) -> tuple[str, str]:
     if preset.is_file():
         return preset.read_text(), str(ref)
     raise ScenarioError(
-        [f"no such file or preset, expected a YAML path or one of {preset_names()}"],
-        str(ref) if len(str(ref)) <= 200 else describe(str(ref), 200),
-    )
+        [f"no such file or preset, expected a YAML path or one of {preset_names()}"], str(ref))
 
 
 class _Refused(yaml.MarkedYAMLError):

@@ -28,6 +28,15 @@ def describe(value, width: int = 40) -> str:
     return text if len(text) <= width else text[:width - 3] + "..."
 
 
+def shown(text, width: int = 40) -> str:
+    """``text`` as it is where it is a printable string of at most ``width`` characters,
+    else as ``describe`` shows it (quoted, control characters escaped, cut): a key or a
+    file name in a problem never writes a raw control character or a megabyte."""
+    if isinstance(text, str) and len(text) <= width and text.isprintable():
+        return text
+    return describe(text, width)
+
+
 def _short(value, budget: list[int]) -> str:
     """Like ``repr``, but stops once ``budget[0]`` characters are spent."""
     if budget[0] <= 0:
@@ -145,10 +154,7 @@ def build(cls, data, path: str, errors: list[str], base=None):
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in fields:
-            errors.append(
-                f"{_join(path, key if isinstance(key, str) and len(key) <= 40 else describe(key))}: "
-                f"found an unknown key, expected one of {sorted(fields)}"
-            )
+            errors.append(f"{_join(path, shown(key))}: found an unknown key, expected one of {sorted(fields)}")
     hints = _hints(cls)
     kwargs = {}
     for name, f in fields.items():
