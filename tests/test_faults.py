@@ -5,6 +5,7 @@ matter; the kinematic engine on one-robot scenarios where they do."""
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import signal
@@ -215,11 +216,20 @@ def test_resume_refuses_another_study(tmp_path):
     assert (grown.total, grown.ran) == (4, 2)  # more seeds extend the study
 
 
-@pytest.mark.parametrize("text", ["{not json", "[1, 2]", '{"schema": 1}'])
+@pytest.mark.parametrize("text", [
+    "{not json", "[1, 2]", '{"schema": 1}',
+    # every key, but a value of the wrong type (a TypeError or ValueError once)
+    {"vary": 7}, {"vary": [["physics.friction[0]"]]}, {"vary": [[1, "0.5,1"]]}, {"vary": "physics"},
+    {"seeds": 0}, {"seeds": "1"}, {"seeds": True}, {"samples": 1.5}, {"samples": 0}, {"mode": "spiral"},
+    {"mode": ["grid"]}, {"sample_seed": None}, {"scenario_hash": 5},
+], ids=repr)
 def test_corrupt_study_json_is_a_clear_error(text, tmp_path):
     vary = [("physics.friction[0]", "0.5,1")]
     sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, report=False)
-    (tmp_path / "study.json").write_text(text)
+    study = tmp_path / "study.json"
+    if isinstance(text, dict):  # the study's own definition with one value changed
+        text = json.dumps({**json.loads(study.read_text()), **text})
+    study.write_text(text)
     with pytest.raises(ScenarioError, match="study.json: not a study definition"):
         sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, resume=True)
 

@@ -57,7 +57,8 @@ def study_lock(out: Path):
 
 def read_study(out: Path) -> dict | None:
     """``out/study.json`` as written by a sweep, None when there is none; a file that is
-    not one is a ``ScenarioError`` naming it."""
+    not one (not JSON, a key missing, a definition value of the wrong type) is a
+    ``ScenarioError`` naming it."""
     path = out / "study.json"
     if not path.exists():
         return None
@@ -68,15 +69,42 @@ def read_study(out: Path) -> dict | None:
         meta, problem = None, describe(str(err), 80)
     if isinstance(meta, dict) and (meta.get("schema") != SCHEMA_VERSION or any(k not in meta for k in DEFINITION)):
         problem = f"found schema {describe(meta.get('schema'))} without the keys {list(DEFINITION)}"
+    elif isinstance(meta, dict):
+        problem = _definition_problem(meta)
     if problem is not None:
         raise ScenarioError([f"{path}: not a study definition ({problem}), expected the study.json a sweep "
                              "writes; remove the folder or choose another --out"], "sweep")
     return meta
 
 
+def _is_int(x, lo: int | None = None) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and (lo is None or x >= lo)
+
+
+def _definition_problem(meta: dict) -> str | None:
+    """The first definition value of ``meta`` (a study.json with every key) of the wrong
+    type, as ``key: found ..., expected ...``; None when all are as a sweep writes them."""
+    vary = meta["vary"]
+    pairs = isinstance(vary, list) and all(
+        isinstance(v, list) and len(v) == 2 and all(isinstance(x, str) for x in v) for v in vary)
+    checks = (
+        ("scenario_hash", isinstance(meta["scenario_hash"], str), "a string"),
+        ("vary", pairs, "a list of [key, spec] string pairs"),
+        ("mode", meta["mode"] in ("grid", "random"), '"grid" or "random"'),
+        ("sample_seed", _is_int(meta["sample_seed"]), "an integer"),
+        ("seeds", _is_int(meta["seeds"], 1), "an integer >= 1"),
+        ("samples", meta["samples"] is None or _is_int(meta["samples"], 1), "an integer >= 1 or null"),
+    )
+    for key, ok, expected in checks:
+        if not ok:
+            return f"{key}: found {describe(meta[key])}, expected {expected}"
+    return None
+
+
 def check_resume(out: Path, old: dict, new: dict) -> None:
-    """Refuse to resume the study ``old`` (its study.json) as ``new``, unless ``new``
-    defines the same variants or extends them (more seeds or samples)."""
+    """Refuse to resume the study ``old`` (its study.json, checked by ``read_study``) as
+    ``new``, unless ``new`` defines the same variants or extends them (more seeds or
+    samples)."""
     if old["scenario_hash"] != new["scenario_hash"]:
         raise ScenarioError([f"--resume: {out} holds a study of another scenario ({describe(old.get('source'))}); "
                              "resume it with the same scenario"], "sweep")
