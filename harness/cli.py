@@ -126,12 +126,13 @@ def cmd_validate(args) -> int:
         ok &= result.passed
         print(table(list(result.criteria), f"{label}: {'PASS' if result.passed else 'FAIL'}"))
         print(f"run folder: {out}\n")
+    if errors:  # said before the JUnit file is written, which may fail
+        print(f"lbcs-harness validate: {len(errors)} of {len(args.scenario)} scenarios could not be loaded"
+              + (" (errored cases in the JUnit file)" if args.junit else ""), file=sys.stderr)
     if args.junit:
         Path(args.junit).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.junit).write_text(junit_xml(results, times, errors))
+        runfolder.write_file(Path(args.junit), junit_xml(results, times, errors))
     if errors:
-        print(f"lbcs-harness validate: {len(errors)} of {len(args.scenario)} scenarios could not be loaded "
-              "(errored cases in the JUnit file)", file=sys.stderr)
         return 2
     return 0 if ok else 1
 
@@ -149,7 +150,7 @@ def cmd_model(args) -> int:
     if args.output in (None, "-"):
         sys.stdout.write(xml)
     else:
-        Path(args.output).write_text(xml)
+        runfolder.write_file(Path(args.output), xml)
         print(f"wrote {args.output}; open it with: {Path(sys.executable).parent / 'python'} -m mujoco.viewer "
               f"--mjcf {args.output}")
     return 0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,30 @@ def atomic_write(path: Path, writer) -> None:
         if isinstance(err, OSError):
             raise WriteFailed(path, err.strerror or str(err)) from None
         raise
+
+
+def write_file(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path``, a file outside a run folder (``--junit``,
+    ``model -o``). A new or regular file is written by ``atomic_write`` (through a
+    symbolic link: the file it names); anything else that exists (``/dev/full``, a pipe,
+    a terminal) is written directly, as a file renamed onto it would replace it. An
+    ``OSError`` (a full disk, a directory) raises ``WriteFailed`` naming ``path``."""
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:  # new (or a link to nothing yet)
+        mode = None
+    except OSError as err:
+        raise WriteFailed(path, err.strerror or str(err)) from None
+    if mode is None or stat.S_ISREG(mode):
+        target = Path(os.path.realpath(path)) if path.is_symlink() else path
+        atomic_write(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        return
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as err:
+        raise WriteFailed(path, err.strerror or str(err)) from None
 
 
 def begin_run_folder(out: Path) -> None:

@@ -123,6 +123,28 @@ def test_every_junit_case_carries_actual_and_limit(tmp_path):
     assert {p.get("name"): p.get("value") for p in reached.iter("property")} == {"actual": "1", "limit": "1"}
 
 
+FULL = pytest.mark.skipif(not Path("/dev/full").exists(), reason="/dev/full is Linux's")
+
+
+@FULL
+def test_model_to_a_full_disk_is_exit_1_naming_the_file(tmp_path, capsys):
+    assert main(["model", str(write(tmp_path, SHORT)), "-o", "/dev/full"]) == 1
+    assert capsys.readouterr().err == "lbcs-harness model: cannot write /dev/full: No space left on device\n"
+
+
+@FULL
+def test_validate_junit_to_a_full_disk_is_exit_1_naming_the_file(tmp_path, capsys):
+    """A scenario that passes, its JUnit file on a full disk: the table is printed, then
+    exit 1 naming the file (not exit 0, not 2 without a name)."""
+    good = write(tmp_path, dict(SHORT, simulation={"duration": 60, "engines": ["kinematic"]}), "good.yaml")
+    code = main(["validate", str(good), "--junit", "/dev/full", "--out", str(tmp_path / "v"), "--no-record",
+                 "--quiet"])
+    out, err = capsys.readouterr()
+    assert code == 1
+    assert "short-case: PASS" in out
+    assert err == "lbcs-harness validate: cannot write /dev/full: No space left on device\n"
+
+
 def test_bench_targets_are_judged():
     assert bench.meets(200.0, ">= 200") is True and bench.meets(199.9, ">= 200") is False
     assert bench.meets(5.0, "<= 5") is True and bench.meets(5.01, "<= 5") is False
