@@ -140,10 +140,10 @@ def _check_range(value, path, meta, errors):
     lo, hi = meta.get("lo"), meta.get("hi")
     if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
         rel = ">" if meta.get("lo_open") else ">="
-        errors.append(f"{path}: found {value}, expected a value {rel} {lo}")
+        errors.append(f"{path}: found {describe(value)}, expected a value {rel} {lo}")
     if hi is not None and (value > hi or (meta.get("hi_open") and value == hi)):
         rel = "<" if meta.get("hi_open") else "<="
-        errors.append(f"{path}: found {value}, expected a value {rel} {hi:.6g}")
+        errors.append(f"{path}: found {describe(value)}, expected a value {rel} {hi:.6g}")
 
 
 def build(cls, data, path: str, errors: list[str], base=None):
