@@ -22,6 +22,8 @@ from harness.compare.tables import format_table
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override
+from harness.scenario.errors import printable
+from harness.scenario.walk import shown
 
 
 def cmd_check(args) -> int:
@@ -124,12 +126,13 @@ def cmd_validate(args) -> int:
         ok &= result.passed
         print(table(list(result.criteria), f"{label}: {'PASS' if result.passed else 'FAIL'}"))
         print(f"run folder: {out}\n")
+    if errors:  # said before the JUnit file is written, which may fail
+        print(f"lbcs-harness validate: {len(errors)} of {len(args.scenario)} scenarios could not be loaded"
+              + (" (errored cases in the JUnit file)" if args.junit else ""), file=sys.stderr)
     if args.junit:
         Path(args.junit).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.junit).write_text(junit_xml(results, times, errors))
+        runfolder.write_file(Path(args.junit), junit_xml(results, times, errors))
     if errors:
-        print(f"lbcs-harness validate: {len(errors)} of {len(args.scenario)} scenarios could not be loaded "
-              "(errored cases in the JUnit file)", file=sys.stderr)
         return 2
     return 0 if ok else 1
 
@@ -147,7 +150,7 @@ def cmd_model(args) -> int:
     if args.output in (None, "-"):
         sys.stdout.write(xml)
     else:
-        Path(args.output).write_text(xml)
+        runfolder.write_file(Path(args.output), xml)
         print(f"wrote {args.output}; open it with: {Path(sys.executable).parent / 'python'} -m mujoco.viewer "
               f"--mjcf {args.output}")
     return 0
@@ -257,13 +260,14 @@ def main(argv: list[str] | None = None) -> int:
         print(err.report(), file=sys.stderr)
         return 2
     except UsageError as err:
-        print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
+        print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 2
     except OutputError as err:  # a full disk, a viewer that went away
-        print(f"lbcs-harness {args.command}: {err}", file=sys.stderr)
+        print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 1
     except OSError as err:  # an output folder that cannot be made, a file that vanished
-        print(f"lbcs-harness {args.command}: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        where = shown(str(err.filename or ""), 200)
+        print(f"lbcs-harness {args.command}: {where}: {printable(str(err.strerror or err))}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"lbcs-harness {args.command}: out of memory (lower the scenario's limits)", file=sys.stderr)
