@@ -82,6 +82,19 @@ def test_run_size_by_hand():
     assert size["physics_steps"] == pytest.approx((500 + 1) * 10)  # 10 substeps per 0.02 s period
 
 
+def test_actuation_delay_counts_realised_control_periods():
+    """The delay is counted in the periods the engines run (substeps x timestep), so its
+    queue is at most the run's control periods: a 10 ns control period at the 5 ms time step
+    runs as 5 ms periods, and 3.9 s of delay is 780 of them, not 3.9e8."""
+    assert parse({**BASE, "physics": {"actuation_delay": 0.2}}).physics.delay_periods == 10  # 20 ms periods
+    assert parse({**BASE, "physics": {"actuation_delay": 0.2, "timestep": 0.002,
+                                      "control_period": 0.0105}}).physics.delay_periods == 20  # 5 x 2 ms, not 19
+    s = parse({**BASE, "simulation": {"duration": 4}, "physics": {"control_period": 1e-8, "actuation_delay": 3.9}})
+    assert s.physics.substeps == 1 and s.physics.realised_period == 0.005
+    assert s.physics.delay_periods == 780
+    assert s.physics.delay_periods * s.physics.substeps <= run_size(s)["physics_steps"] <= s.limits.physics_steps
+
+
 def test_limits_can_be_raised_and_name_their_key():
     tight = {**BASE, "simulation": {"duration": 10, "log_interval": 2e-5}}  # 500,002 rows
     with pytest.raises(ScenarioError) as info:

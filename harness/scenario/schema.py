@@ -221,9 +221,16 @@ class Physics:
         return max(1, round(self.control_period / self.timestep))
 
     @property
+    def realised_period(self) -> float:
+        """The control period as realised by whole physics steps (s): ``substeps`` x ``timestep``."""
+        return self.substeps * self.timestep
+
+    @property
     def delay_periods(self) -> int:
-        """The actuation delay in whole control periods."""
-        return round(self.actuation_delay / self.control_period)
+        """The actuation delay in whole realised control periods (``realised_period``), as
+        the engines apply it. At most the run's control periods, since the delay is at most
+        ``simulation.duration``: ``limits.physics_steps`` bounds its queue too."""
+        return round(self.actuation_delay / self.realised_period)
 
 
 @dataclass(frozen=True)
