@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from harness.compare import metrics
+from harness.engines import mujoco as mujoco_engine
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.scenario import load, override, parse
@@ -153,6 +154,26 @@ def test_actuation_delay_is_exact():
     # delay the command of t = 0 shows at 0.02 s; 0.2 s (10 periods) later with the delay
     assert first_drive_row(0.0) == pytest.approx(0.02, abs=1e-9)
     assert first_drive_row(0.2) == pytest.approx(0.22, abs=1e-9)
+
+
+def test_actuation_delay_holds_every_command_not_only_the_first(monkeypatch):
+    """Each period's command reaches ``ctrl`` 10 periods (0.2 s) later, all run long, not
+    only at the start: a queue of views of the one command buffer applied the newest
+    command once it had filled."""
+    commanded, applied = [], []
+    original = mujoco_engine._Batch.apply_commands
+
+    def spy(self, cmd):
+        original(self, cmd)
+        commanded.append(self.command[0, 0].copy())
+        applied.append(self.ctrl[0, self.flat_ctrl].reshape(-1, 4)[0].copy())
+
+    monkeypatch.setattr(mujoco_engine._Batch, "apply_commands", spy)
+    run_mujoco(straight(physics={"actuation_delay": 0.2}, simulation={"duration": 1.5}))
+    commanded, applied = np.array(commanded), np.array(applied)
+    assert len(commanded) > 60 and not np.any(applied[:10])  # nothing applied before the delay
+    np.testing.assert_array_equal(applied[10:], commanded[:-10])
+    assert np.abs(commanded[10:, 0] - commanded[:-10, 0]).max() > 50.0  # N m: the torque changed meanwhile
 
 
 def test_left_turn_steers_the_inner_wheel_more_and_does_not_slip():

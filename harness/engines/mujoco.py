@@ -287,7 +287,7 @@ class _Batch:
         command[..., 0], command[..., 1], command[..., 2], command[..., 3] = cmd.torque, cmd.torque, left, right
         if self.delayed:
             for b in ids:
-                self.pending[b].append(command[b])
+                self.pending[b].append(command[b].copy())  # command is rewritten every period
                 applied = self.pending[b].popleft()
                 if applied is not None:
                     self.ctrl[b, self.flat_ctrl] = applied.reshape(-1)
