@@ -215,3 +215,20 @@ def test_targets_apart_by_discs_and_target_radii():
     assert one([[10, 20], [15, 20]], 3.0).endswith("expected more than 6.000 m (the two target discs overlap)")
     assert parse({**BASE, "robots": [{"start": [5, 5], "target": [10, 20]},
                                      {"start": [5, 25], "target": [12.9, 20]}]}).n_robots == 2
+
+
+def test_target_radii_and_semi_axes_are_bounded_by_the_workspace():
+    """A target radius up to the workspace's smaller side, semi-axes up to its diagonal
+    (a 1e300 m target disc hung the plot; a 1e300 m obstacle broke the MuJoCo model)."""
+    thin = {**BASE, "workspace": [30, 20]}
+    assert parse({**thin, "robots": [{"start": [5, 5], "target": [20, 12], "target_radius": 20}]})
+    with pytest.raises(ScenarioError) as info:
+        parse({**thin, "robots": [{"start": [5, 5], "target": [20, 12], "target_radius": 20.5}]})
+    assert info.value.problems == [
+        "robots[0].target_radius: found 20.5 m, expected at most the workspace's smaller side, 20 m"]
+    diagonal = 36.05551275463989  # hypot(30, 20)
+    assert parse({**thin, "obstacles": [{"center": [15, 18], "semi_axes": [diagonal, 0.5]}]})
+    with pytest.raises(ScenarioError) as info:
+        parse({**thin, "obstacles": [{"center": [15, 18], "semi_axes": [0.5, 36.1]}]})
+    assert info.value.problems == [
+        "obstacles[0].semi_axes: found [0.5, 36.1], expected each at most the workspace's diagonal, 36.056 m"]

@@ -55,9 +55,27 @@ def timing_problems(s: Scenario) -> list[str]:
 def geometry_problems(s: Scenario) -> list[str]:
     """Starts and targets inside the shrunk workspace and outside obstacles; start and
     target discs apart; obstacle centres and landmarks inside the workspace, landmarks outside
-    obstacles; known engine names. Field ranges are checked by the schema walk, the name by
-    ``name_problems``."""
-    return _robot_problems(s) + _layout_problems(s) + _engine_problems(s)
+    obstacles; known engine names; target radii and semi-axes within the workspace's size.
+    Field ranges are checked by the schema walk, the name by ``name_problems``."""
+    return _robot_problems(s) + _layout_problems(s) + _engine_problems(s) + _length_problems(s)
+
+
+def _length_problems(s: Scenario) -> list[str]:
+    """Drawn lengths the workspace bounds (a 1e300 m target disc hung the plot): a target
+    radius at most the workspace's smaller side (a disc that wide spans the workspace
+    across), an obstacle's semi-axes at most its diagonal (a longer axis reaches past the
+    workspace at both ends, wherever the centre)."""
+    errors = []
+    side, diagonal = min(s.workspace), math.hypot(*s.workspace)
+    for k, r in enumerate(s.robots):
+        if r.target_radius > side:
+            errors.append(f"robots[{k}].target_radius: found {r.target_radius:g} m, expected at most "
+                          f"the workspace's smaller side, {side:g} m")
+    for q, ob in enumerate(s.obstacles):
+        if max(ob.semi_axes) > diagonal:
+            errors.append(f"obstacles[{q}].semi_axes: found {list(ob.semi_axes)}, expected each at most "
+                          f"the workspace's diagonal, {diagonal:.3f} m")
+    return errors
 
 
 def _robot_problems(s: Scenario) -> list[str]:
