@@ -117,3 +117,23 @@ def test_png_is_written_at_150_dpi_or_more(figure, tmp_path):
         assert min(dpi) >= 150 - 0.5  # PNG stores dots per metre: 160 dpi reads back as 159.99
         assert im.size[0] >= 1000
     assert np.isclose(plot.DPI, 160)
+
+
+@pytest.mark.parametrize("workspace", [[3.2, 96000.0], [96000.0, 3.2]], ids=["1:30000", "30000:1"])
+def test_thin_workspaces_plot_into_a_bounded_png(workspace, tmp_path):
+    """A 3.2 m corridor 96 km long, either way: equal axes in an image of bounded size (the
+    figure was 7 in x 30000 tall, an image matplotlib refused)."""
+    tall = workspace[1] > workspace[0]
+    start, target = ([1.6, 5.0], [1.6, 40.0]) if tall else ([5.0, 1.6], [40.0, 1.6])
+    s = parse({"name": "thin", "workspace": workspace, "robots": [{"start": start, "target": target}],
+               "simulation": {"duration": 2, "engines": ["kinematic"]}})
+    runs = {"kinematic": run_kinematic(s)}
+    width, height = plot.figure_size(s.workspace)
+    assert width == 10.2 and 4.0 <= height <= 14.0
+    fig = plot.paths_figure(s, runs)
+    assert fig.axes[0].get_aspect() == 1.0
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    with Image.open(plot.plot_paths(s, runs, tmp_path / "paths.png")) as im:
+        assert 300 <= min(im.size) and max(im.size) <= 2400  # pixels: 14 in at 160 dpi is 2240

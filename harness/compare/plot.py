@@ -17,6 +17,10 @@ ROBOT_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 ENGINE_LINES = {"kinematic": ("--", "dashed"), "bicycle": (":", "dotted"), "single-track": ("-.", "dash-dot"),
                 "mujoco": ("-", "solid")}
 DPI = 160
+#: figure width and the range of its height (in): 7 in of height for a square workspace,
+#: in proportion otherwise, clamped so that a thin workspace (a 3.2 m x 100 km corridor is
+#: valid) still draws into a bounded image; its equal axes then shrink inside the figure
+WIDTH, HEIGHTS = 10.2, (4.0, 14.0)
 GREY, OBSTACLE_GREY, WALL_GREY = "0.3", "0.65", "0.45"
 #: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap
 LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3, 6), (-3, -13)]
@@ -90,6 +94,12 @@ def plot_paths(s: Scenario, runs: dict[str, EngineRun], path: Path, routes=None,
     return path
 
 
+def figure_size(workspace) -> tuple[float, float]:
+    """The figure's (width, height) in inches for ``workspace`` (m): see ``HEIGHTS``."""
+    eta1, eta2 = workspace
+    return WIDTH, min(max(HEIGHTS[0], 7.0 * eta2 / eta1), HEIGHTS[1])
+
+
 def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_masks=None):
     """The workspace, obstacles, numbered landmarks, per robot its start, target,
     selected landmarks (``routes``: landmark indices per robot) and point obstacles at
@@ -104,7 +114,7 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
     import models  # MuJoCo is imported for the wall geometry only when a plot is drawn
 
     eta1, eta2 = s.workspace
-    fig, ax = plt.subplots(figsize=(10.2, max(4.0, 7.0 * eta2 / eta1)), dpi=DPI)
+    fig, ax = plt.subplots(figsize=figure_size(s.workspace), dpi=DPI)
     for (cx, cy, _), (hx, hy, _) in models.wall_boxes(s.workspace).values():  # as thick as the model's
         ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, color=WALL_GREY, lw=0, zorder=1))
     ax.add_patch(Rectangle((0, 0), eta1, eta2, fill=False, lw=1.5, color="k"))
