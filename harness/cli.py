@@ -189,8 +189,7 @@ def cmd_characterize(args) -> int:
     scenario = load(args.scenario)
     if not 0 <= args.robot < scenario.n_robots:
         raise UsageError(f"--robot {args.robot}: the scenario has robots 0 to {scenario.n_robots - 1}")
-    if any(not mu > 0 for mu in args.friction):
-        raise UsageError(f"--friction: expected values > 0, found {args.friction}")
+    frictions = cliargs.card_frictions(scenario, args.friction)
     try:
         import vehiclemodels  # noqa: F401  the reference models of the card
     except ImportError as err:
@@ -198,7 +197,7 @@ def cmd_characterize(args) -> int:
                          "pip install 'lbcs-harness[card]'") from err
     from harness.card import characterize, write_card
 
-    card = characterize(scenario, args.robot, frictions=args.friction or None)
+    card = characterize(scenario, args.robot, frictions=frictions)
     out = Path(args.out) if args.out else Path("logs") / "characterize" / scenario.name / f"robot{args.robot}"
     paths = write_card(card, out)
     if args.json:

@@ -68,6 +68,25 @@ def with_timeout(scenario, timeout: float | None):
     return scenario if timeout is None else override(scenario, "limits.wall_time", timeout)
 
 
+def card_frictions(scenario, given: list[float]) -> list[float]:
+    """The frictions ``characterize`` measures at: ``given`` (``--friction``), each > 0 (the
+    card divides by it) and in the range of ``physics.friction[0]`` (checked by setting it
+    there), or the scenario's own; ``UsageError`` naming the option or the key otherwise."""
+    from harness.scenario import ScenarioError, override
+
+    for mu in given or [scenario.physics.friction[0]]:
+        if not mu > 0:
+            key = "--friction" if given else "physics.friction[0]"
+            raise UsageError(f"{key}: found {mu:g}, expected a value > 0 (the card divides by the friction)")
+    for mu in given:
+        try:
+            override(scenario, "physics.friction[0]", mu)
+        except ScenarioError as err:
+            found = "; ".join(p.removeprefix("physics.friction[0]: ") for p in err.problems)
+            raise UsageError(f"--friction: {found} (the range of physics.friction[0])") from None
+    return list(given) or [scenario.physics.friction[0]]
+
+
 def unique_labels(names: list[str]) -> list[str]:
     """One label per scenario for JUnit suites and run folders: a repeated name gets
     ``-2``, ``-3`` ... (``name``, ``name-2``), never a label another scenario has."""

@@ -16,7 +16,7 @@ from harness.card import card as cards  # noqa: E402
 from harness.card.manoeuvres import bicycle_angle  # noqa: E402
 from harness.card.reference import car_parameters, ks_yaw_rate, st_response  # noqa: E402
 from harness.cli import main  # noqa: E402
-from harness.scenario import load, override  # noqa: E402
+from harness.scenario import ScenarioError, load, override  # noqa: E402
 from models import ackermann, build_model, car_geometry  # noqa: E402
 
 G = 9.81
@@ -165,3 +165,19 @@ def test_characterize_command(tmp_path, capsys):
     assert "compliant" in (out / "card.md").read_text()
     assert main(["characterize", "paper-fig5", "--robot", "3"]) == 2
     assert "robots 0 to 2" in capsys.readouterr().err
+
+
+def test_characterize_checks_each_friction_as_the_scenario_would(tmp_path, capsys):
+    """``--friction`` in the range of ``physics.friction[0]`` and above 0, refused before a
+    trial runs (1e308 ran the trials, then divided by zero drawing the card)."""
+    for mu, why in (("1e308", "--friction: found 1e+308, expected a value <= 5 (the range of physics.friction[0])"),
+                    ("0", "--friction: found 0, expected a value > 0 (the card divides by the friction)"),
+                    ("nan", "--friction: found nan, expected a value > 0")):
+        assert main(["characterize", "paper-fig5", "--friction", "1", "--friction", mu]) == 2
+        assert capsys.readouterr().err.strip().startswith(f"lbcs-harness characterize: {why}")
+    floorless = tmp_path / "floorless.yaml"
+    floorless.write_text(override(load("paper-fig5"), "physics.friction[0]", 0.0).to_yaml())
+    assert main(["characterize", str(floorless)]) == 2
+    assert "physics.friction[0]: found 0, expected a value > 0" in capsys.readouterr().err
+    with pytest.raises(ScenarioError, match=r"physics.friction\[0\]: found 5.5, expected a value <= 5"):
+        override(load("paper-fig5"), "physics.friction[0]", 5.5)

@@ -199,7 +199,9 @@ class Physics:
     chassis_height: float = _f(0.3, lo=0.01, hi=10.0)
     chassis_density: float = _f(300.0, lo=1.0, hi=1e5)  # kg/m^3 of the chassis box
     wheel_density: float = _f(500.0, lo=1.0, hi=1e5)  # kg/m^3 of the wheel volume
-    friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0)  # slide, spin, roll
+    # slide, spin (m), roll (m); at most 5: past any tyre on a road (about 1 dry, racing slicks
+    # under 2); at 10 the vehicle card's single-track reference overflows, at 1e308 it divided by 0
+    friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0, hi=5.0)
     solref: Pair = (0.02, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     # N m per rear wheel; the traction limit at friction 1 is about mu m g r / 4 = 212 N m
