@@ -207,3 +207,44 @@ def test_drive_acceleration_through_effective_mass_and_traction():
     a, limited = drive_acceleration(np.array([[200.0, 200.0, 50.0]]), np.array([[0.0, 0.0, 3.0]]), c)
     np.testing.assert_allclose(a, [[3.67875, 1.839375, 0.761905]], rtol=1e-5)
     assert limited.tolist() == [[True, True, False]]
+
+
+def _lateral_acceleration_peak(rhs, x, seconds: float = 2.0, h: float = 0.001) -> float:
+    """The largest v (psi' + beta') (m/s^2, the acceleration normal to the path) over
+    ``seconds`` of RK4 from ``x`` with the steering held and no drive: states in the
+    package's order (x, y, delta, v, psi, psi', beta, ...)."""
+    peak = -math.inf
+    for _ in range(round(seconds / h)):
+        x = rk4(x, h, rhs(x), rhs)[0]
+        peak = max(peak, x[3] * (x[5] + rhs(x)[6]))
+    return peak
+
+
+@pytest.mark.parametrize(("speed", "steer", "std_within"), [(15.0, 0.15, 0.03), (20.0, 0.3, 0.10)])
+def test_single_track_saturation_against_the_package_drift_model(speed, steer, std_within):
+    """Where saturation matters, the package's drift model STD (Pacejka tyres, wheel spin
+    states) is the reference: its own car (parameters_vehicle2: mu = p_dy1 = 1.0489,
+    C_S = -p_ky1 / p_dy1 = 20.9) from a steady straight run at ``speed`` with the front
+    wheels suddenly at ``steer`` rad, far past the linear range (a kinematic car would
+    need v^2 tan(delta) / L = 13.3 and 40 m/s^2 against mu g = 10.29). Ours saturates at
+    exactly mu g (its force is mu F_z sat(C_S alpha)); STD's peak lies just below mu g
+    near the peak slip (measured 1.4 % at 15 m/s, 0.15 rad: bound 3 %) and further below
+    past it, where the Pacejka curve falls off (6.5 % at 20 m/s, 0.3 rad: bound 10 %)."""
+    pytest.importorskip("vehiclemodels")
+    from vehiclemodels.init_std import init_std
+    from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
+    from vehiclemodels.vehicle_dynamics_std import vehicle_dynamics_std
+
+    p = parameters_vehicle2()
+    mu, c_s = p.tire.p_dy1, -p.tire.p_ky1 / p.tire.p_dy1
+    c = car(wheelbase=p.a + p.b, front=p.a, mass=p.m, yaw_inertia=p.I_z, height=p.h_s, effective_mass=p.m,
+            wheel_radius=p.R_w, drive_damping=0.0, friction=mu, cornering_stiffness=c_s, max_steer=p.steering.max,
+            steer_rate=p.steering.v_max, kinematic_below=0.1)
+    x = np.zeros(single_track.DIM)
+    x[single_track.SPEED], x[single_track.STEER] = speed, steer
+    ours = _lateral_acceleration_peak(lambda y: single_track.rhs(y, 0.0, 0.0, c), x)
+    std = _lateral_acceleration_peak(lambda y: np.array(vehicle_dynamics_std(list(y), [0.0, 0.0], p)),
+                                     np.array(init_std([0.0, 0.0, steer, speed, 0.0, 0.0, 0.0], p), dtype=float))
+    mu_g = mu * 9.81
+    assert ours == pytest.approx(mu_g, rel=1e-6)  # saturated: both axles at mu F_z
+    assert (1.0 - std_within) * mu_g < std <= mu_g * (1.0 + 1e-3)
