@@ -59,6 +59,17 @@ def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     return timeit.timeit(lambda: evaluate(x, wp, mask, p), number=number) / number
 
 
+def plain_controller_cost(s, number: int = 100) -> float:
+    """Seconds of one ``bench_plain.plain_controls`` (the term-by-term writing of the
+    controller) at the state ``controller_cost`` times."""
+    from harness.bench_plain import plain_controls
+
+    problem = Problem.of(s)
+    args = (problem.initial_state, problem.route.current(), problem.point_mask, problem.params)
+    plain_controls(*args)
+    return timeit.timeit(lambda: plain_controls(*args), number=number) / number
+
+
 def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = False,
               scaling: bool = False) -> list[dict]:
     """The bench rows; ``long`` adds the full-length sweep rows (``bench_sweep.full_length``,
@@ -74,6 +85,8 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     cost8 = controller_cost(s, batch=8)
     rows.append(_row("controller evaluation per robot, 8 variants in one call",
                      1e6 * cost8 / (8 * s.n_robots), "us"))
+    rows.append(_row("controller: term-by-term form / fused form (what the fused form buys)",
+                     plain_controller_cost(s) / cost, "ratio of s per evaluation, one variant"))
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
     one = against_bare([phys_s], nthread=1)
