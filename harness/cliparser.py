@@ -46,7 +46,7 @@ def _add_run(sub, commands) -> None:
     """The ``run`` sub-command."""
     p = sub.add_parser("run", help="run a scenario on both engines, write the run folder",
                        description="Run SCENARIO on the kinematic model and on MuJoCo (by default), "
-                       "compare the two runs, write summary.json, <engine>.parquet, report.txt, "
+                       "compare the two runs, write summary.json, <engine>.parquet, report.txt, report.md, "
                        "paths.png and run.rrd into the run folder. Exit 0 even when the validation "
                        "table shows FAIL, unless --check; in CI use the validate command.")
     _scenario_arg(p)

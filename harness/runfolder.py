@@ -1,5 +1,5 @@
 """The run folder (docs/run-folder.md): ``summary.json``, ``<engine>.parquet``,
-``report.txt``, ``paths.png``, ``run.rrd``.
+``report.txt``, ``report.md``, ``paths.png``, ``run.rrd``.
 
 Every file is written whole to a temporary name and renamed, so a folder never holds a
 half-written file. ``summary.json`` is removed when a run into the folder begins and
@@ -52,7 +52,8 @@ def read_engine_table(path: Path) -> dict[str, np.ndarray]:
 
 
 # What a run writes, summary.json last; other files in the folder are never touched.
-RUN_FILES = (*(f"{engine}.parquet" for engine in ENGINES), "report.txt", "paths.png", "run.rrd", "summary.json")
+RUN_FILES = (*(f"{engine}.parquet" for engine in ENGINES), "report.txt", "report.md", "paths.png", "run.rrd",
+             "summary.json")
 
 
 def temp_path(path: Path) -> Path:

@@ -88,7 +88,7 @@ class RunResult:
 
     def write(self, out: str | Path, *, connect: str | None = None, spawn: bool = False,
               progress: Progress | None = None) -> Path:
-        """Write the run folder ``out``: <engine>.parquet, report.txt, paths.png, when the
+        """Write the run folder ``out``: <engine>.parquet, report.txt, report.md, paths.png, when the
         run was made with ``record=True`` run.rrd (also streamed to a viewer at the gRPC URL
         ``connect``, "" for rerun's default, or a ``spawn``ed one), and last summary.json
         (``harness.runfolder``: the folder is marked incomplete first, every file written
@@ -102,11 +102,14 @@ class RunResult:
         written = runfolder.write_engine_tables(out, dict(self.runs))
         text = self.report(cars)
         runfolder.atomic_write(out / "report.txt", lambda p: p.write_text(text))
+        steps = self.comparison.ladder if self.comparison is not None else None
+        markdown = report.markdown_report(self.scenario, dict(self.runs), list(self.criteria), steps)
+        runfolder.atomic_write(out / "report.md", lambda p: p.write_text(markdown))
         phase(PHASES[2])
         p, runs = self.problem, dict(self.runs)
         runfolder.atomic_write(out / "paths.png", lambda f: plot.plot_paths(
             self.scenario, runs, f, routes=p.routes, point_masks=p.point_mask))
-        written += ["report.txt", "paths.png"]
+        written += ["report.txt", "report.md", "paths.png"]
         if self.record:
             phase(PHASES[3])
             _record(p, self.runs, self.comparison, out / "run.rrd", connect, spawn)

@@ -41,8 +41,8 @@ def test_run_writes_nothing_until_asked(tmp_path, monkeypatch):
     with pytest.raises(KeyError, match="mujoco"):
         result.table("mujoco")
     folder = result.write(tmp_path / "out")
-    assert sorted(p.name for p in folder.iterdir()) == ["kinematic.parquet", "paths.png", "report.txt",
-                                                        "summary.json"]
+    assert sorted(p.name for p in folder.iterdir()) == ["kinematic.parquet", "paths.png", "report.md",
+                                                        "report.txt", "summary.json"]
     assert result.summary()["engines"]["kinematic"]["robots"][0]["reached_target"] is True
 
 

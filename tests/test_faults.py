@@ -261,7 +261,7 @@ def test_rerun_removes_files_the_new_run_does_not_write(tmp_path, capsys):
     assert main(["run", str(_write(tmp_path / "tiny.yaml", TINY)), "--out", str(out), "--quiet", "--no-record"]) == 0
     capsys.readouterr()
     assert sorted(p.name for p in out.iterdir()) == [
-        "kinematic.parquet", "notes.txt", "paths.png", "report.txt", "summary.json"]  # not a user's file
+        "kinematic.parquet", "notes.txt", "paths.png", "report.md", "report.txt", "summary.json"]  # not a user's file
 
 
 def _limit_file_size(size: int):

@@ -120,6 +120,11 @@ def test_run_folder_of_the_ladder(tmp_path):
     assert all(names == columns["mujoco"] for names in columns.values())
     report = (tmp_path / "report.txt").read_text()
     assert "fidelity ladder" in report and "single-track -> mujoco" in report
+    markdown = (tmp_path / "report.md").read_text()  # the same ladder as a Markdown table, and the verdicts
+    ladder_rows = [line for line in markdown.splitlines() if line.startswith("| ") and " -> " in line]
+    steps = {line.split(" | ")[0].strip("| ") for line in ladder_rows}
+    assert {"kinematic -> bicycle", "bicycle -> single-track", "single-track -> mujoco"} <= steps
+    assert "![paths of every engine](paths.png)" in markdown and "| criterion | actual | limit | result |" in markdown
     paths = {c.entity_path for c in RrdReader(tmp_path / "run.rrd").store().stream().to_chunks()}
     for engine in summary["engines"]:
         assert f"/world/{engine}/robot0/pose" in paths

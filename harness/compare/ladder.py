@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from harness.compare import tables
 from harness.compare.metrics import pair_deviations
 from harness.engines import ENGINES
 from harness.engines.results import EngineRun
@@ -196,6 +197,5 @@ def text_table(lad: Ladder) -> str:
 
 def markdown_table(lad: Ladder) -> str:
     """The ladder as a Markdown table (report.md, the recording's properties)."""
-    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows(lad)]
-    return "\n".join(lines + [""] + [f"- {line}" for line in sum_lines(lad)])
+    return "\n".join([tables.markdown_table(list(HEADER), [list(r) for r in rows(lad)]), ""]
+                     + [f"- {line}" for line in sum_lines(lad)])

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from harness.compare import tables
 from harness.compare.comparison import Comparison
-from harness.compare.ladder import Ladder, text_table
+from harness.compare.ladder import Ladder, markdown_table, text_table
 from harness.compare.tables import cell, format_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
@@ -87,6 +88,20 @@ def comparison_text(comparison: Comparison) -> str:
             caption += f"; rises counted above {cell(data['lyapunov_rise_threshold'])}"
         parts += ["", format_table(LYAPUNOV_HEADER, rows, caption)]
     return "\n".join(parts)
+
+
+def markdown_report(s: Scenario, runs: dict[str, EngineRun], criteria: list[Criterion],
+                    steps: Ladder | None = None) -> str:
+    """report.md: the paths, the fidelity ladder (``steps``: each adjacent step and each
+    engine against kinematic) and the verdicts, as Markdown beside ``report.txt``."""
+    lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", "", "![paths of every engine](paths.png)", ""]
+    if steps is not None:
+        lines += ["## Fidelity ladder", "", "Each step: the upper engine's run against the lower one's "
+                  "(deviations in m, differences in s).", "", markdown_table(steps), ""]
+    lines += ["## Validation", "", tables.markdown_table(["criterion", "actual", "limit", "result"],
+                                                        [list(c.row()) for c in criteria]), "",
+              "Per-robot outcomes, the comparison and the car: `report.txt`; every number: `summary.json`."]
+    return "\n".join(lines) + "\n"
 
 
 def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,

@@ -1,4 +1,5 @@
-"""Plain-text tables for reports and terminals: left-aligned columns under a rule."""
+"""Tables for reports: plain text for terminals (left-aligned columns under a rule) and
+Markdown for report.md and the recording."""
 
 from __future__ import annotations
 
@@ -16,6 +17,15 @@ def format_table(header: list[str], rows: list[list[str]], title: str = "") -> s
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    """``header`` and ``rows`` of cells (strings) as a Markdown (GitHub) table; a ``|``
+    inside a cell is escaped."""
+    def line(cells) -> str:
+        return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+    return "\n".join([line(header), "|" + "---|" * len(header), *(line(r) for r in rows)])
 
 
 def cell(x, scale: float | None = 1.0) -> str:
