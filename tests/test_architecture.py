@@ -25,6 +25,8 @@ FORBIDDEN = [
     ("models", "harness"),
     ("harness.engines", "harness.sweeps"),
     ("harness.engines", "harness.cli"),
+    ("harness.engines", "harness.cliparser"),
+    ("harness.engines", "harness.cliargs"),
     ("harness.scenario", "harness.engines"),
 ]
 

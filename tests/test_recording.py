@@ -228,9 +228,13 @@ def test_plots_equal_the_arrays(store, kin, fake_mujoco):
 
 
 def test_static_geometry(store, scenario):
-    _, walls = _column(store["/world/walls"]["static"], "LineStrips2D:strips")
-    eta1, eta2 = scenario.workspace
-    np.testing.assert_allclose(np.array(walls[0][0]), [[0, 0], [eta1, 0], [eta1, eta2], [0, eta2], [0, 0]])
+    # the walls as the model has them (models.wall_boxes: 1 m thick, outside the workspace)
+    _, centers = _column(store["/world/walls"]["static"], "Boxes2D:centers")
+    _, half = _column(store["/world/walls"]["static"], "Boxes2D:half_sizes")
+    boxes = models.wall_boxes(scenario.workspace)
+    np.testing.assert_allclose(np.array(centers[0]), [c[:2] for c, _ in boxes.values()], rtol=1e-6)
+    np.testing.assert_allclose(np.array(half[0]), [h[:2] for _, h in boxes.values()], rtol=1e-6)
+    assert max(h[1] for _, h in boxes.values()) * 2 > 1.0  # the walls span the workspace and more
     _, obstacles = _column(store["/world/obstacles"]["static"], "LineStrips2D:strips")
     assert len(obstacles[0]) == len(scenario.obstacles)
     for strip, ob in zip(obstacles[0], scenario.obstacles):
@@ -344,9 +348,9 @@ def test_map_is_y_up(written, store):
                 origins[name[0]] = origin[0]
     assert origins["Map: both engines"] == origins["Map: trails so far"] == "/"
     assert origins["3D: mujoco cars, kinematic ghosts"] == "scene"
-    # the data keep their true coordinates: the walls' corner (eta1, eta2) as logged
-    _, walls = _column(store["/world/walls"]["static"], "LineStrips2D:strips")
-    assert list(walls[0][0][2]) == [40.0, 40.0]
+    # the data keep their true coordinates: the north wall's centre (eta1 / 2, eta2 + 0.5 m) as logged
+    _, centers = _column(store["/world/walls"]["static"], "Boxes2D:centers")
+    assert [20.0, 40.5] in np.array(centers[0]).tolist()
 
 
 def test_rerun_off_is_reported(tmp_path, monkeypatch, scenario, kin):

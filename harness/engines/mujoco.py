@@ -96,7 +96,7 @@ class _Batch:
         self.problems = problems
         variants = [p.scenario for p in problems]
         B, n = len(problems), problems[0].n_robots
-        self.batch, compiled, self.hashes = _start_batch(variants, nthread)
+        self.batch, compiled, self.hashes = start_batch(variants, nthread)
         self.sensordata, self.ctrl = self.batch.bind("sensordata"), self.batch.bind("ctrl")
         self.xpos, self.xquat = self.batch.bind("xpos"), self.batch.bind("xquat")
         self.reader = models.CarReader(compiled[0])
@@ -326,7 +326,7 @@ class _Batch:
             ))
         return out
 
-def _start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
+def start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
     """A persistent batch with one compiled model per variant, every car at its start."""
     built = [compile_model(v) for v in variants]
     compiled = [m for m, _, _ in built]

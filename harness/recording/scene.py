@@ -66,8 +66,10 @@ def log_static(log: Logger, problem: Problem) -> None:
     s = problem.scenario
     eta1, eta2 = s.workspace
     log.static(WORLD, rr.Transform3D(scale=MAP_Y_UP_SCALE))  # the map y-up (see recording.paths)
-    walls = np.array([[0, 0], [eta1, 0], [eta1, eta2], [0, eta2], [0, 0]], dtype=float)
-    log.static(STATIC_PATHS["walls"], rr.LineStrips2D([walls], colors=[WALL_COLOR], radii=[0.15]))
+    walls = models.wall_boxes(s.workspace)  # as thick as the model has them, outside the workspace
+    log.static(STATIC_PATHS["walls"], rr.Boxes2D(centers=[c[:2] for c, _ in walls.values()],
+                                                 half_sizes=[h[:2] for _, h in walls.values()],
+                                                 colors=[WALL_COLOR], radii=[0.05]))
     if s.obstacles:
         strips = [ellipse_polyline(o.center, o.semi_axes, o.angle, ELLIPSE_POINTS) for o in s.obstacles]
         log.static(
