@@ -371,3 +371,38 @@ def test_small_studies_get_chunks_that_report_often():
     assert sw.chunk_size_for(100, 2, 2) == 8
     assert sw.chunk_size_for(1, 1, 16) == 1
     assert sw.chunk_size_for(0, 2, 2) == 1
+
+
+def test_friction_sweep_of_the_ladder_with_and_without_the_traction_limit(tmp_path):
+    """paper-fig5 on all four engines at friction 0.3 (200 N m against a traction limit of
+    63 N m per wheel), with and without ``control.traction_limit``: the rows carry each
+    engine's outcomes and the time above the traction limit, and the report has a table per
+    engine (in ladder order) and shows the limit's difference: without it a robot's commanded
+    torque stays above the traction limit for most of the run (more than 0.5 s of 2 s), with
+    it never."""
+    from harness.scenario import load
+
+    base = load("paper-fig5").to_dict()
+    base["simulation"].update(engines=["kinematic", "bicycle", "single-track", "mujoco"], duration=2.0)
+    res = sw.sweep(base, [("physics.friction[0]", "0.3"), ("control.traction_limit", "false,true")],
+                   out=tmp_path / "s", jobs=1)
+    assert res.total == 2 and res.errors == 0
+    rows = {r["control.traction_limit"]: r for r in pq.read_table(tmp_path / "s" / "results.parquet").to_pylist()}
+    for r in rows.values():
+        for name in ("robot0_bicycle_reached", "robot0_single_track_max_path_deviation", "robot2_kin_reached",
+                     "robot0_time_above_traction_limit", "robot0_fraction_lateral_above_half_mu_g_mujoco"):
+            assert name in r
+    assert max(rows[False][f"robot{i}_time_above_traction_limit"] for i in range(3)) > 0.5
+    assert max(rows[True][f"robot{i}_time_above_traction_limit"] for i in range(3)) == 0.0
+    report = (tmp_path / "s" / "report.md").read_text()
+    per_engine = report.split("## Per engine", 1)[1].split("\n## ", 1)[0]
+    table = [line.split(" | ") for line in per_engine.splitlines() if line.startswith("| ")][1:]
+    assert [cells[0].strip("| ") for cells in table] == ["kinematic", "bicycle", "single-track", "mujoco"]
+    assert all(cells[1].endswith("/6") for cells in table)  # 3 robots x 2 variants found for every engine
+    assert all(float(cells[3].strip(" |")) > 0 for cells in table[1:])  # each against the kinematic run
+    section = report.split("### control.traction_limit", 1)[1].split("\n#", 1)[0]
+    cells = {line.split(" | ")[0].strip("| "): line.split(" | ")[7] for line in section.splitlines()
+             if line.startswith(("| False", "| True"))}
+    assert float(cells["False"]) > 0.5 and cells["True"] == "0"
+    traction = report.split("## Friction and the traction limit", 1)[1].split("\n## ", 1)[0]
+    assert "| 0.3 | 63.1 | 63.1, 200 | 1/2 |" in traction  # only the variant without the cap lies above it

@@ -204,7 +204,7 @@ class Physics:
     friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0, hi=5.0)
     solref: Pair = (0.02, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
-    # N m per rear wheel; the traction limit at friction 1 is about mu m g r / 4 = 212 N m
+    # N m per rear wheel; the traction limit mu F_z r is 210 N m at friction 1 for the presets' car
     max_torque: float = _f(200.0, lo=0, lo_open=True)
     drive_damping: float = _f(1.0, lo=0)  # N m s/rad back-EMF style bias on drive joints
     steer_kp: float = _f(1000.0, lo=0, lo_open=True)  # N m/rad steering position servo

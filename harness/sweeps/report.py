@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.sweeps.stats import fmt, fmt_m, groups, max_deviation, pct, stats, wilson
+from harness.sweeps.stats import fmt, fmt_m, groups, max_deviation, pct, robot_values, stats, wilson
 from harness.sweeps.traction import FRICTION_KEY, traction_section
 
 __all__ = ["FRICTION_KEY", "cars_section", "groups", "plot_heatmap", "plot_parameter", "stats", "wilson",
@@ -143,6 +143,7 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
             lines += [f"## Pass rate over {keys[0]} and {keys[1]}", "", f"![heat map]({png})", ""]
         except Exception as err:
             lines += [f"(heat map failed: {err})", ""]
+    lines += engine_section(p, rows)
     if FRICTION_KEY in keys:
         t_lines, t_notes = traction_section(p, rows, keys)
         lines += t_lines
@@ -157,6 +158,40 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
     tmp.write_text("\n".join(lines))
     tmp.replace(path)
     return path, notes
+
+
+def _engine_columns(engine: str, engines) -> tuple[str, str, str | None]:
+    """The ``robot<i>_<metric>`` names of ``engine``'s outcomes in a row (``sweeps.rows``):
+    reached, arrival time, max path deviation from kinematic (None where there is none)."""
+    if engine == "mujoco":
+        return "reached", "arrival_time", "max_path_deviation"
+    if engine == "kinematic":
+        prefix = "kin_" if "mujoco" in engines else ""
+        return prefix + "reached", prefix + "arrival_time", None
+    key = engine.replace("-", "_")
+    return f"{key}_reached", f"{key}_arrival_time", f"{key}_max_path_deviation"
+
+
+def engine_section(p, rows: list[dict]) -> list[str]:
+    """Per engine of the study (the fidelity ladder's order): robots at their targets, the
+    mean arrival time and the largest path deviation from the kinematic run, over the
+    variants that ran (invalid ones left out)."""
+    from harness.engines import ENGINES
+
+    engines = [e for e in ENGINES if e in p.base.simulation.engines]
+    judged = [r for r in rows if r["status"] != "invalid"]
+    lines = ["## Per engine", "",
+             "| engine | robots at target | mean arrival time (s) | max path deviation from kinematic (m) |",
+             "|---|---|---|---|"]
+    for engine in engines:
+        reached_key, arrival_key, dev_key = _engine_columns(engine, engines)
+        flag = re.compile(rf"robot\d+_{reached_key}$")
+        reached = [bool(v) for r in judged for k, v in r.items() if flag.match(k) and isinstance(v, (bool, np.bool_))]
+        arrival = [v for r in judged for v in robot_values(r, arrival_key)]
+        deviation = [v for r in judged for v in robot_values(r, dev_key)] if dev_key else []
+        lines.append(f"| {engine} | {int(sum(reached))}/{len(reached)} | "
+                     f"{f'{np.mean(arrival):.3g}' if arrival else '-'} | {fmt_m(max(deviation)) if deviation else '-'} |")
+    return lines + [""]
 
 
 def _summary_lines(p, rows: list[dict], meta: dict) -> list[str]:
@@ -187,13 +222,14 @@ def _parameter_section(out: Path, p, rows: list[dict], key: str) -> list[str]:
     gs = groups(rows, key)
     lines = [f"### {key}", "",
              "| value | n | passed | pass rate | 95 % interval | mean path deviation (m) "
-             "| max path deviation (m) | errors | invalid |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| max path deviation (m) | time above traction limit (s, longest) | errors | invalid |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for label, _, rs in gs:
         s = stats(rs)
+        above = [v for r in rs for v in robot_values(r, "time_above_traction_limit")]
         lines.append(f"| {label} | {s['n']} | {s['passed']} | {pct(s['rate'])} | "
                      f"{pct(s['lo'])} - {pct(s['hi'])} | {fmt_m(s['mean_dev'])} | {fmt_m(s['max_dev'])} | "
-                     f"{s['errors']} | {s['invalid']} |")
+                     f"{fmt_m(max(above)) if above else '-'} | {s['errors']} | {s['invalid']} |")
     lines.append("")
     if gs and key != "seed":
         png = f"pass_rate_{_slug(key)}.png"

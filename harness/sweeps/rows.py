@@ -107,7 +107,8 @@ def _metrics(row: dict, s: Scenario, runs: dict[str, EngineRun], comparison: Com
             row[p + "arrival_diff"] = _f(c.arrival_time_difference)
             row[p + "same_landmarks"] = bool(c.same_landmarks)
             for name, value in c.to_dict().items():
-                if name.startswith(("max_lateral_slip", "max_slip_ratio", "fraction_at_")):
+                if name.startswith(("max_lateral_slip", "max_slip_ratio", "fraction_at_", "time_above_traction_limit",
+                                    "fraction_lateral_above_half_mu_g")):
                     row[p + name] = _f(value)
     _ladder_metrics(row, runs)
     if "mujoco" in runs:
