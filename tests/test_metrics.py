@@ -131,15 +131,32 @@ def test_mujoco_channels_summarised_by_magnitude(fake):
         "lateral_slip": [0.0, 0.02, -0.05, 0.01, 0.0],
         "at_torque_limit": [1.0, 0.0, 0.0, 1.0, 1.0],  # 3 of 5 rows
         "at_steer_limit": [0.0, 0.0, 0.0, 0.0, 1.0],
+        "at_rate_limit": [0.0, 1.0, 1.0, 0.0, 0.0],  # 2 of 5 rows
     }
-    info = {"lyapunov_rises_robot": [7], "lyapunov_largest_rise_robot": [0.25], "lyapunov_rises": 7}
+    info = {"lyapunov_rises_robot": [7], "lyapunov_largest_rise_robot": [0.25], "lyapunov_rises": 7,
+            "time_above_traction_limit": [1.25]}
     kin, phys = twin(fake, phys_columns=columns, phys_info=info)
     out = metrics.compare(scenario(), kin, phys)
     entry = out.robots[0]
     assert entry.max_slip_ratio == 0.9 and entry.max_lateral_slip == 0.05
     assert entry.fraction_at_torque_limit == 0.6 and entry.fraction_at_steer_limit == 0.2
+    assert entry.fraction_at_rate_limit == 0.4 and entry.time_above_traction_limit == 1.25
     assert entry.lyapunov_rises == 7 and entry.lyapunov_largest_rise == 0.25
     assert out.lyapunov_rises == 7
+
+
+def test_time_near_the_grip_limit_is_told_apart_per_engine(fake):
+    """|v omega| against 0.5 mu g = 4.905 m/s^2 (friction 1): the kinematic robot is above it
+    at 1 of its 3 rows (v omega = 2 x 5 = 10), the MuJoCo robot at 2 of its 5 (6 and -6,
+    by magnitude; 4.9 just below the level)."""
+    tk, tp = np.arange(3.0), np.arange(5.0)
+    kin = fake.run("kinematic", tk, fake.line(tk, [0, 1], [1, 0]), v=np.array([[1.0], [2.0], [1.0]]),
+                   omega=np.array([[0.0], [5.0], [0.0]]))
+    phys = fake.run("mujoco", tp, fake.line(tp, [0, 0], [1, 0]), v=np.array([[3.0], [3.0], [1.0], [4.9], [1.0]]),
+                    omega=np.array([[2.0], [-2.0], [1.0], [1.0], [0.0]]))
+    entry = metrics.compare(scenario(), kin, phys).robots[0]
+    assert entry.fraction_lateral_above_half_mu_g_kinematic == pytest.approx(1 / 3, abs=1e-12)
+    assert entry.fraction_lateral_above_half_mu_g_mujoco == pytest.approx(2 / 5, abs=1e-12)
 
 
 # --------------------------------------------------------------- infeasible commands

@@ -331,8 +331,10 @@ def test_real_small_sweep_end_to_end(tmp_path):
     res = sw.sweep(data, vary, out=tmp_path / "batched", jobs=1, chunk_size=4)
     rows = {(r["physics.friction[0]"], r["physics.timestep"]): r for r in _rows(tmp_path / "batched")}
     assert res.total == 4 and len(rows) == 4
-    for r in rows.values():
-        assert r["status"] in ("passed", "failed", "error") and r["robot0_final_distance"] is not None
+    for (_, step), r in rows.items():
+        assert r["robot0_final_distance"] is not None
+        if step == 0.002:  # the sane step runs through: judged, not an error
+            assert r["status"] in ("passed", "failed") and r["failure"] is None, r
         assert json.loads(r["criteria"]), r
         assert r["robot0_mean_path_deviation"] is not None or r["status"] == "error"
     # a 0.5 s time step blows up (domain left, or a car flips): recorded, the others go on

@@ -127,7 +127,10 @@ def test_run_folder_states_the_car(tmp_path):
     assert car["traction_limited_acceleration"] == pytest.approx(2.92, rel=0.1)
     robot = summary["comparison"]["robots"][0]
     assert robot["fraction_lateral_above_half_mu_g_mujoco"] == 0.0  # a straight run
-    assert robot["time_above_traction_limit"] >= 0.0
+    # whole control periods (20 ms) of a run of at most its duration
+    periods = robot["time_above_traction_limit"] / s.physics.control_period
+    assert 0.0 <= robot["time_above_traction_limit"] <= s.simulation.duration
+    assert periods == pytest.approx(round(periods), abs=1e-6)
     assert "compliant tyre, C_S 20.9 /rad, friction 0.6" in (tmp_path / "report.txt").read_text()
 
 
