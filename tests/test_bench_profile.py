@@ -18,10 +18,12 @@ SMALL = {"name": "small", "seed": 1, "workspace": [30, 30],
          "simulation": {"duration": 2.0, "engines": ["mujoco"]}}
 
 
-def _spin(seconds: float) -> None:
-    end = time.process_time() + seconds
+def _spin(seconds: float) -> int:
+    """Busy for ``seconds`` of CPU time; the number of clock reads it took."""
+    end, reads = time.process_time() + seconds, 1
     while time.process_time() < end:
-        pass
+        reads += 1
+    return reads
 
 
 def test_nested_calls_count_once_in_the_outer_category():

@@ -33,6 +33,14 @@ def car(**over) -> PlanarCar:
     return PlanarCar(**arrays)
 
 
+def one_car(front: float, friction: float) -> PlanarCar:
+    """One car, L 1.6 m with its centre of mass ``front`` m behind the front axle, 300 kg,
+    C_S 20, full lock 1 rad, on a floor of ``friction``."""
+    return car(wheelbase=1.6, front=front, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
+               wheel_radius=0.3, drive_damping=1.0, friction=friction, cornering_stiffness=20.0, max_steer=1.0,
+               steer_rate=2.0, kinematic_below=0.1)
+
+
 def inputs(seed: int, steps: int, shape, steer_scale: float, accel_scale: float, accel_offset: float = 0.0):
     """Piecewise constant inputs (one per 20 ms, the control period): steering rate, acceleration."""
     rng = np.random.default_rng(seed)
@@ -116,9 +124,7 @@ def test_single_track_steady_rear_slip_angle():
     v delta / L = 5 * 0.02 / 1.6 = 0.0625 rad/s, a_y = v psi' = 0.3125 m/s^2, and the rear
     slip angle (a_y / g) / (mu C_S) = 0.3125 / 9.81 / 16 = 1.99095e-3 rad. 8 s settle the
     lateral modes (time constants below 0.1 s) to far below the 1e-9 tolerance."""
-    c = car(wheelbase=1.6, front=0.7, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
-            wheel_radius=0.3, drive_damping=1.0, friction=0.8, cornering_stiffness=20.0, max_steer=1.0,
-            steer_rate=2.0, kinematic_below=0.1)
+    c = one_car(front=0.7, friction=0.8)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 5.0, 0.02
     traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(400), np.zeros(400), h=0.02,
@@ -134,9 +140,7 @@ def test_single_track_saturates_at_mu_g():
     acceleration v psi' cannot pass mu g = 4.905 m/s^2 (the kinematic car would turn at
     6 tan(1) / 1.6 = 5.84 rad/s, 35 m/s^2); it settles within 2 % below mu g (the
     front saturates, the rear holds its share)."""
-    c = car(wheelbase=1.6, front=0.8, mass=300.0, yaw_inertia=180.0, height=0.3, effective_mass=350.0,
-            wheel_radius=0.3, drive_damping=1.0, friction=0.5, cornering_stiffness=20.0, max_steer=1.0,
-            steer_rate=2.0, kinematic_below=0.1)
+    c = one_car(front=0.8, friction=0.5)
     x = np.zeros(single_track.DIM)
     x[single_track.SPEED], x[single_track.STEER] = 6.0, 1.0
     traj = integrate(lambda y, ud, ua: single_track.rhs(y, ud, ua, c), x, np.zeros(150), np.zeros(150), h=0.02,

@@ -239,7 +239,7 @@ def test_invalid_draws_are_recorded_not_fatal(tmp_path):
 
 
 class Killed(Exception):
-    pass
+    """The study's process killed mid-run (raised from its progress callback)."""
 
 
 def test_killed_study_resumes_without_loss_or_duplicates(tmp_path):
