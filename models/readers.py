@@ -148,6 +148,18 @@ class CarReader:
             [self._pos[:, :2], self._quat, self._rear[:, :1], self._angvel[:, 2:],
              self._contacts_all[:, None], self._contacts_floor[:, None]], axis=1)
 
+    def addresses(self) -> dict[str, np.ndarray]:
+        """The sensordata addresses compiled readers index with, per robot: ``essential``
+        (n, 10) what ``essentials`` gathers (x, y, quaternion w x y z, rear-axle speed, yaw
+        rate, contacts with anything and with the floor); ``linvel``, ``angvel`` (n, 3),
+        ``quat`` (n, 4) of the reference point; ``readout`` (n, 8) the logged rest of
+        ``read``: left and right steering angle, rear-left and rear-right torque, rear-axle
+        forward and lateral speed, rear-left and rear-right spin."""
+        readout = np.concatenate([self._steer, self._force[:, :2], self._rear[:, :2], self._spin[:, :2]], axis=1)
+        return {name: np.ascontiguousarray(a) for name, a in (
+            ("essential", self._essential), ("linvel", self._linvel), ("angvel", self._angvel),
+            ("quat", self._quat), ("readout", readout))}
+
     def essentials(self, sensordata: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What a control period needs, in one gather: the state (..., n, 5) as
         (x, y, theta, v, omega), the collision contact counts (..., n) and the chassis

@@ -45,6 +45,7 @@ import numpy as np
 from mujoco.batch import Batch, SimulationError
 
 import models
+from harness import compiled
 from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
@@ -83,14 +84,26 @@ def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress
     keys = {layout_key(p.scenario) for p in problems}
     if len(keys) != 1:
         raise ValueError(f"variants of different layouts cannot share a batch: {sorted(keys)}")
-    run = _Batch(problems, nthread)
+    run = _batch_class(problems)(problems, nthread)
     run.loop(progress, started)
     return run.runs(time.perf_counter() - started)
 
 
-class _Batch:
+def _batch_class(problems: list[Problem]) -> type[BatchRun]:
+    """The compiled loop where numba is installed (``harness.compiled.available``),
+    else the numpy one."""
+    if compiled.available():
+        from harness.engines.compiled_loop import CompiledBatchRun
+
+        return CompiledBatchRun
+    return BatchRun
+
+
+class BatchRun:
     """B variants in one ``mujoco.batch.Batch``: the loop's state and its steps, each
     on arrays (B, n) (variants, robots)."""
+
+    compiled = False  # the numpy loop (harness.engines.compiled_loop: the compiled one)
 
     def __init__(self, problems: list[Problem], nthread: int):
         self.problems = problems
@@ -99,6 +112,7 @@ class _Batch:
         self.batch, compiled, self.hashes = start_batch(variants, nthread)
         self.sensordata, self.ctrl = self.batch.bind("sensordata"), self.batch.bind("ctrl")
         self.xpos, self.xquat = self.batch.bind("xpos"), self.batch.bind("xquat")
+        self.batch_model = compiled[0]
         self.reader = models.CarReader(compiled[0])
         self.flat_ctrl = models.ctrl_indices(compiled[0]).reshape(-1)
         self.body_ids = _car_bodies(compiled[0], n)
@@ -224,7 +238,7 @@ class _Batch:
         )
         if suspect.any():
             for b in np.flatnonzero(suspect).tolist():
-                self.fail(b, t, _failure(b, t, measured, upright, ev, self.batch))
+                self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch))
             self.failed |= suspect
 
     def check_wall_time(self, t: float, over: np.ndarray) -> None:
@@ -311,7 +325,7 @@ class _Batch:
         out = []
         for b, p in enumerate(self.problems):
             info = {**self.rises.summary(b), "physics_steps": int(self.steps[b]), "control_period": self.dt,
-                    "model_hash": self.hashes[b], "substeps": self.substeps,
+                    "model_hash": self.hashes[b], "substeps": self.substeps, "compiled": self.compiled,
                     "footprint_radius": [g.footprint_radius for g in self.geo[b]],
                     "traction_torque": self.traction[b].tolist(),
                     "time_above_traction_limit": self.above_traction[b].tolist(),
@@ -363,7 +377,7 @@ def _car_bodies(model: mujoco.MjModel, n: int) -> dict[str, int]:
     return out
 
 
-def _failure(b: int, t: float, measured, upright, ev, batch) -> str:
+def failure_for(b: int, t: float, measured, upright, ev, batch) -> str:
     """The reason variant ``b`` has to end now (called only when one of the checks fires):
     a non-finite state first, then a flipped car, a MuJoCo warning, the domain."""
     if np.all(np.isfinite(measured[b])):

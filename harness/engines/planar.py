@@ -112,7 +112,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     that fails ends alone, with its reason in ``EngineRun.failure``.
 
     Over 60 lines: one control period's steps share a dozen arrays. The MuJoCo engine's
-    loop, which this one follows step by step, holds them in a class (``mujoco._Batch``)
+    loop, which this one follows step by step, holds them in a class (``mujoco.BatchRun``)
     whose methods are the named steps; a base class of the two loops would give both the
     same steps once (a change still to make).
     """

@@ -76,6 +76,40 @@ class BatchRowLog:
                           failure, collisions, **facts)
 
 
+class BufferedRowLog(BatchRowLog):
+    """A ``BatchRowLog`` whose instants a compiled kernel writes into arrays allocated
+    once (``harness.compiled.period.log_row``): ``capacity`` instants of B runs of n
+    robots, per-robot ``channels`` by name and the poses of ``nbody`` bodies (position and
+    quaternion, split into ``body_pos`` and ``body_quat``). ``rows`` gives the same names,
+    shapes and dtypes as ``BatchRowLog.rows``."""
+
+    def __init__(self, capacity: int, B: int, n: int, channels: tuple[str, ...], nbody: int):
+        super().__init__()
+        self.names = channels
+        self.logged_rows = np.zeros((capacity, B), dtype=bool)
+        self.state = np.empty((capacity, B, n, 5))
+        self.lyapunov = np.empty((capacity, B, n))
+        self.waypoint = np.empty((capacity, B, n), dtype=np.int64)
+        self.channels = np.empty((capacity, B, n, len(channels)))
+        self.bodies = np.empty((capacity, B, nbody, 7))
+
+    def next_row(self, t: float) -> int:
+        """The row the kernel writes the instant ``t`` (s) into."""
+        self.t.append(float(t))
+        return len(self.t) - 1
+
+    def rows(self, b: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Run ``b``'s instants: t (T,) and each array (T, ...) by name."""
+        idx = np.flatnonzero(self.logged_rows[: len(self.t), b])
+        out = {"state": self.state[idx, b], "lyapunov": self.lyapunov[idx, b],
+               "waypoint": self.waypoint[idx, b].astype(int)}
+        chans = self.channels[idx, b]
+        out.update((name, np.ascontiguousarray(chans[..., c])) for c, name in enumerate(self.names))
+        bodies = self.bodies[idx, b]
+        out["body_pos"], out["body_quat"] = bodies[..., :3], bodies[..., 3:]
+        return np.array(self.t)[idx], out
+
+
 def engine_run(
     engine: str, problem: Problem, nav: Navigator, t: np.ndarray, state: np.ndarray, lyapunov: np.ndarray,
     waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], failure: str | None,

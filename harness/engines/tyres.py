@@ -34,10 +34,10 @@ class TyreSchedule:
         self.scheduled = np.array([lay.scheduled for lay in self.layouts], dtype=bool)
         # every simulation compliant (a batch shares its tyre model): the damping of all of
         # them in one array operation, then one write per model into its damping column
-        self._together = bool(self.scheduled.all())
-        if self._together:
-            self._gain = np.stack([lay.gain for lay in self.layouts])  # (nsim, n, 4)
-            self._min_speed = np.stack([lay.min_speed for lay in self.layouts])
+        self.together = bool(self.scheduled.all())
+        if self.together:
+            self.gain = np.stack([lay.gain for lay in self.layouts])  # (nsim, n, 4)
+            self.min_speed = np.stack([lay.min_speed for lay in self.layouts])
             self._pairs = self.layouts[0].pairs  # the same ids in every model of one layout
             self._columns = [m.pair_solreffriction[:, 1] for m in compiled]  # views into the models
 
@@ -46,16 +46,20 @@ class TyreSchedule:
         """Whether any variant has the compliant tyre (a schedule to apply)."""
         return bool(self.scheduled.any())
 
+    def write(self, damping: np.ndarray, ids=None) -> None:
+        """Minus the damping (nsim, n, 4) into the models of simulations ``ids`` (default
+        all) when every simulation is compliant (``together``)."""
+        for b in range(len(self.models)) if ids is None else ids:
+            self._columns[b][self._pairs] = damping[b]
+
     def apply(self, sensordata: np.ndarray, ids=None) -> None:
         """Set the damping of simulations ``ids`` (default all) from ``sensordata``
         (nsim, nsensordata), the state at the start of the coming period."""
         if not self.active:
             return
         speeds = self.reader.wheel_speeds(sensordata)  # (nsim, n, 4)
-        if self._together:  # the same numbers as TyreLayout.apply per simulation
-            damping = np.negative(models.tyre.friction_damping(speeds, self._gain, self._min_speed))
-            for b in range(len(self.models)) if ids is None else ids:
-                self._columns[b][self._pairs] = damping[b]
+        if self.together:  # the same numbers as TyreLayout.apply per simulation
+            self.write(np.negative(models.tyre.friction_damping(speeds, self.gain, self.min_speed)), ids)
             return
         for b in np.flatnonzero(self.scheduled) if ids is None else ids:
             if self.scheduled[b]:

@@ -1,0 +1,229 @@
+"""The compiled control period (``harness.compiled.period``, ``harness.engines.compiled_loop``)
+against the numpy reference it replaces: kernel by kernel on inputs that reach every
+branch, then the whole loop.
+
+Tolerances: the kernels call the C library's tan, atan, atan2 and hypot where numpy may
+use its own vectorised ones (SVML on AVX-512 machines), which differ by an ulp or two;
+a single kernel is therefore equal to 1e-14 relative (a few ulps), not bit for bit, and
+its flags are equal. Over a closed loop those ulps pass through the contacts; 10 s of
+paper-fig4 measured 1.3e-14 m in the state and 3.8e-12 N m in the torques: the loop is
+checked to 1e-9 (state) and 1e-7 (every channel), a thousand times that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+import models  # noqa: E402
+from harness.compiled import period as P  # noqa: E402
+from harness.engines import mapping, rows  # noqa: E402
+from harness.engines import mujoco as mujoco_engine  # noqa: E402
+from harness.engines.compiled_loop import CompiledBatchRun  # noqa: E402
+from harness.scenario import load, override  # noqa: E402
+
+RTOL = 1e-14
+
+
+@pytest.fixture(autouse=True)
+def compiled_on(monkeypatch):
+    monkeypatch.setenv("LBCS_HARNESS_COMPILED", "1")
+
+
+def close(a, b, rtol=RTOL, atol=0.0):
+    np.testing.assert_allclose(a, b, rtol=rtol, atol=atol, equal_nan=True)
+
+
+def random_mapping(rng, B, n):
+    def u(lo, hi):
+        return rng.uniform(lo, hi, (B, n))
+
+    return mapping.MappingParams(
+        wheelbase=u(0.3, 1.5), max_steer=u(0.3, 0.7), steer_rate=u(1.0, 6.0), max_torque=u(0.5, 8.0),
+        effective_mass=u(5.0, 30.0), wheel_radius=u(0.05, 0.2), speed_kp=u(1.0, 8.0), speed_ki=u(0.0, 4.0),
+        turn_speed_cap=u(0.2, 1.5), turn_floor=rng.random((B, n)) < 0.7, leash=u(0.1, 2.0), yaw_leash=u(0.1, 2.0))
+
+
+def test_mapping_kernel_equals_map_controls_on_every_branch():
+    """Random references and accelerations that reach the floor on and off, the torque,
+    steering and rate limits, omega* = 0 and v_cmd = 0 (steering +-pi/2, clamped), over
+    20 periods of the reference model."""
+    rng = np.random.default_rng(7)
+    B, n, dt = 6, 9, 0.02
+    mp = random_mapping(rng, B, n)
+    v0, w0 = rng.normal(0, 1.5, (B, n)), rng.normal(0, 1.0, (B, n))
+    v0[0, :3], w0[1, :3] = 0.0, 0.0
+    ref = mapping.MappingState.start(v0, w0)
+    mine = mapping.MappingState.start(v0, w0)
+    packed = P.pack_mapping(mp)
+    active = np.ones(B, dtype=bool)
+    seen = np.zeros(4, dtype=bool)
+    out, flags = np.zeros((B, n, 3)), np.zeros((B, n, 4), dtype=bool)
+    for k in range(20):
+        sigma = rng.normal(0, 30.0 if k % 3 else 0.5, (B, n, 2))
+        sigma[1, :3, 1] = -ref.omega_ref[1, :3] / dt  # omega* = 0 exactly
+        measured = np.zeros((B, n, 5))
+        measured[..., 3], measured[..., 4] = rng.normal(0, 1.5, (B, n)), rng.normal(0, 1.0, (B, n))
+        measured[1, :3, 4] = 0.0
+        cmd = mapping.map_controls(sigma[..., 0], sigma[..., 1], measured[..., 3], measured[..., 4], ref, mp, dt)
+        P.command(sigma, measured, active, packed, mine.v_ref, mine.omega_ref, mine.steer, mine.integral,
+                  mine.direction, dt, out, flags)
+        close(out[..., 0], cmd.torque)
+        close(out[..., 1], cmd.steer)
+        close(out[..., 2], cmd.v_cmd)
+        expected = np.stack([cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit, cmd.floor_active], -1)
+        np.testing.assert_array_equal(flags, expected)
+        seen |= expected.reshape(-1, 4).any(axis=0) & ~expected.reshape(-1, 4).all(axis=0)
+        for name in ("v_ref", "omega_ref", "steer", "integral", "direction"):
+            close(getattr(mine, name), getattr(ref, name))
+    assert seen.all(), "every flag both on and off somewhere"
+
+
+def test_mapping_kernel_leaves_inactive_variants_alone():
+    rng = np.random.default_rng(3)
+    mp = random_mapping(rng, 2, 3)
+    st = mapping.MappingState.start(np.ones((2, 3)), np.zeros((2, 3)))
+    before = st.v_ref.copy()
+    out = np.full((2, 3, 3), 7.0)
+    P.command(np.ones((2, 3, 2)), np.zeros((2, 3, 5)), np.array([True, False]), P.pack_mapping(mp), st.v_ref,
+              st.omega_ref, st.steer, st.integral, st.direction, 0.02, out, np.zeros((2, 3, 4), dtype=bool))
+    assert np.all(out[1] == 7.0) and np.all(st.v_ref[1] == before[1]) and np.all(st.v_ref[0] != before[0])
+
+
+def test_mapping_constants_agree():
+    assert P.HOLD_SPEED == mapping.HOLD_SPEED
+    assert P.UPRIGHT_MIN == mujoco_engine.UPRIGHT_MIN
+    assert P.MAPPING_FIELDS == tuple(f.name for f in mapping.MappingParams.__dataclass_fields__.values())
+
+
+def test_ackermann_kernel_equals_models_ackermann():
+    rng = np.random.default_rng(1)
+    delta = np.concatenate([rng.uniform(-1.4, 1.4, 200), [0.0, -0.0, 1.5, -1.5]])
+    B = len(delta)
+    out = np.zeros((B, 1, 3))
+    out[:, 0, 1] = delta
+    mp = np.zeros((B, 1, 12))
+    mp[:, 0, P.M_WHEELBASE] = 0.9
+    ctrl = np.zeros((B, 4))
+    P.actuate(out, mp, np.full((B, 1), 0.6), np.ones(B, dtype=bool), np.array([[0, 1, 2, 3]]), ctrl)
+    left, right = models.ackermann(delta, 0.9, 0.6)
+    close(ctrl[:, 2], left)
+    close(ctrl[:, 3], right)
+
+
+def test_rises_kernel_equals_lyapunov_rises_with_numpys_sum_order():
+    """Nine and seventeen robots: numpy sums rows of 8 or more in 8 partial sums, so a
+    sequential sum would differ in the last bits; NaN terms, switches and inactive
+    variants included."""
+    rng = np.random.default_rng(5)
+    for n in (2, 9, 17):
+        B = 4
+        ref, mine = rows.LyapunovRises(n, B, threshold=1e-3), rows.LyapunovRises(n, B, threshold=1e-3)
+        for k in range(60):
+            now = np.abs(rng.normal(10.0, 3.0, (B, n))) * (1 + 1e-3 * rng.normal(size=(B, n)))
+            if k == 30:
+                now[2, 1] = np.nan
+            active = rng.random(B) < 0.8
+            if k % 17 == 0:
+                ref.switch(1)
+                mine.switch(1)
+            ref.add(now, active)
+            P.rises(now, active, mine.threshold, mine.scale, mine.previous, mine.count, mine.largest,
+                    mine.count_robot, mine.largest_robot)
+        for b in range(B):
+            assert ref.summary(b) == mine.summary(b) or np.isnan(ref.scale[b])
+        np.testing.assert_array_equal(mine.count, ref.count)
+        np.testing.assert_array_equal(mine.count_robot, ref.count_robot)
+        np.testing.assert_array_equal(mine.largest, ref.largest)
+        np.testing.assert_array_equal(mine.scale, ref.scale)
+
+
+def test_row_sum_follows_numpy_order():
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 7, 8, 9, 15, 16, 17, 40, 129, 300):
+        a = rng.normal(size=n) * 10.0 ** rng.integers(-8, 8, n)
+        assert P._row_sum(a) == np.add.reduce(a), n
+        rows2d = np.stack([a, a[::-1]])
+        assert P._row_sum(rows2d[1]) == rows2d.sum(axis=1)[1], n  # the order of a row of a (B, n) array
+
+
+def batch_of(name="paper-fig4", **over):
+    s = load(name)
+    for key, value in over.items():
+        s = override(s, key, value)
+    return CompiledBatchRun([mujoco_engine.Problem.of(s)], 1)
+
+
+def test_sense_equals_car_reader_essentials_and_flags_near():
+    run = batch_of()
+    sd = run.sensordata
+    measured, contacts, upright = run.reader.essentials(sd)
+    noise = np.random.default_rng(0).normal(size=measured.shape)
+    m, e, c, u = (np.empty_like(measured), np.empty_like(measured), np.empty_like(contacts),
+                  np.empty_like(upright))
+    wp = measured[..., :2].copy()
+    far = P.sense(sd, run.addresses["essential"], noise, run.active, wp + 5.0, np.full(c.shape, 1.0), m, e, c, u)
+    assert far == 0
+    close(m, measured)
+    close(e, measured + noise)
+    np.testing.assert_array_equal(c, contacts)
+    close(u, upright)
+    wp[0, 1] += 0.5  # robot 1 within 1 m of its waypoint
+    assert P.sense(sd, run.addresses["essential"], noise * 0, run.active, wp, np.full(c.shape, 1.0),
+                   m, e, c, u) == P.NEAR
+
+
+def test_tyre_kernel_equals_the_schedule():
+    run = batch_of(**{"physics.tyre.model": "compliant"})
+    assert run.tyres.together
+    mujoco_engine.mujoco.mj_step  # the start state has the cars moving
+    run.batch.step(ids=run.ids, nstep=20)
+    speeds = run.reader.wheel_speeds(run.sensordata)
+    expected = -models.tyre.friction_damping(speeds, run.tyres.gain, run.tyres.min_speed)
+    a = run.addresses
+    damping = np.zeros_like(expected)
+    P.tyre_damping(run.sensordata, a["linvel"], a["angvel"], a["quat"], run.reader.wheel_offset, run.tyres.gain,
+                   run.tyres.min_speed, run.active, damping)
+    close(damping, expected)
+    assert np.ptp(damping) > 0  # the wheels' speeds differ: not a constant
+
+
+def runs_both(s, monkeypatch, **kw):
+    out = {}
+    for flag in ("0", "1"):
+        monkeypatch.setenv("LBCS_HARNESS_COMPILED", flag)
+        out[flag] = mujoco_engine.run_batch(s, nthread=1, **kw) if isinstance(s, list) else mujoco_engine.run_mujoco(s)
+    return out["0"], out["1"]
+
+
+def assert_runs_agree(a, b):
+    assert a.failure == b.failure
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_allclose(a.state, b.state, rtol=0, atol=1e-9)
+    assert a.columns.keys() == b.columns.keys()
+    for name in a.columns:
+        np.testing.assert_allclose(a.columns[name], b.columns[name], rtol=1e-9, atol=1e-7, equal_nan=True,
+                                   err_msg=name)
+    np.testing.assert_array_equal(a.waypoint, b.waypoint)
+    assert a.events == b.events
+    assert a.robots == b.robots
+    info_a = {k: v for k, v in a.info.items() if k != "compiled"}
+    info_b = {k: v for k, v in b.info.items() if k != "compiled"}
+    assert info_a.keys() == info_b.keys()
+    for k in info_a:
+        if isinstance(info_a[k], str):
+            assert info_a[k] == info_b[k], k
+        else:
+            np.testing.assert_allclose(info_a[k], info_b[k], rtol=1e-9, atol=1e-12, err_msg=k)
+    for name in a.bodies:
+        np.testing.assert_allclose(a.bodies[name][0], b.bodies[name][0], atol=1e-9)
+
+
+def test_compiled_loop_equals_numpy_loop_on_paper_fig4(monkeypatch):
+    s = override(load("paper-fig4"), "simulation.duration", 10.0)
+    numpy_run, compiled_run = runs_both(s, monkeypatch)
+    assert compiled_run.info["compiled"] and not numpy_run.info["compiled"]
+    assert any(e.kind == "clamp" for e in compiled_run.events)
+    assert_runs_agree(numpy_run, compiled_run)
