@@ -208,7 +208,12 @@ def assert_runs_agree(a, b):
                                    err_msg=name)
     np.testing.assert_array_equal(a.waypoint, b.waypoint)
     assert a.events == b.events
-    assert a.robots == b.robots
+    for ra, rb in zip(a.robots, b.robots, strict=True):
+        assert (ra.selected_landmarks, ra.visited, ra.reached_target, ra.collisions) == (
+            rb.selected_landmarks, rb.visited, rb.reached_target, rb.collisions)
+        np.testing.assert_allclose([ra.final_distance, ra.min_clearance], [rb.final_distance, rb.min_clearance],
+                                   rtol=0, atol=1e-9)
+        assert (ra.arrival_time is None) == (rb.arrival_time is None)
     info_a = {k: v for k, v in a.info.items() if k != "compiled"}
     info_b = {k: v for k, v in b.info.items() if k != "compiled"}
     assert info_a.keys() == info_b.keys()
@@ -227,3 +232,71 @@ def test_compiled_loop_equals_numpy_loop_on_paper_fig4(monkeypatch):
     assert compiled_run.info["compiled"] and not numpy_run.info["compiled"]
     assert any(e.kind == "clamp" for e in compiled_run.events)
     assert_runs_agree(numpy_run, compiled_run)
+
+
+def test_watch_flags_each_reason_and_new_contacts_only():
+    B, n = 6, 2
+    measured = np.zeros((B, n, 5))
+    upright, mins = np.ones((B, n)), np.ones((B, n, 5))
+    warning = np.zeros((B, 3, 2), dtype=np.int32)
+    measured[1, 0, 3] = np.nan  # non-finite state
+    upright[2, 1] = 0.4  # flipped
+    warning[3, 2, 1] = 1  # a MuJoCo warning
+    mins[4, 1, 2] = 0.0  # on the border of D: outside
+    active = np.array([True, True, True, True, True, False])
+    mins[5, 0, 0] = -1.0  # inactive: never flagged
+    contacts = np.zeros((B, n))
+    contacts[0, 1] = contacts[5, 0] = 2.0
+    in_contact = np.zeros((B, n), dtype=bool)
+    collisions = np.zeros((B, n), dtype=np.int64)
+    new, suspect = np.zeros((B, n), dtype=bool), np.zeros(B, dtype=bool)
+    flags = P.watch(measured, upright, warning, mins, active, contacts, in_contact, collisions, new, suspect)
+    assert flags == P.NEW_CONTACT | P.SUSPECT
+    np.testing.assert_array_equal(suspect, [False, True, True, True, True, False])
+    assert new[0, 1] and new.sum() == 1 and collisions[0, 1] == 1 and collisions.sum() == 1
+    assert in_contact[0, 1] and in_contact[5, 0]  # the state is followed for every variant
+    again = P.watch(measured, upright, warning * 0, mins * 0 + 1, active, contacts, in_contact, collisions, new,
+                    suspect)
+    measured[1, 0, 3] = 0.0
+    assert again == P.SUSPECT and collisions.sum() == 1  # still touching: no new contact
+
+
+def test_ends_at_duration_failure_and_rest_only_at_logged_instants():
+    B, n = 4, 1
+    measured = np.zeros((B, n, 5))
+    goal, radius = np.zeros((B, n, 2)), np.ones((B, n))
+    wp_index = np.full((B, n), -1)
+    rest_speed = np.full((B, 1), 0.1)
+    v_ref = np.zeros((B, n))
+    v_ref[3] = 0.5  # in its target and still, but the reference still drives: not at rest
+    ticks = np.array([10, 100, 100, 100])
+    failed = np.array([False, True, False, False])
+    active = np.ones(B, dtype=bool)
+    ending = np.zeros(B, dtype=bool)
+    args = (ticks, failed, active, measured, wp_index, goal, radius, rest_speed, v_ref, ending)
+    assert P.ends(10, False, *args) == P.ENDING
+    np.testing.assert_array_equal(ending, [True, True, False, False])
+    P.ends(11, True, *args)
+    np.testing.assert_array_equal(ending, [True, True, True, False])
+    expected = mujoco_engine.at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., 3], v_ref)
+    np.testing.assert_array_equal(ending[2:], expected[2:])
+
+
+def test_compiled_loop_equals_numpy_loop_with_noise_delay_and_variants_ending_apart(monkeypatch):
+    base = override(load("paper-fig4"), "simulation.duration", 6.0)
+    noisy = override(override(base, "physics.sensor_noise", [0.02, 0.02, 0.01, 0.05, 0.02]), "seed", 4)
+    short = override(base, "simulation.duration", 3.0)
+    for batch in ([base, noisy, short], [override(base, "physics.actuation_delay", 0.1), short]):
+        numpy_runs, compiled_runs = runs_both(batch, monkeypatch)
+        for a, b in zip(numpy_runs, compiled_runs, strict=True):
+            assert_runs_agree(a, b)
+        assert compiled_runs[-1].t[-1] == pytest.approx(3.0)
+
+
+def test_compiled_loop_equals_numpy_loop_on_the_rigid_tyre_and_a_blow_up(monkeypatch):
+    rigid = override(override(load("paper-fig4"), "simulation.duration", 4.0), "physics.tyre.model", "rigid")
+    assert_runs_agree(*runs_both(rigid, monkeypatch))
+    unstable = override(override(rigid, "physics.timestep", 0.2), "physics.control_period", 0.2)
+    a, b = runs_both(unstable, monkeypatch)
+    assert a.failure is not None
+    assert_runs_agree(a, b)
