@@ -164,14 +164,14 @@ def test_sense_equals_car_reader_essentials_and_flags_near():
     m, e, c, u = (np.empty_like(measured), np.empty_like(measured), np.empty_like(contacts),
                   np.empty_like(upright))
     wp = measured[..., :2].copy()
-    far = P.sense(sd, run.addresses["essential"], noise, run.active, wp + 5.0, np.full(c.shape, 1.0), m, e, c, u)
+    far = P.sense(sd, run.reader.addresses()["essential"], noise, run.active, wp + 5.0, np.full(c.shape, 1.0), m, e, c, u)
     assert far == 0
     close(m, measured)
     close(e, measured + noise)
     np.testing.assert_array_equal(c, contacts)
     close(u, upright)
     wp[0, 1] += 0.5  # robot 1 within 1 m of its waypoint
-    assert P.sense(sd, run.addresses["essential"], noise * 0, run.active, wp, np.full(c.shape, 1.0),
+    assert P.sense(sd, run.reader.addresses()["essential"], noise * 0, run.active, wp, np.full(c.shape, 1.0),
                    m, e, c, u) == P.NEAR
 
 
@@ -182,7 +182,7 @@ def test_tyre_kernel_equals_the_schedule():
     run.batch.step(ids=run.ids, nstep=20)
     speeds = run.reader.wheel_speeds(run.sensordata)
     expected = -models.tyre.friction_damping(speeds, run.tyres.gain, run.tyres.min_speed)
-    a = run.addresses
+    a = run.reader.addresses()
     damping = np.zeros_like(expected)
     P.tyre_damping(run.sensordata, a["linvel"], a["angvel"], a["quat"], run.reader.wheel_offset, run.tyres.gain,
                    run.tyres.min_speed, run.active, damping)
@@ -266,7 +266,7 @@ def test_ends_at_duration_failure_and_rest_only_at_logged_instants():
     measured = np.zeros((B, n, 5))
     goal, radius = np.zeros((B, n, 2)), np.ones((B, n))
     wp_index = np.full((B, n), -1)
-    rest_speed = np.full((B, 1), 0.1)
+    rest_speed = np.full(B, 0.1)
     v_ref = np.zeros((B, n))
     v_ref[3] = 0.5  # in its target and still, but the reference still drives: not at rest
     ticks = np.array([10, 100, 100, 100])
@@ -278,7 +278,8 @@ def test_ends_at_duration_failure_and_rest_only_at_logged_instants():
     np.testing.assert_array_equal(ending, [True, True, False, False])
     P.ends(11, True, *args)
     np.testing.assert_array_equal(ending, [True, True, True, False])
-    expected = mujoco_engine.at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., 3], v_ref)
+    expected = mujoco_engine.at_rest(measured[..., :2], wp_index, goal, radius, rest_speed[:, None], measured[..., 3],
+                                     v_ref)
     np.testing.assert_array_equal(ending[2:], expected[2:])
 
 

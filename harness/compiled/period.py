@@ -34,7 +34,7 @@ MAPPING_FIELDS = ("wheelbase", "max_steer", "steer_rate", "max_torque", "effecti
 HOLD_SPEED = 0.05  # harness.engines.mapping.HOLD_SPEED (a test checks they agree)
 UPRIGHT_MIN = 0.5  # harness.engines.mujoco.UPRIGHT_MIN
 # flags
-NEAR, NEW_CONTACT, SUSPECT, CLAMP_RISING, ENDING = 1, 2, 4, 8, 16
+NEAR, NEW_CONTACT, SUSPECT, CLAMP_RISING, ENDING, LOGGED, DONE, LATE = 1, 2, 4, 8, 16, 32, 64, 128
 
 
 def pack_mapping(mp) -> np.ndarray:
@@ -165,8 +165,8 @@ def at_rest(b, measured, wp_index, goal, radius, rest_speed, v_ref):
     for i in range(measured.shape[1]):
         dx, dy = measured[b, i, X] - goal[b, i, 0], measured[b, i, Y] - goal[b, i, 1]
         near = math.sqrt(dx * dx + dy * dy) < radius[b, i]  # np.linalg.norm's form
-        if not (near and wp_index[b, i] < 0 and abs(measured[b, i, V]) < rest_speed[b, 0]
-                and abs(v_ref[b, i]) < rest_speed[b, 0]):
+        if not (near and wp_index[b, i] < 0 and abs(measured[b, i, V]) < rest_speed[b]
+                and abs(v_ref[b, i]) < rest_speed[b]):
             return False
     return True
 
@@ -358,3 +358,12 @@ def log_row(row, logging, sd, measured, lyap, wp_index, sigma, st_v_ref, st_omeg
                 body_buf[row, b, j, k] = xpos[b, body_index[j], k]
             for k in range(4):
                 body_buf[row, b, j, 3 + k] = xquat[b, body_index[j], k]
+
+
+@njit
+def write_damping(solreffriction, pairs, damping):
+    """``damping`` (n, 4) of one simulation into its model's ``pair_solreffriction`` (npair, 2)
+    (the second number) at the pair ids ``pairs`` (n, 4)."""
+    for i in range(pairs.shape[0]):
+        for w in range(4):
+            solreffriction[pairs[i, w], 1] = damping[i, w]

@@ -314,7 +314,8 @@ class BatchRun:
     def step(self, t: float) -> None:
         """``physics.substeps`` physics steps of the active variants in one C call."""
         try:
-            self.batch.step(ids=self.ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            ids = None if len(self.ids) == len(self.problems) else self.ids  # None: all, unchecked
+            self.batch.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except SimulationError as err:
             for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
                 self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")

@@ -14,6 +14,8 @@ speed does within a period, ``b h <= 1`` holds (``models.tyre.min_speed``).
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 
@@ -35,13 +37,15 @@ class TyreSchedule:
         # every simulation compliant (a batch shares its tyre model): the damping of all of
         # them in one array operation, then one write per model into its damping column
         self.together = bool(self.scheduled.all())
+        self.pairs = self.layouts[0].pairs  # (n, 4) pair ids, the same in every model of one layout
         if self.together:
             self.gain = np.stack([lay.gain for lay in self.layouts])  # (nsim, n, 4)
             self.min_speed = np.stack([lay.min_speed for lay in self.layouts])
             self._pairs = self.layouts[0].pairs  # the same ids in every model of one layout
             self._columns = [m.pair_solreffriction[:, 1] for m in compiled]  # views into the models
+            self.solreffriction = [m.pair_solreffriction for m in compiled]  # (npair, 2) each
 
-    @property
+    @functools.cached_property
     def active(self) -> bool:
         """Whether any variant has the compliant tyre (a schedule to apply)."""
         return bool(self.scheduled.any())
