@@ -27,6 +27,10 @@ when dopri5's step falls below its floor or it tries ``limits.integrator_steps``
 when ``limits.wall_time`` has passed.
 The controller's channels of the logged rows (L, sigma) are evaluated once, batched, at
 the end.
+
+The closed loop is :mod:`harness.compiled` (numba) where :func:`harness.compiled.available`,
+else the numpy reference :func:`lbcs.control.flow`; ``info["compiled"]`` says which ran.
+Both give the same outcomes (tests/test_compiled.py).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ import time
 
 import numpy as np
 
+from harness.compiled import available as compiled_available
 from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES, IntegratorStop
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.problem import Problem, at_rest
@@ -49,14 +54,16 @@ TICK_BLOCK = 4096  # rest instants interpolated at once
 
 
 class _Field:
-    """The closed loop at the navigator's current waypoints: ``dx/dt`` and L_i."""
+    """The closed loop at the navigator's current waypoints: ``dx/dt`` and L_i (numpy)."""
+
+    compiled = False
 
     def __init__(self, params, nav: Navigator):
         self.params, self.nav = params, nav
         self.evaluations = 0
 
     def __call__(self, x, out=None):
-        """(L_i, dx/dt, inside D and finite); ``out`` receives dx/dt."""
+        """(L_i, dx/dt, inside D and finite) at ``x`` (1, n, 5); ``out`` receives dx/dt."""
         self.evaluations += 1
         nav = self.nav
         result = flow(x, nav.waypoints, nav.point_mask, self.params, out)
@@ -67,6 +74,48 @@ class _Field:
     def evaluation(self, x):
         """The full :func:`lbcs.control.evaluate` at ``x`` (for a failure's message)."""
         return evaluate(x, self.nav.waypoints, self.nav.point_mask, self.params)
+
+    def rows(self, state, waypoints, masks):
+        """L_i and sigma at the logged rows, one batched call: ``(lyapunov, sigma)``."""
+        ev = evaluate(state, waypoints, masks, self.params)
+        return ev.lyapunov, ev.sigma
+
+
+class _CompiledField(_Field):
+    """:class:`_Field` on the compiled kernel, called directly: the wrapper's shape handling
+    costs several times the kernel at n = 3."""
+
+    compiled = True
+
+    def __init__(self, params, nav: Navigator):
+        super().__init__(params, nav)
+        from harness.compiled import controller  # imports numba: only on this path
+
+        self.kernel, self.packed = controller.flow_into, controller.pack(params, 1)
+        self.evaluate = controller.evaluate
+        self.source: tuple | None = None
+        self.args: tuple[np.ndarray, np.ndarray] = (np.empty((1, 0, 2)), np.empty((1, 0, 0), dtype=bool))
+
+    def __call__(self, x, out=None):
+        """(L_i, dx/dt, inside D and finite) at ``x`` (1, n, 5) C-contiguous; ``out`` receives dx/dt
+        (also when the result is not inside D)."""
+        self.evaluations += 1
+        nav = self.nav
+        if self.source is None or nav.waypoints is not self.source[0] or nav.point_mask is not self.source[1]:
+            self.source = (nav.waypoints, nav.point_mask)  # a switch replaces them; the views see writes
+            self.args = (nav.waypoints[None], nav.point_mask[None])
+        if out is None:
+            out = np.empty(x.shape)
+        lyap = np.empty(x.shape[:-1])  # a new one per call: the integrator keeps the last stage's
+        (waypoint, mask), p = self.args, self.packed
+        if not self.kernel(x, waypoint, mask, p.workspace, p.robot, p.obstacle, p.landmark, out, lyap):
+            return None, out, False
+        return lyap, out, True
+
+    def rows(self, state, waypoints, masks):
+        """L_i and sigma at the logged rows, one batched call: ``(lyapunov, sigma)``."""
+        ev = self.evaluate(state, waypoints, masks, self.params)
+        return ev.lyapunov, ev.sigma
 
 
 class _Events:
@@ -111,10 +160,12 @@ class _Events:
         return float(hi)
 
 
-def run_kinematic(s: Problem | Scenario, progress=None) -> EngineRun:
-    """Simulate ``s`` on the kinematic model; ``progress(t)`` (t in s) is called now and then."""
+def run_kinematic(s: Problem | Scenario, progress=None, *, compiled_loop: bool | None = None) -> EngineRun:
+    """Simulate ``s`` on the kinematic model; ``progress(t)`` (t in s) is called now and then.
+    ``compiled_loop``: the compiled closed loop (True) or numpy's (False); None:
+    :func:`harness.compiled.available`."""
     started = time.perf_counter()
-    run = _Run(Problem.of(s))
+    run = _Run(Problem.of(s), compiled_available() if compiled_loop is None else compiled_loop)
     run.loop(progress, wall_deadline(started, run.problem.scenario.limits.wall_time))
     return run.finish(started)
 
@@ -122,11 +173,11 @@ def run_kinematic(s: Problem | Scenario, progress=None) -> EngineRun:
 class _Run:
     """One run's state and its steps: integrate, cut at events, check rest, log rows."""
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: Problem, compiled_loop: bool = False):
         self.problem, self.sim = problem, problem.scenario.simulation
         params = problem.params
         self.nav = Navigator(problem)
-        self.field = _Field(params, self.nav)
+        self.field = (_CompiledField if compiled_loop else _Field)(params, self.nav)
         self.integrator = INTEGRATORS[self.sim.integrator](self.field, self.sim,
                                                            max_steps=problem.scenario.limits.integrator_steps)
         # inside D |v| < v_max and |omega| < omega_max, so |(x', y')| = |v + i (L/2) omega| is below this
@@ -244,11 +295,12 @@ class _Run:
             self.log(self.t, self.y)
         sim = self.sim
         info = {**self.rises.summary(), "steps": self.steps, "evaluations": self.field.evaluations,
-                "integrator": sim.integrator, "dt": sim.dt, "rtol": sim.rtol, "atol": sim.atol}
+                "integrator": sim.integrator, "dt": sim.dt, "rtol": sim.rtol, "atol": sim.atol,
+                "compiled": self.field.compiled}
         t, state, waypoints, masks, index = (np.array(column) for column in zip(*self.rows, strict=True))
-        ev = evaluate(state, waypoints, masks, self.problem.params)
-        columns = {"sigma1": ev.sigma[..., SIGMA_V], "sigma2": ev.sigma[..., SIGMA_OMEGA],
+        lyapunov, sigma = self.field.rows(state, waypoints, masks)
+        columns = {"sigma1": sigma[..., SIGMA_V], "sigma2": sigma[..., SIGMA_OMEGA],
                    "omega_cmd": state[..., OMEGA]}
         return engine_run(EngineKind.KINEMATIC, self.problem, self.nav, t.astype(float), state.astype(float),
-                          np.asarray(ev.lyapunov, dtype=float), index.astype(int), columns, self.events,
+                          np.asarray(lyapunov, dtype=float), index.astype(int), columns, self.events,
                           self.failure, wall_time=time.perf_counter() - started, info=info)
