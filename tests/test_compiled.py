@@ -13,6 +13,7 @@ minima 2.4e-11. RTOL = 1e-9 keeps a 20x margin; states whose every avoidance val
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import numpy as np
@@ -368,3 +369,16 @@ def test_kinematic_engine_gives_the_same_outcomes_on_both_paths(preset, monkeypa
     assert fast.t[-1] == pytest.approx(plain.t[-1], abs=1e-9)
     np.testing.assert_allclose(fast.state[-1, :, :2], plain.state[-1, :, :2], rtol=0, atol=1e-9)
     np.testing.assert_allclose(fast.lyapunov, plain.lyapunov, rtol=0, atol=1e-9 * plain.lyapunov.max())
+
+
+def test_kinematic_engine_fails_alike_on_both_paths():
+    """A start outside D (robot 0 faster than v_max, which a scenario file cannot say): both
+    paths fail at t = 0 with the same message (it comes from the reference's avoidance values)."""
+    pb = problem("paper-fig5")
+    state = pb.initial_state.copy()
+    state[0, 3] = 1.01 * pb.params.v_max[0]
+    state.setflags(write=False)
+    start = dataclasses.replace(pb, initial_state=state)
+    fast, plain = run_kinematic(start, compiled_loop=True), run_kinematic(start, compiled_loop=False)
+    assert fast.failure is not None and fast.failure == plain.failure and "limits" in fast.failure
+    assert fast.t[-1] == plain.t[-1] == 0.0
