@@ -349,13 +349,16 @@ def flow(state, waypoint, point_mask, params: Params, out=None):
     c = _call(state, waypoint, point_mask, params)
     size, n = c.state.shape[:2]
     shape = (*c.batch, n, STATE_DIM)
-    direct = out is not None and out.shape == shape and out.flags.c_contiguous and out.dtype == np.float64
-    dxdt = out.reshape(size, n, STATE_DIM) if direct else np.empty((size, n, STATE_DIM))
+    view = None  # out itself, reshaped, where the kernel can write into it
+    if out is not None and out.shape == shape and out.dtype == np.float64 and out.flags.c_contiguous \
+            and out.flags.writeable:
+        view = out.reshape(size, n, STATE_DIM)
+    dxdt = np.empty((size, n, STATE_DIM)) if view is None else view
     lyap = np.empty((size, n))
     if not flow_into(c.state, c.waypoint, c.mask, *c.packed, dxdt, lyap):
         return None
     if out is None:
         out = dxdt.reshape(shape)
-    elif not direct:
+    elif view is None:
         out[...] = dxdt.reshape(shape)
     return out, lyap.reshape(*c.batch, n)
