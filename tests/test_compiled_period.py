@@ -178,8 +178,7 @@ def test_sense_equals_car_reader_essentials_and_flags_near():
 def test_tyre_kernel_equals_the_schedule():
     run = batch_of(**{"physics.tyre.model": "compliant"})
     assert run.tyres.together
-    mujoco_engine.mujoco.mj_step  # the start state has the cars moving
-    run.batch.step(ids=run.ids, nstep=20)
+    run.batch.step(ids=run.ids, nstep=20)  # the cars drive off at their start speeds
     speeds = run.reader.wheel_speeds(run.sensordata)
     expected = -models.tyre.friction_damping(speeds, run.tyres.gain, run.tyres.min_speed)
     a = run.reader.addresses()

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import time
 
-import numba
 import numpy as np
+from numba.typed import List as TypedList
 
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
@@ -51,10 +51,10 @@ class CompiledBatchRun(BatchRun):
         self.tyre_mode = L.TYRE_KERNEL if together else (L.TYRE_PYTHON if self.tyres.active else L.TYRE_NONE)
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))
-        self.solref = numba.typed.List([m.pair_solreffriction for m in self.tyres.models])
+        self.solref = TypedList([m.pair_solreffriction for m in self.tyres.models])
         capacity = int(self.duration_ticks.max()) // self.log_every + 2 + B
         self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
-        self.arrays = (
+        self.arrays: tuple = (
             self.sensordata, self.A, self.noise_draw, self.S, self.wp, self.mask,
             *compiled_controller.pack(self.params, B), self.sigma, self.mins, self.out, self.flags,
             np.ascontiguousarray(self.goal, dtype=float), P.pack_mapping(self.mp),

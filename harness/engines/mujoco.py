@@ -250,6 +250,7 @@ class BatchRun:
         self.failed |= late
 
     def fail(self, b: int, t: float, reason: str) -> None:
+        """Variant ``b`` ends as failed at ``t`` s: its reason and a failure event."""
         self.failure[b] = reason
         self.events[b].append(Event(t, None, EventKind.FAILURE, reason))
 
