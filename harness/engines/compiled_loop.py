@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba.typed import List as TypedList
+from numba import typed
 
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
@@ -51,7 +51,8 @@ class CompiledBatchRun(BatchRun):
         self.tyre_mode = L.TYRE_KERNEL if together else (L.TYRE_PYTHON if self.tyres.active else L.TYRE_NONE)
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))
-        self.solref = TypedList([m.pair_solreffriction for m in self.tyres.models])
+        # numba.typed.List is a class that pyright takes for its module of the same name
+        self.solref = typed.List([m.pair_solreffriction for m in self.tyres.models])  # pyright: ignore[reportCallIssue]
         capacity = int(self.duration_ticks.max()) // self.log_every + 2 + B
         self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
         self.arrays: tuple = (
