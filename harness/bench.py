@@ -48,6 +48,23 @@ def _row(name, value, unit, target="-"):
             "result": "-" if ok is None else ("pass" if ok else "miss")}
 
 
+def warm_up(s) -> list[dict]:
+    """Load (or compile) the compiled kernels before anything is timed: one second of
+    ``s`` on both engines. Where numba is installed, a row with the CPU seconds that
+    took: what every new process pays once (a few tenths of a second from numba's
+    on-disk cache, seconds on the first run after an install)."""
+    from harness import compiled
+
+    started = time.process_time()
+    short = override(s, "simulation.duration", 1.0)
+    run_kinematic(short)
+    run_mujoco(short)
+    if not compiled.available():
+        return []
+    return [_row("compiled kernels: first runs in a process (1 s of both engines, cache load included)",
+                 time.process_time() - started, "CPU s")]
+
+
 def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     """Seconds of one ``lbcs.control.evaluate`` of all robots (and ``batch`` variants)."""
     problem = Problem.of(s)
@@ -57,6 +74,25 @@ def controller_cost(s, batch: int = 1, number: int = 300) -> float:
     mask = np.broadcast_to(problem.point_mask, (batch, s.n_robots, len(s.landmarks)))
     evaluate(x, wp, mask, p)
     return timeit.timeit(lambda: evaluate(x, wp, mask, p), number=number) / number
+
+
+def compiled_controller_cost(s, number: int = 2000) -> float | None:
+    """Seconds of one ``harness.compiled.controller.evaluate_into`` of all robots (the
+    kernel the compiled loops call), or None without numba."""
+    from harness import compiled
+
+    if not compiled.available():
+        return None
+    from harness.compiled import controller
+
+    problem = Problem.of(s)
+    x = problem.initial_state[None].copy()
+    wp, mask = problem.route.current()[None].copy(), problem.point_mask[None].copy()
+    n = s.n_robots
+    out = (np.empty((1, n, 2)), np.empty((1, n)), np.empty((1, n, 5)))
+    packed = controller.pack(problem.params, 1)
+    controller.evaluate_into(x, wp, mask, *packed, *out)
+    return timeit.timeit(lambda: controller.evaluate_into(x, wp, mask, *packed, *out), number=number) / number
 
 
 def plain_controller_cost(s, number: int = 100) -> float:
@@ -75,7 +111,7 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     """The bench rows; ``long`` adds the full-length sweep rows (``bench_sweep.full_length``,
     minutes), ``scaling`` the cost table against robots and obstacles (``bench_scaling``)."""
     s = load(scenario)
-    rows = []
+    rows = warm_up(s)
     started = time.process_time()
     kin = run_kinematic(s)
     rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / (time.process_time() - started),
@@ -87,6 +123,12 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
                      1e6 * cost8 / (8 * s.n_robots), "us"))
     rows.append(_row("controller: term-by-term form / fused form (what the fused form buys)",
                      plain_controller_cost(s) / cost, "ratio of s per evaluation, one variant"))
+    compiled_cost = compiled_controller_cost(s)
+    if compiled_cost is not None:
+        rows.append(_row("controller evaluation per robot, compiled kernel (evaluate_into)",
+                         1e6 * compiled_cost / s.n_robots, "us"))
+        rows.append(_row("controller: numpy / compiled kernel", cost / compiled_cost,
+                         "ratio of s per evaluation, one variant"))
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
     one = against_bare([phys_s], nthread=1)

@@ -15,6 +15,12 @@ counted once). The categories of a control period:
 - checks and bookkeeping: the rest of the loop (waypoints, collisions, failures,
   clamps, Lyapunov rises, ctrl writes), the loop's time less the above.
 
+On the compiled loop (``harness.engines.compiled_loop``, where numba is installed) all of
+that but the physics is one kernel call per period: physics, ``compiled period`` (the
+call of ``harness.compiled.loop.period``) and ``python around the kernel`` (noise draws,
+events, the wall-time check, the step call's own Python). ``bench --profile`` shows both
+loops.
+
 A run's time outside the loop is split into start-up (from the call to the first
 sensor gather: model compile, batch, navigators) and finish (from the last timed
 call of the loop to the return: rows into ``EngineRun``, clearance).
@@ -28,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import tempfile
 import time
 from collections.abc import Callable
@@ -36,6 +43,7 @@ from pathlib import Path
 from mujoco.batch import Batch
 
 import models
+from harness import compiled
 from harness.engines import kinematic as kinematic_engine
 from harness.engines import mujoco as mujoco_engine
 from harness.engines import rows, tyres
@@ -43,6 +51,8 @@ from harness.scenario import Scenario, load, override
 
 PERIOD_PARTS = ("physics", "tyre schedule", "sensor gather", "controller", "mapping", "logging",
                 "checks and bookkeeping")
+# the compiled loop (harness.engines.compiled_loop): its period is one kernel call
+COMPILED_PARTS = ("physics", "compiled period", "python around the kernel")
 
 
 class Timers:
@@ -94,6 +104,10 @@ def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
         (rows.BatchRowLog, "add", "logging"),
         (kinematic_engine, "run_kinematic", "kinematic runs"),
     ]
+    if compiled.available():
+        from harness.compiled import loop
+
+        targets.append((loop, "period", "compiled period"))
     saved = [(obj, name, getattr(obj, name)) for obj, name, _ in targets]
     try:
         for obj, name, category in targets:
@@ -104,24 +118,42 @@ def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
             setattr(obj, name, fn)
 
 
-def period_profile(s: Scenario, batch: int, duration: float = 20.0) -> dict:
+@contextlib.contextmanager
+def loop_path(compiled_loop: bool):
+    """The MuJoCo engine on the compiled loop or on the numpy one (``LBCS_HARNESS_COMPILED``)."""
+    saved = os.environ.get(compiled.ENV)
+    os.environ[compiled.ENV] = "1" if compiled_loop else "0"
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ[compiled.ENV]
+        else:
+            os.environ[compiled.ENV] = saved
+
+
+def period_profile(s: Scenario, batch: int, duration: float = 20.0, compiled_loop: bool = False) -> dict:
     """One ``run_batch`` of ``batch`` variants of ``s`` (friction 1.0 down to 0.93, one
-    MuJoCo thread), ``duration`` s each: CPU microseconds per control period per part
-    (``PERIOD_PARTS``), their fractions of the loop, and start-up and finish in s."""
+    MuJoCo thread), ``duration`` s each, on the numpy loop (parts ``PERIOD_PARTS``) or
+    the compiled one (``COMPILED_PARTS``; needs numba): CPU microseconds per control
+    period per part, their fractions of the loop, and start-up and finish in s."""
     base = override(s, "simulation.duration", duration)
     variants = [override(base, "physics.friction[0]", round(1.0 - 0.01 * b, 6)) for b in range(batch)]
-    timers = Timers()
-    with timed_engine(timers):
-        started = time.process_time()
-        mujoco_engine.run_batch(variants, nthread=1)
-        ended = time.process_time()
+    names = COMPILED_PARTS if compiled_loop else PERIOD_PARTS
+    with loop_path(compiled_loop):
+        mujoco_engine.run_batch(variants[:1], nthread=1)  # the compiled kernels loaded before timing
+        timers = Timers()
+        with timed_engine(timers):
+            started = time.process_time()
+            mujoco_engine.run_batch(variants, nthread=1)
+            ended = time.process_time()
     periods = timers.calls["physics"]
     assert timers.first is not None and timers.last is not None, "the control loop was never timed"
     loop = timers.last - timers.first
-    parts = {k: timers.seconds.get(k, 0.0) for k in PERIOD_PARTS[:-1]}
-    parts["checks and bookkeeping"] = loop - sum(parts.values())
+    parts = {k: timers.seconds.get(k, 0.0) for k in names[:-1]}
+    parts[names[-1]] = loop - sum(parts.values())
     return {
-        "variants": batch, "periods": periods,
+        "variants": batch, "periods": periods, "loop": "compiled" if compiled_loop else "numpy",
         "us_per_period": {k: 1e6 * v / periods for k, v in parts.items()},
         "fraction_of_loop": {k: v / loop for k, v in parts.items()},
         "physics_share": parts["physics"] / loop,
@@ -182,15 +214,21 @@ def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: flo
 def format_profile(profiles: list[dict], study: dict | None) -> str:
     """The tables of ``period_profile`` results (one column per batch size) and of
     ``study_profile``, as text."""
-    lines = ["CPU us per control period (per variant in brackets), share of the loop"]
-    head = "".join(f"{'B = ' + str(p['variants']):>28}" for p in profiles)
-    lines.append(f"{'part':<24}{head}")
-    for k in PERIOD_PARTS:
-        cells = "".join(f"{p['us_per_period'][k]:>10.0f} ({p['us_per_period'][k] / p['variants']:>6.0f}) "
-                        f"{100 * p['fraction_of_loop'][k]:>5.1f} %" for p in profiles)
-        lines.append(f"{k:<24}{cells}")
-    lines.append(f"{'start-up / finish, s':<24}" + "".join(
-        f"{p['startup_s']:>14.2f} / {p['finish_s']:<11.2f}" for p in profiles))
+    lines = []
+    for path, names in (("numpy", PERIOD_PARTS), ("compiled", COMPILED_PARTS)):
+        group = [p for p in profiles if p.get("loop", "numpy") == path]
+        if not group:
+            continue
+        lines.append(f"{'' if not lines else chr(10)}CPU us per control period on the {path} loop "
+                     "(per variant in brackets), share of the loop")
+        head = "".join(f"{'B = ' + str(p['variants']):>28}" for p in group)
+        lines.append(f"{'part':<26}{head}")
+        for k in names:
+            cells = "".join(f"{p['us_per_period'][k]:>10.0f} ({p['us_per_period'][k] / p['variants']:>6.0f}) "
+                            f"{100 * p['fraction_of_loop'][k]:>5.1f} %" for p in group)
+            lines.append(f"{k:<26}{cells}")
+        lines.append(f"{'start-up / finish, s':<26}" + "".join(
+            f"{p['startup_s']:>14.2f} / {p['finish_s']:<11.2f}" for p in group))
     if study is not None:
         lines.append(f"\nstudy of {study['variants']} variants in one process: {study['total_cpu_s']:.1f} CPU s "
                      f"(+ {study['pool_startup_wall_s']:.1f} s wall to start a 2-process pool)")

@@ -238,7 +238,10 @@ def _bench_profile(args) -> int:
 
     s = load(args.scenario)
     duration = 5.0 if args.quick else 20.0
-    profiles = [period_profile(s, b, duration) for b in (1, 8)]
+    from harness import compiled
+
+    loops = (False, True) if compiled.available() else (False,)
+    profiles = [period_profile(s, b, duration, compiled_loop=c) for c in loops for b in (1, 8)]
     study = study_profile("paper-fig5", 8, 15.0 if args.quick else None)
     print(json.dumps({"periods": profiles, "study": study}, indent=2) if args.json
           else format_profile(profiles, study))

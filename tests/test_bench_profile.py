@@ -51,6 +51,11 @@ def test_a_category_named_at_call_time():
 
 def test_timed_engine_restores_what_it_wrapped_and_changes_no_result():
     s = parse(SMALL)
+    with bench_profile.loop_path(False):  # the numpy loop calls the wrapped parts one by one
+        timed_and_plain(s)
+
+
+def timed_and_plain(s):
     before = (mujoco_engine.evaluate, mujoco_engine.map_controls, mujoco_engine.Batch.step)
     plain = mujoco_engine.run_mujoco(s)
     with timed_engine(Timers()) as timers:
@@ -59,6 +64,31 @@ def test_timed_engine_restores_what_it_wrapped_and_changes_no_result():
     np.testing.assert_array_equal(timed.state, plain.state)  # bit for bit: the wrappers only time
     ticks = int(np.ceil(2.0 / 0.02 - 1e-9))  # the default 20 ms period over 2 s
     assert timers.calls["physics"] == ticks and timers.calls["controller"] == ticks + 1  # the last row too
+
+
+def test_timed_engine_times_the_compiled_period_once_per_period():
+    pytest.importorskip("numba")
+    with bench_profile.loop_path(True):
+        s = parse(SMALL)
+        plain = mujoco_engine.run_mujoco(s)
+        with timed_engine(Timers()) as timers:
+            timed = mujoco_engine.run_mujoco(s)
+    assert timed.info["compiled"]
+    np.testing.assert_array_equal(timed.state, plain.state)
+    ticks = int(np.ceil(2.0 / 0.02 - 1e-9))
+    # once per period and once more at the end (and again after a waypoint switch)
+    assert timers.calls["physics"] == ticks and timers.calls["compiled period"] >= ticks + 1
+    assert "controller" not in timers.calls
+
+
+def test_compiled_period_profile_parts_add_up_to_the_loop():
+    pytest.importorskip("numba")
+    prof = period_profile(parse(SMALL), batch=2, duration=1.0, compiled_loop=True)
+    assert prof["loop"] == "compiled" and list(prof["us_per_period"]) == list(bench_profile.COMPILED_PARTS)
+    assert sum(prof["us_per_period"].values()) == pytest.approx(1e6 * prof["loop_s"] / prof["periods"], rel=1e-9)
+    assert all(v > 0 for v in prof["us_per_period"].values())
+    text = bench_profile.format_profile([period_profile(parse(SMALL), 1, 1.0), prof], None)
+    assert "numpy loop" in text and "compiled loop" in text and "compiled period" in text
 
 
 def test_period_profile_parts_add_up_to_the_loop():

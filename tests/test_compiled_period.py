@@ -300,3 +300,27 @@ def test_compiled_loop_equals_numpy_loop_on_the_rigid_tyre_and_a_blow_up(monkeyp
     a, b = runs_both(unstable, monkeypatch)
     assert a.failure is not None
     assert_runs_agree(a, b)
+
+
+def test_the_kernel_cache_folder_changes_with_any_kernel_module(tmp_path):
+    """numba checks a cached kernel against its own file only; the period kernel calls
+    kernels of two other files, so the cache folder is named after all three (an edit
+    to period.py alone once left the old period compiled into the loop's kernel)."""
+    import shutil
+    from pathlib import Path
+
+    import numba
+
+    from harness import compiled
+
+    source = Path(compiled.__file__).parent
+    for name in compiled.KERNEL_MODULES:
+        shutil.copy(source / name, tmp_path / name)
+    before = compiled.kernel_digest(tmp_path)
+    assert before == compiled.kernel_digest(source)
+    assert numba.core.config.CACHE_DIR.endswith(f"numba-{before}")
+    for name in compiled.KERNEL_MODULES:
+        original = (tmp_path / name).read_text()
+        (tmp_path / name).write_text(original + "\n# edited\n")
+        assert compiled.kernel_digest(tmp_path) != before, name
+        (tmp_path / name).write_text(original)

@@ -11,7 +11,9 @@ reference. Import :mod:`harness.compiled.controller` only when :func:`available`
 
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
 
 #: Set to ``"0"`` to force the numpy reference path even where numba is installed.
 ENV = "LBCS_HARNESS_COMPILED"
@@ -32,3 +34,33 @@ def available() -> bool:
         else:
             _HAS_NUMBA = True
     return _HAS_NUMBA
+
+
+KERNEL_MODULES = ("controller.py", "period.py", "loop.py")  # the modules with @njit kernels
+
+
+def configure_cache() -> None:
+    """Point numba's on-disk cache at a folder named after the kernels' sources (called
+    by each kernel module before it defines a kernel; leaves a ``NUMBA_CACHE_DIR`` the
+    user set alone).
+
+    numba checks a cached kernel against its own file only: a kernel that calls one of
+    another module would stay compiled against that module's old code after an edit or
+    an upgrade. A folder per digest of all of ``KERNEL_MODULES`` makes any change
+    recompile everything. The folder is ``__pycache__/numba-<digest>`` beside this file,
+    or under ``~/.cache/lbcs-harness`` where that is not writable.
+    """
+    import numba.core.config
+
+    if os.environ.get("NUMBA_CACHE_DIR") or getattr(numba.core.config, "_lbcs_configured", False):
+        return
+    here = Path(__file__).resolve().parent
+    digest = kernel_digest(here)
+    base = here / "__pycache__" if os.access(here, os.W_OK) else Path.home() / ".cache" / "lbcs-harness"
+    numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")
+    numba.core.config._lbcs_configured = True  # type: ignore[attr-defined]
+
+
+def kernel_digest(folder: Path) -> str:
+    """16 hex digits of the sha256 of the ``KERNEL_MODULES`` in ``folder``, in order."""
+    return hashlib.sha256(b"".join((folder / name).read_bytes() for name in KERNEL_MODULES)).hexdigest()[:16]

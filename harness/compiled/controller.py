@@ -29,8 +29,11 @@ import numpy as np
 from numba import njit
 
 import lbcs.control
+from harness import compiled
 from lbcs.model import OMEGA, STATE_DIM, THETA, V, X, Y
 from lbcs.params import Params
+
+compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
 
 # columns of Packed.robot
 R_V, WHEELBASE, V_MAX, OMEGA_MAX, ALPHA, BETA, GAMMA, XI, KAPPA, DELTA1, DELTA2 = range(11)

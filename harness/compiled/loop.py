@@ -16,10 +16,13 @@ from __future__ import annotations
 
 import numba
 
+from harness import compiled
 from harness.compiled import period as P
 from harness.compiled.controller import evaluate_into
 from lbcs.model import OMEGA
 from lbcs.model import V as SPEED
+
+compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
 
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 

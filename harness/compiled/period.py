@@ -19,7 +19,10 @@ import math
 import numba
 import numpy as np
 
+from harness import compiled
 from lbcs.model import OMEGA, THETA, V, X, Y
+
+compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
 
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
