@@ -95,6 +95,15 @@ def compiled_controller_cost(s, number: int = 2000) -> float | None:
     return timeit.timeit(lambda: controller.evaluate_into(x, wp, mask, *packed, *out), number=number) / number
 
 
+def compiled_controller_rows(s, numpy_cost: float) -> list[dict]:
+    """The compiled kernel's cost per robot and numpy's over it (none without numba)."""
+    cost = compiled_controller_cost(s)
+    if cost is None:
+        return []
+    return [_row("controller evaluation per robot, compiled kernel (evaluate_into)", 1e6 * cost / s.n_robots, "us"),
+            _row("controller: numpy / compiled kernel", numpy_cost / cost, "ratio of s per evaluation, one variant")]
+
+
 def plain_controller_cost(s, number: int = 100) -> float:
     """Seconds of one ``bench_plain.plain_controls`` (the term-by-term writing of the
     controller) at the state ``controller_cost`` times."""
@@ -118,17 +127,11 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
                      "simulated s / CPU s", ">= 200"))
     cost = controller_cost(s)
     rows.append(_row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
-    cost8 = controller_cost(s, batch=8)
     rows.append(_row("controller evaluation per robot, 8 variants in one call",
-                     1e6 * cost8 / (8 * s.n_robots), "us"))
+                     1e6 * controller_cost(s, batch=8) / (8 * s.n_robots), "us"))
     rows.append(_row("controller: term-by-term form / fused form (what the fused form buys)",
                      plain_controller_cost(s) / cost, "ratio of s per evaluation, one variant"))
-    compiled_cost = compiled_controller_cost(s)
-    if compiled_cost is not None:
-        rows.append(_row("controller evaluation per robot, compiled kernel (evaluate_into)",
-                         1e6 * compiled_cost / s.n_robots, "us"))
-        rows.append(_row("controller: numpy / compiled kernel", cost / compiled_cost,
-                         "ratio of s per evaluation, one variant"))
+    rows += compiled_controller_rows(s, cost)
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
     one = against_bare([phys_s], nthread=1)

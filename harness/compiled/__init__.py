@@ -57,7 +57,7 @@ def configure_cache() -> None:
     here = Path(__file__).resolve().parent
     digest = kernel_digest(here)
     base = here / "__pycache__" if os.access(here, os.W_OK) else Path.home() / ".cache" / "lbcs-harness"
-    numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")
+    numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")  # pyright: ignore[reportAttributeAccessIssue]
     numba.core.config._lbcs_configured = True  # type: ignore[attr-defined]
 
 
