@@ -319,6 +319,7 @@ def test_the_kernel_cache_folder_changes_with_any_kernel_module(tmp_path):
     before = compiled.kernel_digest(tmp_path)
     assert before == compiled.kernel_digest(source)
     assert numba.core.config.CACHE_DIR.endswith(f"numba-{before}")
+    assert compiled.configure_cache(str(source / "period.py"))  # unchanged since: cached
     for name in compiled.KERNEL_MODULES:
         original = (tmp_path / name).read_text()
         (tmp_path / name).write_text(original + "\n# edited\n")

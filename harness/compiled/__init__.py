@@ -39,26 +39,37 @@ def available() -> bool:
 KERNEL_MODULES = ("controller.py", "period.py", "loop.py")  # the modules with @njit kernels
 
 
-def configure_cache() -> None:
-    """Point numba's on-disk cache at a folder named after the kernels' sources (called
-    by each kernel module before it defines a kernel; leaves a ``NUMBA_CACHE_DIR`` the
-    user set alone).
+_SOURCES: dict[str, bytes] = {}  # each kernel module's bytes when the cache folder was chosen
+
+
+def configure_cache(module_file: str) -> bool:
+    """Point numba's on-disk cache at a folder named after the kernels' sources, once per
+    process, and say whether the kernel module ``module_file`` (its ``__file__``) may use
+    it: each kernel module calls this before it defines a kernel and passes the answer as
+    numba's ``cache`` option.
 
     numba checks a cached kernel against its own file only: a kernel that calls one of
     another module would stay compiled against that module's old code after an edit or
     an upgrade. A folder per digest of all of ``KERNEL_MODULES`` makes any change
-    recompile everything. The folder is ``__pycache__/numba-<digest>`` beside this file,
-    or under ``~/.cache/lbcs-harness`` where that is not writable.
+    recompile everything: ``numba-<digest>`` under ``NUMBA_CACHE_DIR`` where the user set
+    one, else beside this file in ``__pycache__`` (or under ``~/.cache/lbcs-harness``
+    where that is not writable). Where any kernel module changed since the folder was
+    chosen (edited while this process ran), a module compiles without the cache, so that
+    new code is never stored under the old digest.
     """
     import numba.core.config
 
-    if os.environ.get("NUMBA_CACHE_DIR") or getattr(numba.core.config, "_lbcs_configured", False):
-        return
     here = Path(__file__).resolve().parent
-    digest = kernel_digest(here)
-    base = here / "__pycache__" if os.access(here, os.W_OK) else Path.home() / ".cache" / "lbcs-harness"
-    numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")  # pyright: ignore[reportAttributeAccessIssue]
-    numba.core.config._lbcs_configured = True  # type: ignore[attr-defined]
+    if not _SOURCES:
+        _SOURCES.update((name, (here / name).read_bytes()) for name in KERNEL_MODULES)
+        digest = hashlib.sha256(b"".join(_SOURCES[name] for name in KERNEL_MODULES)).hexdigest()[:16]
+        user = os.environ.get("NUMBA_CACHE_DIR")
+        base = Path(user) if user else (here / "__pycache__" if os.access(here, os.W_OK)
+                                        else Path.home() / ".cache" / "lbcs-harness")
+        numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")  # pyright: ignore[reportAttributeAccessIssue]
+    # every module, not only this one: a kernel compiles in the kernels it calls as imported
+    return Path(module_file).name in _SOURCES and all(
+        (here / name).read_bytes() == _SOURCES[name] for name in KERNEL_MODULES)
 
 
 def kernel_digest(folder: Path) -> str:

@@ -33,8 +33,6 @@ from harness import compiled
 from lbcs.model import OMEGA, STATE_DIM, THETA, V, X, Y
 from lbcs.params import Params
 
-compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
-
 # columns of Packed.robot
 R_V, WHEELBASE, V_MAX, OMEGA_MAX, ALPHA, BETA, GAMMA, XI, KAPPA, DELTA1, DELTA2 = range(11)
 ROBOT_COLUMNS = 11
@@ -45,7 +43,7 @@ OBSTACLE_COLUMNS = 6
 WALLS, ROBOTS, OBSTACLES, LANDMARKS, LIMITS = range(5)
 N_KINDS = 5
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = {"cache": compiled.configure_cache(__file__), "nogil": True, "error_model": "numpy"}
 
 
 class Packed(NamedTuple):

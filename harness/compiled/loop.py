@@ -22,9 +22,7 @@ from harness.compiled.controller import evaluate_into
 from lbcs.model import OMEGA
 from lbcs.model import V as SPEED
 
-compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
-
-njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+njit = numba.njit(cache=compiled.configure_cache(__file__), nogil=True, error_model="numpy")
 
 # F (15, B, n) float: per robot
 (F_V_REF, F_OMEGA_REF, F_STEER, F_INTEGRAL, F_DIRECTION, F_CONTACTS, F_UPRIGHT, F_LYAP, F_REACH, F_RADIUS,

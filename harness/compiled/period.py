@@ -22,10 +22,8 @@ import numpy as np
 from harness import compiled
 from lbcs.model import OMEGA, THETA, V, X, Y
 
-compiled.configure_cache()  # before the first @njit: see harness.compiled.configure_cache
-
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising
-njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+njit = numba.njit(cache=compiled.configure_cache(__file__), nogil=True, error_model="numpy")
 
 # essentials (n, 10): sensordata addresses per robot, models.CarReader.essential_columns
 E_X, E_Y, E_QW, E_QX, E_QY, E_QZ, E_V, E_OMEGA, E_CONTACTS_ALL, E_CONTACTS_FLOOR = range(10)

@@ -129,7 +129,6 @@ class BatchRun:
         self.navs = [Navigator(p) for p in problems]
         self.goal = np.stack([p.targets for p in problems])
         self.radius = np.stack([p.target_radius for p in problems])
-        self.arrival = np.array([p.arrival_radius for p in problems])[:, None]
         self.rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
         self.noise = np.array([v.physics.sensor_noise for v in variants])  # (B, 5)
         self.noisy = np.flatnonzero(self.noise.max(axis=1) > 0)
@@ -142,7 +141,7 @@ class BatchRun:
         self.wp = np.stack([nav.waypoints for nav in self.navs])
         self.mask = np.stack([nav.point_mask for nav in self.navs])
         self.wp_index = np.stack([nav.waypoint_index for nav in self.navs])
-        self.reach = np.where(self.wp_index < 0, self.radius, self.arrival)  # distance at which a waypoint counts
+        self.reach = np.stack([nav.reach() for nav in self.navs])  # distance at which a navigator is asked
         cs = self.reader.read(self.sensordata)
         self.mapping = MappingState.start(cs.v, cs.omega)
         self.delayed = any(v.physics.delay_periods for v in variants)
@@ -216,7 +215,7 @@ class BatchRun:
                 self.events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                 self.rises.switch(b)
             self.wp[b], self.mask[b], self.wp_index[b] = nav.waypoints, nav.point_mask, nav.waypoint_index
-            self.reach[b] = np.where(self.wp_index[b] < 0, self.radius[b], self.arrival[b])
+            self.reach[b] = nav.reach()
 
     def count_collisions(self, t: float, contacts: np.ndarray) -> None:
         """Contacts of a car with anything but the floor; each new one is an event."""

@@ -51,6 +51,15 @@ class Navigator:
                  for sel, k, last in zip(self.route.selected, self.route.index, on_target, strict=True)]
         self.waypoint_index = np.array(index, dtype=int)  # landmark index, TARGET for the target
 
+    def reach(self) -> np.ndarray:
+        """(n,) the distance from its current waypoint within which robot i needs
+        ``update``: the arrival radius on a landmark leg, the target radius on the last
+        leg until the arrival is recorded, then -1 (never: nothing is left to switch or
+        record, and a robot resting in its target would otherwise ask every period)."""
+        on_target = self.waypoint_index == TARGET
+        return np.where(on_target, np.where(np.isnan(self.arrival_time), self.target_radius, -1.0),
+                        self.arrival_radius)
+
     def update(self, t: float, position: np.ndarray) -> list[tuple[int, int]]:
         """Switch robots (positions (n, 2)) within the arrival radius of their landmark
         waypoint and record target arrivals. Returns the switches as (robot, landmark)."""

@@ -156,8 +156,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     wp = np.stack([nav.waypoints for nav in navs])
     mask = np.stack([nav.point_mask for nav in navs])
     wp_index = np.stack([nav.waypoint_index for nav in navs])
-    arrival = np.array([v.lbcs.arrival_radius for v in variants])[:, None]
-    reach = np.where(wp_index < 0, radius, arrival)  # distance at which a waypoint counts
+    reach = np.stack([nav.reach() for nav in navs])  # distance at which a navigator is asked
     steps = np.zeros(B, dtype=int)
     budget = wall_budget(variants)
     k = 0
@@ -174,7 +173,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
                 events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
                 rises.switch(b)
             wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
-            reach[b] = np.where(wp_index[b] < 0, radius[b], arrival[b])
+            reach[b] = navs[b].reach()
         estimate[..., V], estimate[..., OMEGA] = mapping.v_ref, mapping.omega_ref
         ev = evaluate(estimate, wp, mask, params)
 
