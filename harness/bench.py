@@ -142,14 +142,7 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))
-    # a minute each (or the whole run when shorter): model start-up, which a 300 s study
-    # variant pays once, takes a quarter of a 15 s variant's time
-    batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
-    cores = os.cpu_count() or 1
-    eight = against_bare(variants_of(batch_s, 8), nthread=cores)
-    rows.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
-                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}, {cores} threads)",
-                     ">= 0.9"))
+    rows += batch_rows(s, quick)
     phys = run_mujoco(phys_s)
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
     phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
@@ -165,16 +158,37 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     from harness import recording
 
     runs = {"kinematic": kin_same, "mujoco": phys}
-    with tempfile.TemporaryDirectory() as tmp:
-        rec = recording.record_run(Path(tmp) / "bench.rrd", phys_s, runs, None)
-    rows.append(_row("recording cost / run time (both engines)",
-                     100.0 * rec.seconds / (kin_same.wall_time + phys.wall_time), "%", "<= 5"))
+    with tempfile.TemporaryDirectory() as tmp:  # the first pays rerun's lazy imports, the second not
+        first, second = (recording.record_run(Path(tmp) / f"bench{k}.rrd", phys_s, runs, None) for k in (1, 2))
+    run_time = kin_same.wall_time + phys.wall_time
+    rows.append(_row("recording cost / run time (both engines)", 100.0 * first.seconds / run_time, "%", "<= 5"))
+    rows.append(_row("recording cost / run time (both engines), a second recording in the process",
+                     100.0 * second.seconds / run_time, "%"))
     rows.extend(ladder_rows(phys_s, kin_same, phys))
     if long:
         rows.extend(long_rows())
     if scaling:
         rows.extend(scaling_rows(2.0 if quick else 10.0))
     return rows
+
+
+def batch_rows(s, quick: bool) -> list[dict]:
+    """Batches of 8 variants against bare ``mj_step``: on one MuJoCo thread (the per-core
+    target) and on a thread per core in one process."""
+    out = []
+    # a minute each (or the whole run when shorter): model start-up, which a 300 s study
+    # variant pays once, takes a quarter of a 15 s variant's time
+    batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
+    eight = against_bare(variants_of(batch_s, 8), nthread=1)
+    out.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
+                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; one MuJoCo thread, "
+                     "as each worker of a study with a chunk per core runs)", ">= 0.9"))
+    cores = os.cpu_count() or 1
+    threads = against_bare(variants_of(batch_s, 8), nthread=cores)
+    out.append(_row(f"batched sweep / bare mj_step, 8 variants of {s.name} in one process, {cores} threads",
+                     threads["ratio"], f"ratio of steps per CPU s ({threads['engine']:.0f} / {threads['bare']:.0f}; "
+                     "MuJoCo's threads cost CPU time to hand the work out)"))
+    return out
 
 
 def ladder_rows(s, kin, phys) -> list[dict]:

@@ -1,11 +1,13 @@
 """Sweep rows of ``lbcs-harness bench``: batches against bare physics and against
 one-at-a-time runs.
 
-``batched_per_core``: one ``run_batch`` of 8 variants with one MuJoCo thread per core;
-its physics steps per CPU second of this process (all threads) against bare ``mj_step``
-per CPU second on the same scene, measured just before and just after. CPU time makes
-the ratio a per-core figure that other work on the machine disturbs less than wall
-time would.
+``against_bare``: one ``run_batch`` of variants; its physics steps per CPU second of this
+process (all threads) against bare ``mj_step`` per CPU second on the same scene,
+measured just before and just after. CPU time makes the ratio a per-core figure that
+other work on the machine disturbs less than wall time would. The bench's per-core row
+runs the batch on one MuJoCo thread, as a study's workers do when it has a chunk per
+core; a second row runs it on a thread per core in one process, which costs CPU time
+in MuJoCo's hand-over between threads.
 
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
 time, (a) batched in this process (``run_batch``, chunks of ``CHUNK_PER_CORE`` per core,
