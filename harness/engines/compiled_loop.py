@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import time
 
+import mujoco
+import numba
 import numpy as np
+from mujoco.batch import SimulationError
 from numba import typed
 
 from harness.compiled import controller as compiled_controller
@@ -26,6 +29,8 @@ from harness.engines.problem import Problem
 from harness.engines.results import Event, EventKind
 from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_failure
 from lbcs.control import evaluate
+
+STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
 class CompiledBatchRun(BatchRun):
@@ -96,6 +101,7 @@ class CompiledBatchRun(BatchRun):
         budget = wall_budget([p.scenario for p in self.problems])
         V, log, n = self.V, self.log, self.S.shape[2]
         fixed = (self.dt, self.substeps, self.rises.threshold, self.delayed, self.tyre_mode)
+        period = period_entry((0, 0, True, 0, *fixed, *self.arrays))
         k = 0
         while True:
             t = k * self.dt
@@ -104,10 +110,10 @@ class CompiledBatchRun(BatchRun):
             if budget is not None and k % 8 == 0:
                 V[L.V_LATE] = time.perf_counter() - started > budget
             at_log = k % self.log_every == 0
-            flags = L.period(0, k, at_log, len(log.t), *fixed, *self.arrays)
+            flags = period(0, k, at_log, len(log.t), *fixed, *self.arrays)
             if flags & P.NEAR:
                 self.switch_waypoints(t, self.S[L.S_CONTROL])
-                flags = L.period(1, k, at_log, len(log.t), *fixed, *self.arrays)
+                flags = period(1, k, at_log, len(log.t), *fixed, *self.arrays)
             if flags & P.LOGGED:
                 log.t.append(t)
             if flags & (P.NEW_CONTACT | P.SUSPECT | P.LATE | P.CLAMP_RISING):
@@ -124,6 +130,21 @@ class CompiledBatchRun(BatchRun):
             k += 1
             if progress is not None and k % 250 == 0:
                 progress(k * self.dt)
+
+    def step(self, t: float) -> None:
+        """``BatchRun.step``; while every variant is active, through the batch's own binding
+        (``Batch._b.step``, what ``Batch.step`` calls after checking its ids), which
+        saves a tenth of a one-robot period's overhead, about 12 us."""
+        raw = getattr(self.batch, "_b", None)
+        if raw is None or len(self.ids) != len(self.problems):
+            super().step(t)
+            return
+        failed = raw.step(None, self.substeps, STAGE_VEL)
+        if failed:
+            try:
+                self.batch._check(None, failed)  # raises SimulationError, as Batch.step would
+            except SimulationError as err:
+                self.simulation_error(t, err)
 
     def record(self, t: float, flags: int) -> None:
         """The events of this period, in ``BatchRun.loop``'s order: new contacts,
@@ -151,6 +172,17 @@ class CompiledBatchRun(BatchRun):
         return Command(torque=out[..., 0].copy(), steer=out[..., 1].copy(), v_cmd=out[..., 2].copy(),
                        at_torque_limit=flags[..., 0].copy(), at_steer_limit=flags[..., 1].copy(),
                        at_rate_limit=flags[..., 2].copy(), floor_active=flags[..., 3].copy())
+
+
+def period_entry(args: tuple):
+    """``harness.compiled.loop.period`` compiled for exactly the types of ``args`` (its
+    arrays are the same objects all run long and its scalars keep their Python types, so
+    the types cannot change), called without numba's type dispatch: about 7 us of a
+    period's 15 us call at one robot. The dispatcher itself where numba will not say."""
+    try:
+        return L.period.compile(tuple(numba.typeof(a) for a in args))
+    except Exception:  # noqa: BLE001  an internal of numba changed: the public way
+        return L.period
 
 
 def models_ctrl(run: BatchRun) -> np.ndarray:

@@ -317,9 +317,13 @@ class BatchRun:
             ids = None if len(self.ids) == len(self.problems) else self.ids  # None: all, unchecked
             self.batch.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except SimulationError as err:
-            for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
-                self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
-                self.failed[b] = True
+            self.simulation_error(t, err)
+
+    def simulation_error(self, t: float, err: SimulationError) -> None:
+        """The variants MuJoCo failed to step end as failed, with MuJoCo's words."""
+        for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
+            self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
+            self.failed[b] = True
 
     def runs(self, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
