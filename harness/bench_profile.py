@@ -6,7 +6,8 @@ all threads, so that other work on the machine counts less than in wall time) sp
 in the call to its category, unless an outer wrapped call is running (a piece is
 counted once). The categories of a control period:
 
-- physics: ``mujoco.batch.Batch.step`` (the physics steps of one period in C);
+- physics: ``mujoco.batch.Batch.step`` (the physics steps of one period in C; on the
+  compiled loop ``CompiledBatchRun.step``, which calls the batch's binding directly);
 - tyre schedule: ``TyreSchedule.apply`` (the compliant tyre's damping, per period);
 - sensor gather: ``CarReader.essentials`` (the state the loop needs, every period);
 - controller: ``lbcs.control.evaluate`` as the engine calls it;
@@ -19,7 +20,8 @@ On the compiled loop (``harness.engines.compiled_loop``, where numba is installe
 that but the physics is one kernel call per period: physics, ``compiled period`` (the
 call of ``harness.compiled.loop.period``) and ``python around the kernel`` (noise draws,
 events, the wall-time check, the step call's own Python). ``bench --profile`` shows both
-loops.
+loops; timed, the period goes through numba's dispatcher (some 7 us more per call than
+the entry point a plain run calls).
 
 A run's time outside the loop is split into start-up (from the call to the first
 sensor gather: model compile, batch, navigators) and finish (from the last timed
@@ -106,8 +108,10 @@ def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
     ]
     if compiled.available():
         from harness.compiled import loop
+        from harness.engines.compiled_loop import CompiledBatchRun
 
-        targets.append((loop, "period", "compiled period"))
+        # its step calls the batch's binding directly while every variant is active
+        targets += [(loop, "period", "compiled period"), (CompiledBatchRun, "step", physics)]
     saved = [(obj, name, getattr(obj, name)) for obj, name, _ in targets]
     try:
         for obj, name, category in targets:

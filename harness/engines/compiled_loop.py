@@ -19,6 +19,7 @@ import numba
 import numpy as np
 from mujoco.batch import SimulationError
 from numba import typed
+from numba.core.registry import CPUDispatcher
 
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
@@ -178,7 +179,11 @@ def period_entry(args: tuple):
     """``harness.compiled.loop.period`` compiled for exactly the types of ``args`` (its
     arrays are the same objects all run long and its scalars keep their Python types, so
     the types cannot change), called without numba's type dispatch: about 7 us of a
-    period's 15 us call at one robot. The dispatcher itself where numba will not say."""
+    period's 15 us call at one robot. The dispatcher itself where numba will not say, or
+    where ``L.period`` is not numba's (``bench --profile`` wraps it in a timer: there the
+    period pays the dispatch)."""
+    if not isinstance(L.period, CPUDispatcher):
+        return L.period
     try:
         return L.period.compile(tuple(numba.typeof(a) for a in args))
     except Exception:  # noqa: BLE001  an internal of numba changed: the public way
