@@ -10,9 +10,10 @@ core; a second row runs it on a thread per core in one process, which costs CPU 
 in MuJoCo's hand-over between threads.
 
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
-time, (a) batched in this process (``run_batch``, chunks of ``CHUNK_PER_CORE`` per core,
-one thread per core), (b) one at a time in this process, (c) one at a time in a
-process pool of one worker per core; and whether (a) and (b) agree bit for bit.
+time, (a) batched as a study runs them (a process pool of one worker per core, each
+running ``run_batch`` on chunks of up to ``CHUNK_PER_CORE`` variants, one MuJoCo
+thread), (b) one at a time in this process, (c) one at a time in a process pool of one
+worker per core; and whether (a) and (b) agree bit for bit.
 """
 
 from __future__ import annotations
@@ -70,17 +71,27 @@ def against_bare(variants: list[Scenario], nthread: int) -> dict:
             "steps": steps}
 
 
-def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None = None) -> dict:
+def _one_thread_batch(variants: list[Scenario]):
+    return run_batch(variants, nthread=1)
+
+
+def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None = None,
+                duration: float | None = None) -> dict:
     """Wall seconds of ``count`` full-length variants batched, one at a time, and one at
     a time in a process pool; see the module docstring."""
     from harness.sweeps.executors import CHUNK_PER_CORE
     from harness.sweeps.extras import runs_agree
 
     cores = cores or os.cpu_count() or 1
-    variants = variants_of(load(scenario), count)
-    size = CHUNK_PER_CORE * cores
+    s = load(scenario)
+    variants = variants_of(s if duration is None else override(s, "simulation.duration", duration), count)
+    # as a study runs them: a chunk per core (at most CHUNK_PER_CORE per core at a time),
+    # each a batch on one MuJoCo thread in its own worker process
+    size = min(CHUNK_PER_CORE, -(-count // cores))
+    chunks = [variants[k:k + size] for k in range(0, count, size)]
     started = time.perf_counter()
-    batched = [r for k in range(0, count, size) for r in run_batch(variants[k:k + size], nthread=cores)]
+    with cf.ProcessPoolExecutor(max_workers=cores, mp_context=multiprocessing.get_context("spawn")) as pool:
+        batched = [r for part in pool.map(_one_thread_batch, chunks) for r in part]
     t_batched = time.perf_counter() - started
     started = time.perf_counter()
     single = [run_mujoco(v) for v in variants]

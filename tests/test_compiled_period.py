@@ -325,3 +325,14 @@ def test_the_kernel_cache_folder_changes_with_any_kernel_module(tmp_path):
         (tmp_path / name).write_text(original + "\n# edited\n")
         assert compiled.kernel_digest(tmp_path) != before, name
         (tmp_path / name).write_text(original)
+
+
+def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
+    """``bench --long``'s batched runs (a worker per core, each a one-thread batch) give
+    the same numbers as one at a time: the per-variant kernels are independent of B."""
+    from harness.bench_sweep import full_length
+
+    fl = full_length("paper-fig4", count=3, cores=2, duration=0.5)
+    assert fl["bitwise"] and fl["variants"] == 3 and fl["cores"] == 2
+    assert fl["simulated_s"] == pytest.approx(1.5)
+    assert min(fl["batched_s"], fl["single_s"], fl["pool_s"]) > 0
