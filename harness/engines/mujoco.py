@@ -21,6 +21,9 @@ in one C call):
 5. with the compliant tyre, set each wheel contact's friction damping from its wheel's
    speed (``harness.engines.tyres``).
 
+With numba, ``run_batch`` runs these steps compiled (``harness.engines.compiled_loop``),
+tested equal to ``BatchRun``, the reference; ``info["compiled"]`` says which ran.
+
 The torque limit is ``physics.max_torque``, capped at the traction limit mu F_z r with
 ``control.traction_limit``; the time each robot's commanded torque spends above the
 traction limit at the floor's friction is in ``info["time_above_traction_limit"]``.
