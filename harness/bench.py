@@ -139,6 +139,8 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
                      f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; bare "
                      f"before and after differ by {100 * one['bare_spread']:.0f} %)", ">= 0.85"))
+    rows.append(_row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
+                     "ratio of CPU s in the run (its physics calls timed; no bare run to drift against)"))
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))

@@ -26,6 +26,7 @@ import time
 import mujoco
 
 import models
+from harness import compiled
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.scenario import Scenario, load, override
 
@@ -50,13 +51,39 @@ def bare_cpu_rate(s: Scenario, steps: int) -> float:
     return steps / (time.process_time() - started)
 
 
-def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int]:
-    """Physics steps per CPU second (all threads) of one ``run_batch``, and its steps."""
-    started = time.process_time()
-    runs = run_batch(variants, nthread=nthread)
-    seconds = time.process_time() - started
+def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int, float]:
+    """Physics steps per CPU second (all threads) of one ``run_batch``, its steps, and the
+    share of its CPU time spent in the physics calls (``step`` of the loop's class): a
+    ratio within one run, which the machine's speed drifting between the bare and the
+    engine measurements cannot move."""
+    from harness.engines import mujoco as engine
+
+    physics = [0.0]
+    classes = [engine.BatchRun]
+    if compiled.available():
+        from harness.engines.compiled_loop import CompiledBatchRun
+
+        classes.append(CompiledBatchRun)
+    saved = [(cls, cls.__dict__["step"]) for cls in classes]
+
+    def timed(step):
+        def run(self, t):
+            before = time.process_time()
+            step(self, t)
+            physics[0] += time.process_time() - before
+        return run
+
+    for cls, step in saved:
+        cls.step = timed(step)
+    try:
+        started = time.process_time()
+        runs = run_batch(variants, nthread=nthread)
+        seconds = time.process_time() - started
+    finally:
+        for cls, step in saved:
+            cls.step = step
     steps = sum(int(r.info["physics_steps"]) for r in runs)
-    return steps / seconds, steps
+    return steps / seconds, steps, physics[0] / seconds
 
 
 def against_bare(variants: list[Scenario], nthread: int) -> dict:
@@ -64,11 +91,11 @@ def against_bare(variants: list[Scenario], nthread: int) -> dict:
     variant before and after the engine run (their mean, and both for the spread)."""
     probe = max(2000, int(variants[0].simulation.duration / variants[0].physics.timestep) // 4)
     before = bare_cpu_rate(variants[0], probe)
-    engine, steps = engine_cpu_rate(variants, nthread)
+    engine, steps, share = engine_cpu_rate(variants, nthread)
     after = bare_cpu_rate(variants[0], probe)
     bare = 0.5 * (before + after)
     return {"ratio": engine / bare, "engine": engine, "bare": bare, "bare_spread": abs(before - after) / bare,
-            "steps": steps}
+            "steps": steps, "physics_share": share}
 
 
 def _one_thread_batch(variants: list[Scenario]):

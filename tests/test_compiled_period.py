@@ -336,3 +336,16 @@ def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
     assert fl["bitwise"] and fl["variants"] == 3 and fl["cores"] == 2
     assert fl["simulated_s"] == pytest.approx(1.5)
     assert min(fl["batched_s"], fl["single_s"], fl["pool_s"]) > 0
+
+
+def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
+    from harness.bench_sweep import engine_cpu_rate
+
+    before = (mujoco_engine.BatchRun.step, CompiledBatchRun.step)
+    s = override(load("paper-fig4"), "simulation.duration", 4.0)
+    mujoco_engine.run_mujoco(s)  # kernels loaded
+    rate, steps, share = engine_cpu_rate([s], nthread=1)
+    assert (mujoco_engine.BatchRun.step, CompiledBatchRun.step) == before
+    assert steps == 800 and rate > 0  # 200 periods of 4 steps
+    short = engine_cpu_rate([override(s, "simulation.duration", 0.2)], nthread=1)[2]
+    assert 0 < short < share < 1  # the start-up, the same for both, weighs more on the short run
