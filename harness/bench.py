@@ -185,6 +185,8 @@ def batch_rows(s, quick: bool) -> list[dict]:
     out.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
                      f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; one MuJoCo thread, "
                      "as each worker of a study with a chunk per core runs)", ">= 0.9"))
+    out.append(_row(f"batched sweep: physics / the batch's CPU time, 8 variants of {s.name}", eight["physics_share"],
+                    "ratio of CPU s in the run, one MuJoCo thread (no bare run to drift against)"))
     cores = os.cpu_count() or 1
     threads = against_bare(variants_of(batch_s, 8), nthread=cores)
     out.append(_row(f"batched sweep / bare mj_step, 8 variants of {s.name} in one process, {cores} threads",
