@@ -23,7 +23,7 @@ import numpy as np
 from harness.bench_scaling import growth, scaling_table
 from harness.bench_sweep import against_bare, full_length, variants_of
 from harness.engines.kinematic import run_kinematic
-from harness.engines.mujoco import run_mujoco
+from harness.engines.mujoco import run_batch, run_mujoco
 from harness.engines.problem import Problem
 from harness.scenario import load, override
 from lbcs.control import evaluate
@@ -54,8 +54,6 @@ def warm_up(s) -> list[dict]:
     took: what every new process pays once (a few tenths of a second from numba's
     on-disk cache, seconds on the first run after an install)."""
     from harness import compiled
-
-    from harness.bench_sweep import run_batch
 
     started = time.process_time()
     short = override(s, "simulation.duration", 1.0)
