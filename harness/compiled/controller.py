@@ -121,6 +121,17 @@ def _lower(smallest, value):
 
 
 @njit(**_JIT)
+def _term(smallest, S, gx, gy, phi, gain, weight, dx, dy):
+    """One avoidance term ``gain / phi`` of L_i added to the running sums: the smallest
+    value, the repulsion S, and the position gradient, ``weight / phi^2`` times
+    ``dphi/dp_i = (dx, dy)`` (``weight``: F_i gain, and the other robot's F_j beta_j for a
+    pair term)."""
+    inv = 1.0 / phi
+    c = weight * (inv * inv)
+    return _lower(smallest, phi), S + gain * inv, gx - c * dx, gy - c * dy
+
+
+@njit(**_JIT)
 def _variant(state, waypoint, mask, workspace, robot, obstacle, landmark, F, sigma, lyap, mins) -> bool:
     """One variant: ``state`` (n, 5), ``waypoint`` (n, 2), ``mask`` (n, r), ``workspace`` (2,),
     ``robot`` (n, 11), ``obstacle`` (q, 6), ``landmark`` (r, 2); ``F`` (n,) scratch. Writes
@@ -151,12 +162,7 @@ def _variant(state, waypoint, mask, workspace, robot, obstacle, landmark, F, sig
                 phi, nx, ny = y - rv, 0.0, 1.0
             else:
                 phi, nx, ny = (workspace[1] - rv) - y, 0.0, -1.0
-            smallest = _lower(smallest, phi)
-            inv = 1.0 / phi
-            S += alpha * inv
-            c = (Fi * alpha) * (inv * inv)
-            gx -= c * nx
-            gy -= c * ny
+            smallest, S, gx, gy = _term(smallest, S, gx, gy, phi, alpha, Fi * alpha, nx, ny)
         mins[i, WALLS] = smallest
         smallest = math.inf
         beta_i = robot[i, BETA]
@@ -166,12 +172,7 @@ def _variant(state, waypoint, mask, workspace, robot, obstacle, landmark, F, sig
             dx, dy = x - state[j, X], y - state[j, Y]
             reach = rv + robot[j, R_V]
             phi = (dx * dx + dy * dy) * 0.5 - 0.5 * reach * reach
-            smallest = _lower(smallest, phi)
-            inv = 1.0 / phi
-            S += beta_i * inv
-            c = (Fi * beta_i + F[j] * robot[j, BETA]) * (inv * inv)
-            gx -= c * dx
-            gy -= c * dy
+            smallest, S, gx, gy = _term(smallest, S, gx, gy, phi, beta_i, Fi * beta_i + F[j] * robot[j, BETA], dx, dy)
         mins[i, ROBOTS] = smallest
         smallest = math.inf
         gamma = robot[i, GAMMA]
@@ -182,12 +183,8 @@ def _variant(state, waypoint, mask, workspace, robot, obstacle, landmark, F, sig
             ru = ((x * cs + y * sn) - (ox * cs + oy * sn)) * inv_a
             rw = ((y * cs - x * sn) - (oy * cs - ox * sn)) * inv_b
             phi = (ru * ru + rw * rw) * 0.5 - 0.5
-            smallest = _lower(smallest, phi)
-            inv = 1.0 / phi
-            S += gamma * inv
-            c = (Fi * gamma) * (inv * inv)
-            gx -= c * (ru * (cs * inv_a) + rw * (-sn * inv_b))
-            gy -= c * (ru * (sn * inv_a) + rw * (cs * inv_b))
+            smallest, S, gx, gy = _term(smallest, S, gx, gy, phi, gamma, Fi * gamma,
+                                        ru * (cs * inv_a) + rw * (-sn * inv_b), ru * (sn * inv_a) + rw * (cs * inv_b))
         mins[i, OBSTACLES] = smallest
         smallest = math.inf
         xi = robot[i, XI]
@@ -196,12 +193,7 @@ def _variant(state, waypoint, mask, workspace, robot, obstacle, landmark, F, sig
                 continue
             dx, dy = x - landmark[k, 0], y - landmark[k, 1]
             phi = (dx * dx + dy * dy) * 0.5 - 0.5 * (rv * rv)
-            smallest = _lower(smallest, phi)
-            inv = 1.0 / phi
-            S += xi * inv
-            c = (Fi * xi) * (inv * inv)
-            gx -= c * dx
-            gy -= c * dy
+            smallest, S, gx, gy = _term(smallest, S, gx, gy, phi, xi, Fi * xi, dx, dy)
         mins[i, LANDMARKS] = smallest
         kappa = robot[i, KAPPA]  # U (5a-b)
         u1 = (robot[i, V_MAX] * robot[i, V_MAX] - v * v) * 0.5
