@@ -92,9 +92,7 @@ def test_mapping_kernel_leaves_inactive_variants_alone():
     assert np.all(out[1] == 7.0) and np.all(st.v_ref[1] == before[1]) and np.all(st.v_ref[0] != before[0])
 
 
-def test_mapping_constants_agree():
-    assert P.HOLD_SPEED == mapping.HOLD_SPEED
-    assert P.UPRIGHT_MIN == mujoco_engine.UPRIGHT_MIN
+def test_mapping_fields_follow_mapping_params():
     assert P.MAPPING_FIELDS == tuple(f.name for f in mapping.MappingParams.__dataclass_fields__.values())
 
 

@@ -20,20 +20,20 @@ import numba
 import numpy as np
 
 from harness import compiled
+from harness.engines.mapping import HOLD_SPEED
+from harness.engines.mujoco import UPRIGHT_MIN
 from lbcs.model import OMEGA, THETA, V, X, Y
 
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising
 njit = numba.njit(cache=compiled.configure_cache(__file__), nogil=True, error_model="numpy")
 
-# essentials (n, 10): sensordata addresses per robot, models.CarReader.essential_columns
+# essentials (n, 10): sensordata addresses per robot, models.CarReader.addresses()["essential"]
 E_X, E_Y, E_QW, E_QX, E_QY, E_QZ, E_V, E_OMEGA, E_CONTACTS_ALL, E_CONTACTS_FLOOR = range(10)
 # mapping parameters (B, n, 12): the fields of harness.engines.mapping.MappingParams in order
 (M_WHEELBASE, M_MAX_STEER, M_STEER_RATE, M_MAX_TORQUE, M_EFFECTIVE_MASS, M_WHEEL_RADIUS, M_SPEED_KP,
  M_SPEED_KI, M_TURN_SPEED_CAP, M_TURN_FLOOR, M_LEASH, M_YAW_LEASH) = range(12)
 MAPPING_FIELDS = ("wheelbase", "max_steer", "steer_rate", "max_torque", "effective_mass", "wheel_radius",
                   "speed_kp", "speed_ki", "turn_speed_cap", "turn_floor", "leash", "yaw_leash")
-HOLD_SPEED = 0.05  # harness.engines.mapping.HOLD_SPEED (a test checks they agree)
-UPRIGHT_MIN = 0.5  # harness.engines.mujoco.UPRIGHT_MIN
 # flags
 NEAR, NEW_CONTACT, SUSPECT, CLAMP_RISING, ENDING, LOGGED, DONE, LATE = 1, 2, 4, 8, 16, 32, 64, 128
 

@@ -45,7 +45,7 @@ class CompiledBatchRun(BatchRun):
         self.pack_state(B, n)
         a = self.reader.addresses()
         self.A = np.ascontiguousarray(np.concatenate(
-            [a["essential"], a["readout"], a["linvel"], a["angvel"], a["quat"], models_ctrl(self),
+            [a["essential"], a["readout"], a["linvel"], a["angvel"], a["quat"], self.flat_ctrl.reshape(n, 4),
              self.tyres.pairs.reshape(n, -1) if self.tyres.pairs.size else np.zeros((n, 4), dtype=int)], axis=1))
         assert self.A.shape[1] == L.A_COLUMNS
         self.noise_draw = np.zeros((B, n, 5))
@@ -58,7 +58,7 @@ class CompiledBatchRun(BatchRun):
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))
         # numba.typed.List is a class that pyright takes for its module of the same name
-        self.solref = typed.List([m.pair_solreffriction for m in self.tyres.models])  # pyright: ignore[reportCallIssue]
+        self.solref = typed.List(self.tyres.solreffriction)  # pyright: ignore[reportCallIssue]
         capacity = int(self.duration_ticks.max()) // self.log_every + 2 + B
         self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
         self.arrays: tuple = (
@@ -190,6 +190,3 @@ def period_entry(args: tuple):
         return L.period
 
 
-def models_ctrl(run: BatchRun) -> np.ndarray:
-    """(n, 4) ctrl indices of each robot, ``models.CTRL_FIELDS`` order."""
-    return run.flat_ctrl.reshape(-1, 4)

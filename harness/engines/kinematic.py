@@ -57,6 +57,7 @@ class _Field:
     """The closed loop at the navigator's current waypoints: ``dx/dt`` and L_i (numpy)."""
 
     compiled = False
+    evaluate_rows = staticmethod(evaluate)  # the controller of the logged rows' channels
 
     def __init__(self, params, nav: Navigator):
         self.params, self.nav = params, nav
@@ -77,7 +78,7 @@ class _Field:
 
     def rows(self, state, waypoints, masks):
         """L_i and sigma at the logged rows, one batched call: ``(lyapunov, sigma)``."""
-        ev = evaluate(state, waypoints, masks, self.params)
+        ev = self.evaluate_rows(state, waypoints, masks, self.params)
         return ev.lyapunov, ev.sigma
 
 
@@ -92,7 +93,7 @@ class _CompiledField(_Field):
         from harness.compiled import controller  # imports numba: only on this path
 
         self.kernel, self.packed = controller.flow_into, controller.pack(params, 1)
-        self.evaluate = controller.evaluate
+        self.evaluate_rows = controller.evaluate
         self.source: tuple | None = None
         self.args: tuple[np.ndarray, np.ndarray] = (np.empty((1, 0, 2)), np.empty((1, 0, 0), dtype=bool))
 
@@ -111,11 +112,6 @@ class _CompiledField(_Field):
         if not self.kernel(x, waypoint, mask, p.workspace, p.robot, p.obstacle, p.landmark, out, lyap):
             return None, out, False
         return lyap, out, True
-
-    def rows(self, state, waypoints, masks):
-        """L_i and sigma at the logged rows, one batched call: ``(lyapunov, sigma)``."""
-        ev = self.evaluate(state, waypoints, masks, self.params)
-        return ev.lyapunov, ev.sigma
 
 
 class _Events:

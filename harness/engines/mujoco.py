@@ -115,7 +115,6 @@ class BatchRun:
         self.batch, compiled, self.hashes = start_batch(variants, nthread)
         self.sensordata, self.ctrl = self.batch.bind("sensordata"), self.batch.bind("ctrl")
         self.xpos, self.xquat = self.batch.bind("xpos"), self.batch.bind("xquat")
-        self.batch_model = compiled[0]
         self.reader = models.CarReader(compiled[0])
         self.flat_ctrl = models.ctrl_indices(compiled[0]).reshape(-1)
         self.body_ids = _car_bodies(compiled[0], n)

@@ -38,12 +38,10 @@ class TyreSchedule:
         # them in one array operation, then one write per model into its damping column
         self.together = bool(self.scheduled.all())
         self.pairs = self.layouts[0].pairs  # (n, 4) pair ids, the same in every model of one layout
+        self.solreffriction = [m.pair_solreffriction for m in compiled]  # (npair, 2) each, views
         if self.together:
             self.gain = np.stack([lay.gain for lay in self.layouts])  # (nsim, n, 4)
             self.min_speed = np.stack([lay.min_speed for lay in self.layouts])
-            self._pairs = self.layouts[0].pairs  # the same ids in every model of one layout
-            self._columns = [m.pair_solreffriction[:, 1] for m in compiled]  # views into the models
-            self.solreffriction = [m.pair_solreffriction for m in compiled]  # (npair, 2) each
 
     @functools.cached_property
     def active(self) -> bool:
@@ -54,7 +52,7 @@ class TyreSchedule:
         """Minus the damping (nsim, n, 4) into the models of simulations ``ids`` (default
         all) when every simulation is compliant (``together``)."""
         for b in range(len(self.models)) if ids is None else ids:
-            self._columns[b][self._pairs] = damping[b]
+            self.solreffriction[b][self.pairs, 1] = damping[b]
 
     def apply(self, sensordata: np.ndarray, ids=None) -> None:
         """Set the damping of simulations ``ids`` (default all) from ``sensordata``
