@@ -56,20 +56,25 @@ def test_head_on_mujoco_with_offset_swaps_without_collision():
         assert r.reached_target and r.collisions == 0 and r.min_clearance > 0
 
 
-def test_head_on_mujoco_symmetric_is_a_deadlock():
+# the pair's point symmetry about the midpoint after 120 s: 1e-8 m measured on the numpy
+# loop, whose operations mirror exactly (1e-6 bound); 2.2e-5 m on the compiled one, whose
+# sums do not, so round-off grows over the run (1e-4 bound); a broken symmetry is metres
+@pytest.mark.parametrize(("loop", "symmetry"), [("0", 1e-6), ("1", 1e-4)], ids=["numpy", "compiled"])
+def test_head_on_mujoco_symmetric_is_a_deadlock(loop, symmetry, monkeypatch):
+    if loop == "1":
+        pytest.importorskip("numba")
+    monkeypatch.setenv("LBCS_HARNESS_COMPILED", loop)
     run = run_mujoco(head_on(0.0, duration=120.0))
-    assert run.failure is None
+    assert run.failure is None and run.info["compiled"] == (loop == "1")
     # the cars stop near the line facing each other and stay there, where the robots' repulsion
     # (4) balances the attraction: measured on the 5 ms step 4.64 m apart, discs 1.84 m clear
     # (the domain only asks for > 0; 1 m bound), 0.056 m off the line and 0.069 rad off the
-    # heading (0.1 bounds), the pair point-symmetric about the midpoint: to 1e-8 on the numpy
-    # loop, whose operations mirror exactly, to 2.2e-5 m on the compiled one, whose sums do
-    # not (round-off grows over the 120 s); 1e-3 m bound, a broken symmetry is metres
+    # heading (0.1 bounds)
     x, y, theta = run.state[-1, :, 0], run.state[-1, :, 1], run.state[-1, :, 2]
     assert not any(r.reached_target for r in run.robots)
     assert x[0] < x[1] and np.all(np.abs(y - 20.0) < 0.1)
     assert abs(theta[0]) < 0.1 and abs(abs(theta[1]) - np.pi) < 0.1
-    assert abs((y[0] - 20.0) + (y[1] - 20.0)) < 1e-3 and abs((x[0] - 30.0) + (x[1] - 30.0)) < 1e-3
+    assert abs((y[0] - 20.0) + (y[1] - 20.0)) < symmetry and abs((x[0] - 30.0) + (x[1] - 30.0)) < symmetry
     assert min(r.min_clearance for r in run.robots) > 1.0
     assert np.abs(run.state[-1, :, 3]).max() < 0.05
 
