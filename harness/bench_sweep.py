@@ -56,25 +56,18 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int,
     share of its CPU time spent in the physics calls (``step`` of the loop's class): a
     ratio within one run, which the machine's speed drifting between the bare and the
     engine measurements cannot move."""
+    from harness.bench_profile import Timers
     from harness.engines import mujoco as engine
 
-    physics = [0.0]
     classes = [engine.BatchRun]
     if compiled.available():
         from harness.engines.compiled_loop import CompiledBatchRun
 
         classes.append(CompiledBatchRun)
     saved = [(cls, cls.__dict__["step"]) for cls in classes]
-
-    def timed(step):
-        def run(self, t):
-            before = time.process_time()
-            step(self, t)
-            physics[0] += time.process_time() - before
-        return run
-
+    timers = Timers()  # outermost calls only: CompiledBatchRun.step may call BatchRun.step
     for cls, step in saved:
-        cls.step = timed(step)
+        cls.step = timers.wrap("physics", step, loop=False)
     try:
         started = time.process_time()
         runs = run_batch(variants, nthread=nthread)
@@ -83,7 +76,7 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int,
         for cls, step in saved:
             cls.step = step
     steps = sum(int(r.info["physics_steps"]) for r in runs)
-    return steps / seconds, steps, physics[0] / seconds
+    return steps / seconds, steps, timers.seconds.get("physics", 0.0) / seconds
 
 
 def against_bare(variants: list[Scenario], nthread: int) -> dict:

@@ -347,3 +347,8 @@ def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
     assert steps == 800 and rate > 0  # 200 periods of 4 steps
     short = engine_cpu_rate([override(s, "simulation.duration", 0.2)], nthread=1)[2]
     assert 0 < short < share < 1  # the start-up, the same for both, weighs more on the short run
+    # a second variant that ends at once: the same physics as alone (the rest of the batch
+    # steps through BatchRun.step, called from CompiledBatchRun.step), one more model to
+    # start: a smaller share, if those steps count once (counted twice: 0.58 against 0.53)
+    apart = engine_cpu_rate([override(s, "simulation.duration", 0.05), s], nthread=1)[2]
+    assert 0 < apart < share
