@@ -53,7 +53,7 @@ class CompiledBatchRun(BatchRun):
         self.sigma, self.mins = np.zeros((B, n, 2)), np.zeros((B, n, 5))
         self.out, self.flags = np.zeros((B, n, 3)), np.zeros((B, n, 4), dtype=bool)
         self.car = np.ascontiguousarray(np.stack([self.reader.wheel_radius, self.reader.track], axis=1))
-        together = self.tyres.active and self.tyres.together
+        together = self.tyres.together  # every variant compliant (so the schedule is active)
         self.tyre_mode = L.TYRE_KERNEL if together else (L.TYRE_PYTHON if self.tyres.active else L.TYRE_NONE)
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))

@@ -93,11 +93,6 @@ class BufferedRowLog(BatchRowLog):
         self.channels = np.empty((capacity, B, n, len(channels)))
         self.bodies = np.empty((capacity, B, nbody, 7))
 
-    def next_row(self, t: float) -> int:
-        """The row the kernel writes the instant ``t`` (s) into."""
-        self.t.append(float(t))
-        return len(self.t) - 1
-
     def rows(self, b: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Run ``b``'s instants: t (T,) and each array (T, ...) by name."""
         idx = np.flatnonzero(self.logged_rows[: len(self.t), b])

@@ -48,12 +48,6 @@ class TyreSchedule:
         """Whether any variant has the compliant tyre (a schedule to apply)."""
         return bool(self.scheduled.any())
 
-    def write(self, damping: np.ndarray, ids=None) -> None:
-        """Minus the damping (nsim, n, 4) into the models of simulations ``ids`` (default
-        all) when every simulation is compliant (``together``)."""
-        for b in range(len(self.models)) if ids is None else ids:
-            self.solreffriction[b][self.pairs, 1] = damping[b]
-
     def apply(self, sensordata: np.ndarray, ids=None) -> None:
         """Set the damping of simulations ``ids`` (default all) from ``sensordata``
         (nsim, nsensordata), the state at the start of the coming period."""
@@ -61,7 +55,9 @@ class TyreSchedule:
             return
         speeds = self.reader.wheel_speeds(sensordata)  # (nsim, n, 4)
         if self.together:  # the same numbers as TyreLayout.apply per simulation
-            self.write(np.negative(models.tyre.friction_damping(speeds, self.gain, self.min_speed)), ids)
+            damping = np.negative(models.tyre.friction_damping(speeds, self.gain, self.min_speed))
+            for b in range(len(self.models)) if ids is None else ids:
+                self.solreffriction[b][self.pairs, 1] = damping[b]
             return
         for b in np.flatnonzero(self.scheduled) if ids is None else ids:
             if self.scheduled[b]:
