@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import defaultdict
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -175,6 +176,48 @@ def test_file_complete_and_reported(written, store):
     assert len(reader.recordings()) == 1
 
 
+def _copy_threads():
+    import threading
+
+    return [th for th in threading.enumerate() if th.name == "rrd-copy"]
+
+
+def _pipe_folders():
+    import glob
+    import os
+    import tempfile
+
+    return glob.glob(os.path.join(tempfile.gettempdir(), "lbcs-rrd-*"))
+
+
+@pytest.mark.parametrize("fifo", [True, False], ids=["piped", "in-memory"])
+def test_file_written_through_a_pipe_or_from_memory(tmp_path, monkeypatch, scenario, kin, fifo):
+    """rerun's file sink writes into a FIFO that a thread copies to the file; without
+    FIFOs, rerun encodes into memory and the bytes are written at the end. Either way the
+    file reads back whole, and no thread or pipe folder is left behind."""
+    import os
+
+    before = set(_pipe_folders())
+    if not fifo:
+        def no_fifo(*_):
+            raise OSError("no FIFOs here")
+
+        monkeypatch.setattr(os, "mkfifo", no_fifo)
+    result = recording.record_run(tmp_path / "run.rrd", scenario, {"kinematic": kin})
+    chunks = RrdReader(result.path).store().stream().to_chunks()
+    pose = "/" + recording.robot_path("kinematic", 0, "pose")
+    assert sum(c.num_rows for c in chunks if c.entity_path == pose and not c.is_static) == len(kin.t)
+    assert not _copy_threads() and set(_pipe_folders()) == before
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="/dev/full is Linux's")
+def test_full_disk_is_an_error_and_leaves_nothing_running(scenario, kin):
+    before = set(_pipe_folders())
+    with pytest.raises(recording.RecordingError, match="^/dev/full: the recording could not be written: No space"):
+        recording.record_run(Path("/dev/full"), scenario, {"kinematic": kin})
+    assert not _copy_threads() and set(_pipe_folders()) == before
+
+
 def test_expected_entity_paths(store, scenario):
     paths = set(store)
     for engine in ("kinematic", "mujoco"):
@@ -183,12 +226,12 @@ def test_expected_entity_paths(store, scenario):
                 assert "/" + recording.robot_path(engine, i, part) in paths
             # a box car for the kinematic ghost; the mujoco cars are drawn by their bodies
             assert ("/" + recording.scene_robot_path(engine, i) in paths) == (engine == "kinematic")
-            for ch in ("lyapunov", "v", "omega", "sigma1", "sigma2", "clearance"):
-                assert "/" + recording.plot_path(recording.channel_group(ch), ch, engine, i) in paths
+        for ch in ("lyapunov", "v", "omega", "sigma1", "sigma2", "clearance"):
+            assert "/" + recording.plot_path(recording.channel_group(ch), ch, engine) in paths
         assert "/" + recording.plot_path("lyapunov", "total", engine) in paths
     for ch in ("steer_cmd", "steer", "torque_left", "torque_right", "lateral_slip", "slip_ratio", "at_torque_limit"):
-        assert "/" + recording.plot_path(recording.channel_group(ch), ch, "mujoco", 0) in paths
-        assert "/" + recording.plot_path(recording.channel_group(ch), ch, "kinematic", 0) not in paths
+        assert "/" + recording.plot_path(recording.channel_group(ch), ch, "mujoco") in paths
+        assert "/" + recording.plot_path(recording.channel_group(ch), ch, "kinematic") not in paths
     for key in ("walls", "obstacles", "landmarks", "scene_walls", "scene_obstacles", "scenario", "comparison"):
         assert "/" + recording.STATIC_PATHS[key] in paths
     for i in range(scenario.n_robots):
@@ -220,11 +263,76 @@ def test_plots_equal_the_arrays(store, kin, fake_mujoco):
                                "Scalars:scalars")
         np.testing.assert_array_equal(times, _ns(run.t))
         np.testing.assert_allclose(np.array(total)[:, 0], run.lyapunov.sum(axis=1))
-        _, v1 = _column(store["/" + recording.plot_path("speeds", "v", engine, 1)]["temporal"], "Scalars:scalars")
-        np.testing.assert_allclose(np.array(v1)[:, 0], run.state[:, 1, 3])
-    _, torque = _column(store["/" + recording.plot_path("torque", "torque_left", "mujoco", 0)]["temporal"],
+        # one series per robot at each channel's entity, robot i the i-th scalar of a row
+        times, v = _column(store["/" + recording.plot_path("speeds", "v", engine)]["temporal"], "Scalars:scalars")
+        np.testing.assert_array_equal(times, _ns(run.t))
+        np.testing.assert_array_equal(np.array(v), run.state[:, :, 3])
+        _, names = _column(store["/" + recording.plot_path("speeds", "v", engine)]["static"], "SeriesLines:names")
+        assert names[0] == [f"v robot{i} {engine}" for i in range(run.n_robots)]
+    _, torque = _column(store["/" + recording.plot_path("torque", "torque_left", "mujoco")]["temporal"],
                         "Scalars:scalars")
-    np.testing.assert_allclose(np.array(torque)[:, 0], fake_mujoco.columns["torque_left"][:, 0])
+    np.testing.assert_array_equal(np.array(torque), fake_mujoco.columns["torque_left"])
+
+
+def test_outlines_and_waypoint_lines_equal_the_rows(store, scenario, kin):
+    """Each row's outline is the protective rectangle around the pose, turned by theta,
+    and the waypoint line runs from the pose to the current waypoint (both built as one
+    arrow array, not by rerun's per-strip conversion)."""
+    from harness.engines.problem import Problem
+
+    problem = Problem.of(scenario)
+    veh = scenario.robots[1].vehicle
+    half = np.array([0.5 * veh.wheelbase + veh.clearance[0], 0.5 * veh.track + veh.clearance[1]])
+    times, strips = _column(store["/" + recording.robot_path("kinematic", 1, "outline")]["temporal"],
+                            "LineStrips2D:strips")
+    np.testing.assert_array_equal(times, _ns(kin.t))
+    outline = np.array([row[0] for row in strips])  # (T, 5, 2): one strip per row
+    xy, theta = kin.state[:, 1, [X, Y]], kin.state[:, 1, THETA]
+    np.testing.assert_array_equal(outline[:, 0], outline[:, 4])  # closed
+    # float32 positions of ~30 m: 4e-6 m resolution
+    np.testing.assert_allclose(outline[:, :4].mean(axis=1), xy, atol=1e-5)
+    front_right_from_centre = outline[:, 0] - xy  # corner (+half_len, +half_width) turned by theta
+    c, s = np.cos(theta), np.sin(theta)
+    expected = np.column_stack([half[0] * c - half[1] * s, half[0] * s + half[1] * c])
+    np.testing.assert_allclose(front_right_from_centre, expected, atol=1e-5)
+    _, lines = _column(store["/" + recording.robot_path("kinematic", 1, "waypoint")]["temporal"],
+                       "LineStrips2D:strips")
+    lines = np.array([row[0] for row in lines])  # (T, 2, 2)
+    np.testing.assert_allclose(lines[:, 0], xy, atol=1e-5)
+    np.testing.assert_allclose(lines[:, 1], problem.waypoint_xy(kin.waypoint[:, 1], 1), atol=1e-5)
+
+
+def test_strips_array_is_reruns_own_conversion():
+    from harness.recording.runs import strips_array
+
+    points = np.random.default_rng(3).normal(size=(7, 3, 2))
+    ours = rr.LineStrips2D.columns(strips=strips_array(points))
+    theirs = rr.LineStrips2D.columns(strips=points)
+    assert [c.as_arrow_array() for c in ours] == [c.as_arrow_array() for c in theirs]
+    assert strips_array(points)[2].as_py() == points[2].astype(np.float32).tolist()
+
+
+def test_mujoco_run_drawn_with_the_model_it_stepped(tmp_path, monkeypatch):
+    """A MuJoCo run carries its compiled model, and the recording draws its geoms from it
+    instead of building the scenario's model again (55 ms for paper-fig4)."""
+    from harness.engines.mujoco import run_mujoco
+    from harness.recording import runs as recording_runs
+    from harness.scenario import override
+
+    s = override(parse(SCENARIO), "simulation.duration", 0.5)
+    run = run_mujoco(s)
+    assert isinstance(run.model, mujoco.MjModel) and run.model.ngeom > 0
+
+    def no_build(_):
+        raise AssertionError("the recording built the model again")
+
+    monkeypatch.setattr(recording_runs.models, "build_model", no_build)
+    result = recording.record_run(tmp_path / "run.rrd", s, {"mujoco": run})
+    chunks = RrdReader(result.path).store().stream().to_chunks()
+    chassis = "/" + recording.scene_body_path("mujoco", 0, models.names.car(0))
+    assert any(c.entity_path.startswith(chassis + "/") and c.is_static for c in chunks)  # its geoms
+    with pytest.raises(AssertionError, match="built the model again"):
+        recording.record_run(tmp_path / "again.rrd", s, {"mujoco": dataclasses.replace(run, model=None)})
 
 
 def test_static_geometry(store, scenario):

@@ -458,6 +458,8 @@ def test_round_trip(ref, tmp_path):
     again = loads(text)
     assert again == s
     assert again.to_yaml() == text
+    # libyaml's emitter, where PyYAML has it, writes what the pure-Python one writes
+    assert text == yaml.safe_dump(s.to_dict(), sort_keys=False, default_flow_style=None)
     p = tmp_path / "resolved.yaml"
     p.write_text(text)
     assert load(p) == s

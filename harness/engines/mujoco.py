@@ -113,6 +113,7 @@ class BatchRun:
         variants = [p.scenario for p in problems]
         B, n = len(problems), problems[0].n_robots
         self.batch, compiled, self.hashes = start_batch(variants, nthread)
+        self.models = compiled  # each variant's, for its recording
         self.sensordata, self.ctrl = self.batch.bind("sensordata"), self.batch.bind("ctrl")
         self.xpos, self.xquat = self.batch.bind("xpos"), self.batch.bind("xquat")
         self.reader = models.CarReader(compiled[0])
@@ -343,7 +344,7 @@ class BatchRun:
                 b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
                 collisions=self.collisions[b], exclude=("body_pos", "body_quat"), wall_time=wall / len(self.problems),
                 info=info, bodies={name: (np.ascontiguousarray(pos[:, j]), np.ascontiguousarray(quat[:, j]))
-                                   for j, name in enumerate(self.body_ids)},
+                                   for j, name in enumerate(self.body_ids)}, model=self.models[b],
             ))
         return out
 

@@ -103,7 +103,8 @@ class EngineRun:
     ``columns`` further per-robot channels (T, n) that go into ``<engine>.parquet`` as
     they are. ``info`` holds engine facts for ``summary.json`` (steps, model hash, ...);
     ``bodies`` (mujoco only) body name -> (positions (T, 3) m, quaternions w-x-y-z
-    (T, 4)) at the rows. ``wall_time`` is in seconds. The arrays are read-only.
+    (T, 4)) at the rows, and ``model`` the compiled ``MjModel`` it stepped, whose geoms the
+    recording draws (not saved). ``wall_time`` is in seconds. The arrays are read-only.
     """
 
     engine: EngineKind
@@ -118,6 +119,7 @@ class EngineRun:
     wall_time: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
     bodies: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+    model: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         set_ = object.__setattr__

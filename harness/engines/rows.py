@@ -109,11 +109,12 @@ def engine_run(
     engine: str, problem: Problem, nav: Navigator, t: np.ndarray, state: np.ndarray, lyapunov: np.ndarray,
     waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], failure: str | None,
     collisions=None, *, wall_time: float = 0.0, info: dict | None = None, bodies: dict | None = None,
+    model=None,
 ) -> EngineRun:
     """An ``EngineRun`` from logged rows (t (T,), state (T, n, 5), lyapunov and waypoint
     (T, n), further (T, n) columns): outcomes per robot from the navigator's bookkeeping,
     clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
-    ``wall_time`` (s), ``info`` and ``bodies`` as in ``EngineRun``."""
+    ``wall_time`` (s), ``info``, ``bodies`` and ``model`` as in ``EngineRun``."""
     gap = clearance(positions(state), problem.params)  # (T, n)
     given = {**columns, "clearance": gap}
     missing = np.full(gap.shape, np.nan)
@@ -138,7 +139,7 @@ def engine_run(
         )
     return EngineRun(engine=EngineKind(engine), t=t, state=state, lyapunov=lyapunov, waypoint=waypoint,
                      robots=tuple(robots), columns=columns, events=tuple(events), failure=failure,
-                     wall_time=wall_time, info=dict(info or {}), bodies=bodies)
+                     wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
 
 
 def failure_reason(state: np.ndarray, avoidance: Avoidance, t: float) -> str:

@@ -11,8 +11,8 @@ One recording holds every engine's run of one scenario side by side:
   current waypoint, a trail, and the whole path once as a faint static line; in 3D under
   ``scene/<engine>/robot<i>``: the kinematic car as a semi-transparent ghost and, when
   the MuJoCo engine passes its model and body poses, its chassis and wheels;
-- time series under ``plots/<group>/<channel>/<engine>/robot<i>`` (and the total
-  ``plots/lyapunov/total/<engine>``), events as ``TextLog`` under ``events/<engine>``,
+- time series under ``plots/<group>/<channel>/<engine>``, robot i the i-th series of
+  the entity (and the total ``plots/lyapunov/total/<engine>``), events as ``TextLog`` under ``events/<engine>``,
   the comparison and the outcomes as recording properties;
 - a default blueprint stored with the data.
 

@@ -79,10 +79,10 @@ def scene_body_path(engine: str, robot: int | None, body: str) -> str:
     return f"{SCENE}/{engine}/{owner}/{safe_name(body)}"
 
 
-def plot_path(group: str, channel: str, engine: str, i: int | None = None) -> str:
-    """``plots/<group>/<channel>/<engine>/robot<i>``; ``i=None`` for a run-wide series."""
-    base = f"{PLOTS}/{group}/{channel}/{engine}"
-    return base if i is None else f"{base}/robot{i}"
+def plot_path(group: str, channel: str, engine: str) -> str:
+    """``plots/<group>/<channel>/<engine>``: one series per robot, robot i the i-th scalar
+    of each row (or the run-wide series, such as the total L)."""
+    return f"{PLOTS}/{group}/{channel}/{engine}"
 
 
 def events_path(engine: str) -> str:

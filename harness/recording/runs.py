@@ -8,7 +8,9 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
+from rerun.components import LineStrip2DBatch
 
 import models
 from harness.compare.comparison import Comparison
@@ -63,11 +65,13 @@ def log_run(
 
 
 def bodies_and_model(scenario: Scenario, runs: Mapping[str, EngineRun], bodies, model):
-    """Defaults: the mujoco run's own ``bodies`` and the scenario's compiled model."""
+    """Defaults: the mujoco run's own ``bodies`` and the model it stepped (the scenario's
+    compiled model where the run has none, built as the engine builds it)."""
     if bodies is None and EngineKind.MUJOCO in runs:
         bodies = runs[EngineKind.MUJOCO].bodies
+        model = runs[EngineKind.MUJOCO].model if model is None else model
     if bodies and model is None:
-        model = models.build_model(scenario)  # the same builder the engine uses
+        model = models.build_model(scenario)
     return bodies, model
 
 
@@ -78,6 +82,17 @@ def _outline(xy: np.ndarray, theta: np.ndarray, half_len: float, half_width: flo
     x = corners[None, :, 0] * c - corners[None, :, 1] * sn
     y = corners[None, :, 0] * sn + corners[None, :, 1] * c
     return np.stack([x, y], axis=-1) + xy[:, None, :]
+
+
+def strips_array(points: np.ndarray) -> pa.Array:
+    """(T, k, 2) points as T line strips of k points, built as one arrow array: rerun's own
+    conversion walks the strips in Python (70 ms for paper-fig4's 45,000, against 1 ms)."""
+    T, k, _ = points.shape
+    strip = LineStrip2DBatch._ARROW_DATATYPE  # list<fixed_size_list<float32, 2>>
+    assert isinstance(strip, pa.ListType)
+    flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1), type=pa.float32())
+    inner = pa.FixedSizeListArray.from_arrays(flat, type=strip.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.arange(T + 1, dtype=np.int32) * k), inner, type=strip)
 
 
 def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -> None:
@@ -100,10 +115,10 @@ def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -
         half_width = 0.5 * veh.track + veh.clearance[1]
         log.static(robot_path(engine, i, "outline"), rr.LineStrips2D.from_fields(colors=[color], radii=[0.06]))
         log.columns(robot_path(engine, i, "outline"), t,
-                    rr.LineStrips2D.columns(strips=_outline(xy, theta, half_len, half_width)))
+                    rr.LineStrips2D.columns(strips=strips_array(_outline(xy, theta, half_len, half_width))))
         wp = np.stack([xy, problem.waypoint_xy(run.waypoint[:, i], i)], axis=1)  # (T, 2, 2)
         log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=[faint], radii=[0.04]))
-        log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=wp))
+        log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=strips_array(wp)))
 
 
 def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
@@ -198,30 +213,31 @@ def _log_geoms(log: Logger, path: str, model: Any, geoms: list[int]) -> int:
     return drawn
 
 
-def _series(log: Logger, path: str, t: np.ndarray, values: np.ndarray, color, name: str, width: float) -> None:
-    log.static(path, rr.SeriesLines(colors=[color], names=[name], widths=[width]))
-    log.columns(path, t, rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+def _series(log: Logger, path: str, t: np.ndarray, values: np.ndarray, colors, names, width: float) -> None:
+    """(T, k) ``values``: k series at one entity, sharing its time column (a series per
+    entity wrote the time 89 times over for paper-fig4: 7.9 MB, against 4.2 MB)."""
+    values = np.asarray(values, dtype=float).reshape(len(t), -1)
+    k = values.shape[1]
+    log.static(path, rr.SeriesLines(colors=colors, names=names, widths=[width] * k))
+    log.columns(path, t, rr.Scalars.columns(scalars=values.reshape(-1)).partition(np.full(len(t), k)))
 
 
 def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
     t = np.asarray(run.t, dtype=float)
     width = 1.0 if engine == "kinematic" else 2.0
     total = np.sum(run.lyapunov, axis=1)
-    _series(log, plot_path("lyapunov", "total", engine), t, total, robot_color(len(PALETTE) - 3, engine),
-            f"L(x) {engine}", width + 0.5)
+    _series(log, plot_path("lyapunov", "total", engine), t, total, [robot_color(len(PALETTE) - 3, engine)],
+            [f"L(x) {engine}"], width + 0.5)
     channels: dict[str, np.ndarray] = {
         "lyapunov": run.lyapunov, "v": run.state[:, :, V], "omega": run.state[:, :, OMEGA], **run.columns
     }
     for name, values in channels.items():
         values = np.asarray(values)
-        if values.ndim != 2 or values.shape[0] != len(t):
-            continue  # not a (T, n) channel
-        group = channel_group(name)
-        for i in range(values.shape[1]):
-            if np.isnan(values[:, i]).all():
-                continue  # a quantity this engine's model does not have
-            _series(log, plot_path(group, name, engine, i), t, values[:, i], robot_color(i, engine),
-                    f"{name} robot{i} {engine}", width)
+        if values.ndim != 2 or values.shape[0] != len(t) or np.isnan(values).all():
+            continue  # not a (T, n) channel, or a quantity this engine's model does not have
+        n = values.shape[1]
+        _series(log, plot_path(channel_group(name), name, engine), t, values,
+                [robot_color(i, engine) for i in range(n)], [f"{name} robot{i} {engine}" for i in range(n)], width)
 
 
 def _log_events(log: Logger, engine: str, run: EngineRun) -> None:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
+import threading
 import time
 import uuid
 import weakref
@@ -24,10 +28,97 @@ from harness.recording.runs import bodies_and_model, log_run
 from harness.recording.viewer import DEFAULT_PORT, spawn_viewer, viewer_url
 from harness.scenario import Scenario
 
-# A stream's file: rerun encodes into memory and this module writes the bytes, because the
-# SDK's own file sink, once a write fails (a full disk), blocks flush and disconnect forever.
-_FILES: weakref.WeakKeyDictionary[rr.RecordingStream, tuple[Path, rr.BinaryStream]] = weakref.WeakKeyDictionary()
 _FLUSH_TIMEOUT_S = 600.0  # encoding a long run takes seconds; a stream that takes this long is stuck
+
+
+# A stream's file is never the SDK's own file sink on the file itself: once a write fails (a
+# full disk), that sink blocks flush and disconnect forever. Two ways round it, each with
+# sink() for the stream and close() after the stream's disconnect:
+
+
+class _PipedFile:
+    """rerun's file sink writes into a FIFO that a thread of this copies to ``path``. The
+    sink encodes in its own thread while the harness is still logging (paper-fig4's pair:
+    40 ms left to wait after logging, against 140 ms for the encoding in memory at the end),
+    and its writes never fail: the pipe is read to its end, and a failed write to ``path``
+    is raised by close."""
+
+    def __init__(self, path: Path):
+        self.dir = tempfile.mkdtemp(prefix="lbcs-rrd-")
+        try:
+            self.pipe = os.path.join(self.dir, "stream.rrd")
+            os.mkfifo(self.pipe)
+            # both ends open without waiting; holding a write end ourselves makes the reads
+            # wait for data instead of ending before the sink has opened the pipe
+            self.rfd = os.open(self.pipe, os.O_RDONLY | os.O_NONBLOCK)
+            self.wfd = os.open(self.pipe, os.O_WRONLY | os.O_NONBLOCK)
+            os.set_blocking(self.rfd, True)
+        except BaseException:
+            shutil.rmtree(self.dir, ignore_errors=True)
+            raise
+        self.out = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by close); each write is the pipe's
+        self.error: OSError | None = None
+        self.thread = threading.Thread(target=self._copy, name="rrd-copy", daemon=True)
+        self.thread.start()
+
+    def sink(self, rec: rr.RecordingStream) -> rr.FileSink:
+        return rr.FileSink(self.pipe)
+
+    def _copy(self) -> None:
+        while chunk := os.read(self.rfd, 1 << 20):
+            view = memoryview(chunk)
+            while view and self.error is None:
+                try:
+                    view = view[self.out.write(view) or 0:]  # an unbuffered write may be partial
+                except OSError as err:  # kept for close; the pipe is still read to its end
+                    self.error = err
+
+    def close(self, timeout: float = _FLUSH_TIMEOUT_S, quiet: bool = False) -> None:
+        """After the stream's disconnect: the copy finished and ``path`` closed; a failed
+        write raises ``OSError`` (not when ``quiet``, for a stream that never started)."""
+        os.close(self.wfd)  # with the sink's end closed at its disconnect, the copy ends
+        self.thread.join(timeout)
+        if self.thread.is_alive():  # the pipe stays: the thread may still read it
+            if quiet:
+                return
+            raise OSError(f"the recording stream still held its pipe after {timeout:.0f} s")
+        os.close(self.rfd)
+        shutil.rmtree(self.dir, ignore_errors=True)
+        try:
+            self.out.close()
+        except OSError as err:
+            self.error = self.error or err
+        if self.error is not None and not quiet:
+            raise self.error
+
+
+class _MemoryFile:
+    """rerun encodes into memory, and close writes the bytes to ``path`` (where there
+    are no FIFOs)."""
+
+    def __init__(self, path: Path):
+        self.path, self.stream = path, None
+
+    def sink(self, rec: rr.RecordingStream) -> rr.BinaryStream:
+        self.stream = rec.binary_stream()
+        return self.stream
+
+    def close(self, timeout: float = _FLUSH_TIMEOUT_S, quiet: bool = False) -> None:
+        if quiet:
+            return
+        data = self.stream.read(flush=True, flush_timeout_sec=timeout) if self.stream is not None else None
+        with open(self.path, "wb") as f:
+            f.write(data or b"")
+
+
+def _file_for(path: Path) -> _PipedFile | _MemoryFile:
+    try:
+        return _PipedFile(path) if hasattr(os, "mkfifo") else _MemoryFile(path)
+    except OSError:  # a temporary folder without FIFOs
+        return _MemoryFile(path)
+
+
+_FILES: weakref.WeakKeyDictionary[rr.RecordingStream, _PipedFile | _MemoryFile] = weakref.WeakKeyDictionary()
 
 
 class RecordingDisabled(RuntimeError):
@@ -74,17 +165,24 @@ def open_stream(
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(b"")  # an unwritable place fails now, before anything is logged
-        _FILES[rec] = (path, rec.binary_stream())
-        sinks.append(_FILES[rec][1])
     if spawn:
         sinks.append(rr.GrpcSink(spawn_viewer(DEFAULT_PORT)))
     if connect is not None and connect is not False:
         url = None if connect is True or connect == "" else str(connect)
         if not (spawn and (url is None or url == viewer_url(DEFAULT_PORT))):
             sinks.append(rr.GrpcSink(url))
-    if not sinks:
+    if path is None and not sinks:
         raise ValueError("no recording sink: give a path, connect or spawn")
-    rec.set_sinks(*sinks, default_blueprint=blueprint)
+    if path is not None:  # last: nothing that may fail comes between its start and set_sinks
+        _FILES[rec] = file = _file_for(path)
+        try:
+            rec.set_sinks(file.sink(rec), *sinks, default_blueprint=blueprint)
+        except BaseException:
+            _FILES.pop(rec, None)
+            file.close(timeout=1.0, quiet=True)
+            raise
+    else:
+        rec.set_sinks(*sinks, default_blueprint=blueprint)
     if name:
         rec.send_recording_name(name)
     return rec
@@ -97,9 +195,7 @@ def close_stream(rec: rr.RecordingStream) -> None:
     rec.disconnect()
     file = _FILES.pop(rec, None)
     if file is not None:
-        path, stream = file
-        with open(path, "wb") as f:
-            f.write(stream.read(flush=True, flush_timeout_sec=_FLUSH_TIMEOUT_S) or b"")
+        file.close()
 
 
 def record_run(

@@ -16,6 +16,9 @@ import yaml
 from lbcs.model import max_yaw_rate, protective_radius
 
 Pair = tuple[float, float]
+# libyaml's emitter where PyYAML has it: the same text, four times faster (22 against 5 ms
+# for a preset), and a recording writes the scenario into each run.rrd
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 def _num(lo=None, hi=None, lo_open=False, hi_open=False, doc=""):
@@ -325,7 +328,7 @@ class Scenario:
 
     def to_yaml(self) -> str:
         """The resolved scenario as YAML (loads back to an equal scenario)."""
-        return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
+        return yaml.dump(self.to_dict(), Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None)
 
     def replace(self, **changes) -> Scenario:
         """A copy with ``changes`` (field name -> value), not checked: see ``override``."""
