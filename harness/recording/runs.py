@@ -88,8 +88,7 @@ def strips_array(points: np.ndarray) -> pa.Array:
     """(T, k, 2) points as T line strips of k points, built as one arrow array: rerun's own
     conversion walks the strips in Python (70 ms for paper-fig4's 45,000, against 1 ms)."""
     T, k, _ = points.shape
-    strip = LineStrip2DBatch._ARROW_DATATYPE  # list<fixed_size_list<float32, 2>>
-    assert isinstance(strip, pa.ListType)
+    strip: Any = LineStrip2DBatch._ARROW_DATATYPE  # list<fixed_size_list<float32, 2>>
     flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1), type=pa.float32())
     inner = pa.FixedSizeListArray.from_arrays(flat, type=strip.value_type)
     return pa.ListArray.from_arrays(pa.array(np.arange(T + 1, dtype=np.int32) * k), inner, type=strip)
