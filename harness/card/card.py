@@ -204,7 +204,7 @@ def run_trials(s: Scenario, robot: int, todo: list[Trial], nthread: int = 0) -> 
 
 def _car(s: Scenario, robot: int, friction: float) -> tuple[CarParameters, str, str]:
     """The car's parameters, its tyre model and the hash of it alone on its floor."""
-    compiled, digest, _ = models.compile_with_hash(solo_scenario(s, robot, friction))
+    compiled, digest = models.compile_with_hash(solo_scenario(s, robot, friction))
     layout = models.tyre.tyre_layout(compiled)
     return car_parameters(compiled, 0, layout.cornering_stiffness), layout.model, digest
 

@@ -351,7 +351,7 @@ class BatchRun:
 def start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
     """A persistent batch with one compiled model per variant, every car at its start."""
     built = [compile_model(v) for v in variants]
-    compiled = [m for m, _, _ in built]
+    compiled = [m for m, _ in built]
     batch = Batch(compiled[0], nsim=len(variants), nthread=nthread, persistent=True)
     batch.set_models(compiled)  # always: the batch's own model is a copy, the tyre schedule edits these
     data = mujoco.MjData(compiled[0])
@@ -360,7 +360,7 @@ def start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[muj
         models.initial_state(m, data, v)
         qpos[b], qvel[b] = data.qpos, data.qvel
     batch.forward()
-    return batch, compiled, [h for _, h, _ in built]
+    return batch, compiled, [h for _, h in built]
 
 
 def compile_model(s: Scenario):

@@ -165,6 +165,32 @@ def test_hash_changes_with_scenario(tiny, scene):
     assert model_hash(tiny) != model_hash(scene())
 
 
+def test_hash_is_the_saved_model_and_sees_what_the_xml_rounds_away():
+    """model_hash is sha256 of MuJoCo's binary of the compiled model: a friction 1e-9
+    apart, which to_xml's 6 digits print the same, gives another hash."""
+    import hashlib
+
+    from harness.scenario import override
+
+    s = load("paper-fig4")
+    m = build_model(s)
+    saved = np.empty(mujoco.mj_sizeModel(m), dtype=np.uint8)
+    mujoco.mj_saveModel(m, None, saved)
+    assert model_hash(s) == hashlib.sha256(saved.tobytes()).hexdigest()
+    low, nudged = (override(s, "physics.friction[0]", mu) for mu in (0.9, 0.9 + 1e-9))
+    assert to_xml(nudged) == to_xml(low)
+    assert model_hash(nudged) != model_hash(low)
+
+
+def test_hash_same_in_another_process():
+    import subprocess
+    import sys
+
+    code = "from harness.scenario import load; from models import model_hash; print(model_hash(load('paper-fig4')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == model_hash(load("paper-fig4"))
+
+
 def test_golden_xml(tiny):
     """Regenerate with ``UPDATE_GOLDEN=1 .venv/bin/python -m pytest tests/models -k golden``
     after an intended model change or a mujoco upgrade (to_xml output is version-bound)."""
