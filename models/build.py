@@ -312,7 +312,7 @@ def compiled_hash(model: mujoco.MjModel) -> str:
     paper-fig4 where ``to_xml`` takes 57, a cost each variant of a study pays."""
     buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
     mujoco.mj_saveModel(model, None, buffer)
-    return hashlib.sha256(buffer).hexdigest()
+    return hashlib.sha256(buffer.tobytes()).hexdigest()
 
 
 def compile_with_hash(scenario: SceneLike) -> tuple[mujoco.MjModel, str]:
