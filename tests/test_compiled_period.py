@@ -325,6 +325,45 @@ def test_the_kernel_cache_folder_changes_with_any_kernel_module(tmp_path):
         (tmp_path / name).write_text(original)
 
 
+def test_stale_kernel_caches_are_removed_and_the_chosen_one_kept(tmp_path):
+    """Each edit or upgrade leaves a cache folder: those no process chose for
+    STALE_CACHE_DAYS go, a younger one of another checkout stays, the chosen one is
+    marked as used now, and other files are never touched."""
+    import os
+
+    from harness import compiled
+
+    now = 1_800_000_000.0
+    day = 86400.0
+    folders = {name: tmp_path / name for name in ("numba-old", "numba-young", "numba-now", "keep-me")}
+    for name, age in (("numba-old", 15), ("numba-young", 13), ("numba-now", 30), ("keep-me", 90)):
+        folders[name].mkdir()
+        (folders[name] / "index.nbi").write_bytes(b"x")
+        os.utime(folders[name], (now - age * day, now - age * day))
+    removed = compiled.prune_caches(folders["numba-now"], now=now)
+    assert removed == [folders["numba-old"]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep-me", "numba-now", "numba-young"]
+    assert folders["numba-now"].stat().st_mtime == now and (folders["numba-now"] / "index.nbi").exists()
+    later = compiled.prune_caches(tmp_path / "numba-new", now=now + 14.5 * day)
+    assert set(later) == {folders["numba-now"], folders["numba-young"]}  # 14.5 and 27.5 days unchosen
+
+
+def test_a_new_process_prunes_the_cache_folder_it_chooses_beside(tmp_path):
+    import os
+    import subprocess
+    import sys
+    import time
+
+    stale = tmp_path / "numba-0000000000000000"
+    stale.mkdir()
+    long_ago = time.time() - 30 * 86400
+    os.utime(stale, (long_ago, long_ago))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    subprocess.run([sys.executable, "-c", "import harness.compiled.controller"], env=env, check=True, timeout=120)
+    assert [p.name.startswith("numba-") for p in tmp_path.iterdir()] == [True]
+    assert not stale.exists()
+
+
 def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
     """``bench --long``'s batched runs (a worker per core, each a one-thread batch) give
     the same numbers as one at a time: the per-variant kernels are independent of B."""

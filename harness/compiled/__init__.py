@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
+import time
 from pathlib import Path
 
 #: Set to ``"0"`` to force the numpy reference path even where numba is installed.
@@ -55,7 +57,9 @@ def configure_cache(module_file: str) -> bool:
     one, else beside this file in ``__pycache__`` (or under ``~/.cache/lbcs-harness``
     where that is not writable). Where any kernel module changed since the folder was
     chosen (edited while this process ran), a module compiles without the cache, so that
-    new code is never stored under the old digest.
+    new code is never stored under the old digest. The folder's time is set at each
+    choice, and the others that no process chose for ``STALE_CACHE_DAYS`` are removed
+    (``prune_caches``): each edit or upgrade leaves one of a few MB.
     """
     import numba.core.config
 
@@ -66,10 +70,34 @@ def configure_cache(module_file: str) -> bool:
         user = os.environ.get("NUMBA_CACHE_DIR")
         base = Path(user) if user else (here / "__pycache__" if os.access(here, os.W_OK)
                                         else Path.home() / ".cache" / "lbcs-harness")
-        numba.core.config.CACHE_DIR = str(base / f"numba-{digest}")  # pyright: ignore[reportAttributeAccessIssue]
+        folder = base / f"numba-{digest}"
+        numba.core.config.CACHE_DIR = str(folder)  # pyright: ignore[reportAttributeAccessIssue]
+        prune_caches(folder)
     # every module, not only this one: a kernel compiles in the kernels it calls as imported
     return Path(module_file).name in _SOURCES and all(
         (here / name).read_bytes() == _SOURCES[name] for name in KERNEL_MODULES)
+
+
+STALE_CACHE_DAYS = 14.0
+
+
+def prune_caches(current: Path, now: float | None = None) -> list[Path]:
+    """Mark ``current`` as chosen now (its modification time) and remove the other
+    ``numba-*`` folders beside it that were last chosen more than ``STALE_CACHE_DAYS``
+    ago; the folders removed. Never fails: a folder another process removes or uses at
+    the same time is left to it."""
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        current.mkdir(parents=True, exist_ok=True)
+        os.utime(current, (now, now))
+        for other in current.parent.glob("numba-*"):
+            if other != current and other.is_dir() and now - other.stat().st_mtime > STALE_CACHE_DAYS * 86400:
+                shutil.rmtree(other, ignore_errors=True)
+                removed.append(other)
+    except OSError:
+        pass
+    return removed
 
 
 def kernel_digest(folder: Path) -> str:
