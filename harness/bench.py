@@ -42,6 +42,14 @@ def meets(value: float, target: str) -> bool | None:
     return _COMPARE[op](float(value), float(bound))
 
 
+REPEATS = 3  # measurements of each target ratio against bare mj_step; the median is the row's value
+
+
+def _spread(measured: dict) -> str:
+    low, high = measured["ratio_range"]
+    return f"median of {measured['repeats']}, {low:.3f}-{high:.3f}"
+
+
 def _row(name, value, unit, target="-"):
     ok = meets(value, target)
     return {"name": name, "value": float(value), "unit": unit, "target": target,
@@ -135,10 +143,10 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows += compiled_controller_rows(s, cost)
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
-    one = against_bare([phys_s], nthread=1)
+    one = against_bare([phys_s], nthread=1, repeats=REPEATS)
     period = f"{phys_s.physics.control_period * 1e3:g} ms control period"
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
-                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; bare "
+                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare "
                      f"before and after differ by {100 * one['bare_spread']:.0f} %)", ">= 0.85"))
     rows.append(_row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
                      "ratio of CPU s in the run (its physics calls timed; no bare run to drift against)"))
@@ -185,10 +193,10 @@ def batch_rows(s, quick: bool) -> list[dict]:
     # a minute each (or the whole run when shorter): model start-up, which a 300 s study
     # variant pays once, takes a quarter of a 15 s variant's time
     batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
-    eight = against_bare(variants_of(batch_s, 8), nthread=1)
+    eight = against_bare(variants_of(batch_s, 8), nthread=1, repeats=REPEATS)
     out.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
-                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; one MuJoCo thread, "
-                     "as each worker of a study with a chunk per core runs)", ">= 0.9"))
+                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; {_spread(eight)}; one "
+                     "MuJoCo thread, as each worker of a study with a chunk per core runs)", ">= 0.9"))
     out.append(_row(f"batched sweep: physics / the batch's CPU time, 8 variants of {s.name}", eight["physics_share"],
                     "ratio of CPU s in the run, one MuJoCo thread (no bare run to drift against)"))
     cores = os.cpu_count() or 1

@@ -79,16 +79,23 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int,
     return steps / seconds, steps, timers.seconds.get("physics", 0.0) / seconds
 
 
-def against_bare(variants: list[Scenario], nthread: int) -> dict:
+def against_bare(variants: list[Scenario], nthread: int, repeats: int = 1) -> dict:
     """The engine's CPU rate over bare ``mj_step``'s, the bare rate measured on the first
-    variant before and after the engine run (their mean, and both for the spread)."""
+    variant before and after the engine run (their mean, and both for the spread).
+    ``repeats`` > 1: that many such measurements, and the one of the median ratio, with
+    the lowest and highest ratios (``ratio_range``): on a machine shared with other work
+    the bare rate moves by a third within a minute, and one measurement with it."""
     probe = max(2000, int(variants[0].simulation.duration / variants[0].physics.timestep) // 4)
-    before = bare_cpu_rate(variants[0], probe)
-    engine, steps, share = engine_cpu_rate(variants, nthread)
-    after = bare_cpu_rate(variants[0], probe)
-    bare = 0.5 * (before + after)
-    return {"ratio": engine / bare, "engine": engine, "bare": bare, "bare_spread": abs(before - after) / bare,
-            "steps": steps, "physics_share": share}
+    tries = []
+    for _ in range(repeats):
+        before = bare_cpu_rate(variants[0], probe)
+        engine, steps, share = engine_cpu_rate(variants, nthread)
+        after = bare_cpu_rate(variants[0], probe)
+        bare = 0.5 * (before + after)
+        tries.append({"ratio": engine / bare, "engine": engine, "bare": bare, "bare_spread": abs(before - after) / bare,
+                      "steps": steps, "physics_share": share})
+    tries.sort(key=lambda r: r["ratio"])
+    return {**tries[(len(tries) - 1) // 2], "ratio_range": (tries[0]["ratio"], tries[-1]["ratio"]), "repeats": repeats}
 
 
 def _one_thread_batch(variants: list[Scenario]):
