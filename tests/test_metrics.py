@@ -47,6 +47,21 @@ def test_path_deviation_of_a_sub_path_counts_the_missing_part_both_ways():
     assert metrics.path_deviation(b, a, spacing=0.5) == pytest.approx((0.859375, 5.0), abs=ROUNDING)
 
 
+def test_nearest_distances_equal_the_brute_force_norm_bit_for_bit():
+    """The nearest-point distances take the smallest squared distance and one root: the
+    numbers of ``np.linalg.norm`` over every pair, exactly, on sets whose sizes are not
+    multiples of the chunk; and a case by hand: (0, 0) and (3, 4) are 3 and 4 away from
+    the nearer of (3, 0) and (0, 8); those are 3 and 5 away from the nearer of the first."""
+    rng = np.random.default_rng(7)
+    p, q = rng.uniform(0, 60, (203, 2)), rng.uniform(0, 60, (131, 2))
+    brute = np.linalg.norm(p[:, None, :] - q[None, :, :], axis=-1).min(axis=1)
+    assert np.array_equal(metrics._nearest(p, q), brute)
+    assert np.array_equal(metrics._nearest(p, q, chunk=7), brute)
+    a, b = np.array([[0.0, 0.0], [3.0, 4.0]]), np.array([[3.0, 0.0], [0.0, 8.0]])
+    assert metrics._nearest(a, b).tolist() == [3.0, 4.0]
+    assert metrics._nearest(b, a).tolist() == [3.0, 5.0]
+
+
 def test_path_deviation_is_time_free(fake):
     # the same line sampled 3 times and 40 times, the second with 20 rows at rest at the
     # end: arc-length resampling makes them the same path (raw rows would be up to 0.83 m
