@@ -210,6 +210,25 @@ def test_file_written_through_a_pipe_or_from_memory(tmp_path, monkeypatch, scena
     assert not _copy_threads() and set(_pipe_folders()) == before
 
 
+def test_a_stream_dropped_without_closing_ends_its_copy(tmp_path):
+    """A stream of ``open_stream`` that its owner drops without ``close_stream`` still
+    ends the thread that copies its pipe, and leaves what it was sent in the file."""
+    import gc
+    import time
+
+    before = set(_pipe_folders())
+    rec = recording.open_stream(tmp_path / "dropped.rrd")
+    rec.log("x", rr.Points2D([[0.0, 0.0]]))
+    assert _copy_threads()
+    del rec
+    gc.collect()
+    deadline = time.monotonic() + 10.0
+    while _copy_threads() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _copy_threads() and set(_pipe_folders()) == before
+    assert (tmp_path / "dropped.rrd").stat().st_size > 0
+
+
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="/dev/full is Linux's")
 def test_full_disk_is_an_error_and_leaves_nothing_running(scenario, kin):
     before = set(_pipe_folders())

@@ -56,8 +56,9 @@ class _PipedFile:
         except BaseException:
             shutil.rmtree(self.dir, ignore_errors=True)
             raise
-        self.out = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by close); each write is the pipe's
+        self.out = open(path, "wb", buffering=0)  # noqa: SIM115 (the copy closes it); each write is the pipe's
         self.error: OSError | None = None
+        self.released = False
         self.thread = threading.Thread(target=self._copy, name="rrd-copy", daemon=True)
         self.thread.start()
 
@@ -65,30 +66,41 @@ class _PipedFile:
         return rr.FileSink(self.pipe)
 
     def _copy(self) -> None:
-        while chunk := os.read(self.rfd, 1 << 20):
-            view = memoryview(chunk)
-            while view and self.error is None:
-                try:
-                    view = view[self.out.write(view) or 0:]  # an unbuffered write may be partial
-                except OSError as err:  # kept for close; the pipe is still read to its end
-                    self.error = err
+        """Until the pipe ends (the sink's end and ours closed): its bytes into ``path``;
+        then the pipe, its folder and ``path`` closed."""
+        try:
+            while chunk := os.read(self.rfd, 1 << 20):
+                view = memoryview(chunk)
+                while view and self.error is None:
+                    try:
+                        view = view[self.out.write(view) or 0:]  # an unbuffered write may be partial
+                    except OSError as err:  # kept for close; the pipe is still read to its end
+                        self.error = err
+        finally:
+            os.close(self.rfd)
+            shutil.rmtree(self.dir, ignore_errors=True)
+            try:
+                self.out.close()
+            except OSError as err:
+                self.error = self.error or err
+
+    def release(self) -> None:
+        """Our write end closed (once): the pipe ends when the sink's end closes too, at
+        the stream's disconnect, or when a stream never closed is garbage collected."""
+        if not self.released:
+            self.released = True
+            os.close(self.wfd)
 
     def close(self, timeout: float = _FLUSH_TIMEOUT_S, quiet: bool = False) -> None:
         """After the stream's disconnect: the copy finished and ``path`` closed; a failed
         write raises ``OSError`` (not when ``quiet``, for a stream that never started)."""
-        os.close(self.wfd)  # with the sink's end closed at its disconnect, the copy ends
+        self.release()
         self.thread.join(timeout)
-        if self.thread.is_alive():  # the pipe stays: the thread may still read it
-            if quiet:
-                return
+        if quiet:
+            return
+        if self.thread.is_alive():
             raise OSError(f"the recording stream still held its pipe after {timeout:.0f} s")
-        os.close(self.rfd)
-        shutil.rmtree(self.dir, ignore_errors=True)
-        try:
-            self.out.close()
-        except OSError as err:
-            self.error = self.error or err
-        if self.error is not None and not quiet:
+        if self.error is not None:
             raise self.error
 
 
@@ -175,6 +187,8 @@ def open_stream(
         raise ValueError("no recording sink: give a path, connect or spawn")
     if path is not None:  # last: nothing that may fail comes between its start and set_sinks
         _FILES[rec] = file = _file_for(path)
+        if isinstance(file, _PipedFile):  # a stream dropped without close_stream ends its copy too
+            weakref.finalize(rec, file.release)
         try:
             rec.set_sinks(file.sink(rec), *sinks, default_blueprint=blueprint)
         except BaseException:
