@@ -30,6 +30,9 @@ class Logger:
     def __init__(self, rec: rr.RecordingStream):
         self.rec = rec
         self.paths: set[str] = set()
+        # the time column of each ``t`` array sent: an engine's entities share their run's
+        # rows, and converting them took 0.13 ms a send (81 sends for paper-fig4's pair)
+        self._times: dict[int, tuple[np.ndarray, rr.TimeColumn]] = {}
 
     def static(self, path: str, *archetypes) -> None:
         """Log ``archetypes`` at ``path`` once, with no time."""
@@ -40,7 +43,10 @@ class Logger:
     def columns(self, path: str, t: np.ndarray, columns) -> None:
         """Send ``columns`` at ``path`` for the rows at ``t`` (s), on ``sim_time``."""
         self.paths.add(path)
-        self.rec.send_columns(path, indexes=[time_column(t)], columns=columns)
+        known = self._times.get(id(t))
+        if known is None or known[0] is not t:  # holding t keeps its id from being reused
+            known = self._times[id(t)] = (t, time_column(t))
+        self.rec.send_columns(path, indexes=[known[1]], columns=columns)
 
 
 def time_column(t: np.ndarray) -> rr.TimeColumn:
