@@ -44,19 +44,24 @@ class _PipedFile:
     is raised by close."""
 
     def __init__(self, path: Path):
+        self.out = open(path, "wb", buffering=0)  # noqa: SIM115 (the copy closes it); each write is the pipe's
         self.dir = tempfile.mkdtemp(prefix="lbcs-rrd-")
+        opened: list[int] = []
         try:
             self.pipe = os.path.join(self.dir, "stream.rrd")
             os.mkfifo(self.pipe)
             # both ends open without waiting; holding a write end ourselves makes the reads
             # wait for data instead of ending before the sink has opened the pipe
-            self.rfd = os.open(self.pipe, os.O_RDONLY | os.O_NONBLOCK)
-            self.wfd = os.open(self.pipe, os.O_WRONLY | os.O_NONBLOCK)
-            os.set_blocking(self.rfd, True)
-        except BaseException:
+            opened.append(os.open(self.pipe, os.O_RDONLY | os.O_NONBLOCK))
+            opened.append(os.open(self.pipe, os.O_WRONLY | os.O_NONBLOCK))
+            os.set_blocking(opened[0], True)
+        except BaseException:  # nothing left open or behind: the caller falls back to memory
+            for fd in opened:
+                os.close(fd)
+            self.out.close()
             shutil.rmtree(self.dir, ignore_errors=True)
             raise
-        self.out = open(path, "wb", buffering=0)  # noqa: SIM115 (the copy closes it); each write is the pipe's
+        self.rfd, self.wfd = opened
         self.error: OSError | None = None
         self.released = False
         self.thread = threading.Thread(target=self._copy, name="rrd-copy", daemon=True)
@@ -204,7 +209,7 @@ def open_stream(
 
 def close_stream(rec: rr.RecordingStream) -> None:
     """Flush and disconnect, so that a file's footer is written; a file of ``open_stream``
-    is written here, and a write that fails (a full disk) raises ``OSError``."""
+    is complete on return, and a write that failed (a full disk) raises ``OSError``."""
     rec.flush(timeout_sec=_FLUSH_TIMEOUT_S)
     rec.disconnect()
     file = _FILES.pop(rec, None)
