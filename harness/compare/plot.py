@@ -146,7 +146,7 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
     ax.legend(handles=_legend_handles(s, list(runs)), loc="upper left", bbox_to_anchor=(1.02, 1.0),
               borderaxespad=0.0, fontsize=7, frameon=False)
     fig.tight_layout()
-    fig.canvas.draw()  # label boxes need the final layout
+    ax.apply_aspect()  # label boxes need the final layout: the equal aspect (a draw did it, 75 ms)
     if len(lm):
         place_labels(ax, lm, [str(k) for k in range(len(lm))])
     return fig
