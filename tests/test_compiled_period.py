@@ -187,6 +187,26 @@ def test_tyre_kernel_equals_the_schedule():
     assert np.ptp(damping) > 0  # the wheels' speeds differ: not a constant
 
 
+
+
+def test_write_damping_writes_each_models_own_memory():
+    # two variants: each model's second column at its wheels' pairs, nothing else, and the
+    # model itself (not a copy) changed; the first column and the other model untouched
+    s = override(load("paper-fig4"), "physics.tyre.model", "compliant")
+    run = CompiledBatchRun([mujoco_engine.Problem.of(s), mujoco_engine.Problem.of(s)], 1)
+    pairs = run.tyres.pairs
+    before = [np.array(m.pair_solreffriction) for m in run.models]
+    addresses = P.model_array_addresses([m.pair_solreffriction for m in run.models])
+    assert addresses.shape == (len(run.models), 2) and addresses[0, 1] == run.models[0].npair
+    damping = -np.arange(1.0, pairs.size + 1).reshape(pairs.shape)  # a distinct value per wheel
+    P.write_damping(addresses[0], pairs, damping)
+    after = run.models[0].pair_solreffriction
+    expected = before[0].copy()
+    expected[pairs.reshape(-1), 1] = damping.reshape(-1)
+    np.testing.assert_array_equal(after, expected)
+    np.testing.assert_array_equal(run.models[1].pair_solreffriction, before[1])
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        P.model_array_addresses([np.zeros((4, 4))[:, ::2]])
 def runs_both(s, monkeypatch, **kw):
     out = {}
     for flag in ("0", "1"):

@@ -55,7 +55,8 @@ def period(phase, k, at_log, row, dt, substeps, threshold, delayed, tyre_mode,
     """One control period from the sensors to ``ctrl``: phase 0 from the start, phase 1
     after Python switched waypoints (``NEAR``). ``car`` (n, 2): wheel radius and rear
     track of the sensor readout; ``tyre`` (2, B, n, 4) the compliant tyre's gain and
-    minimum speed; ``solref`` a typed list of each model's ``pair_solreffriction``.
+    minimum speed; ``solref`` (B, 2) the address and row count of each model's
+    ``pair_solreffriction`` (``P.model_array_addresses``).
 
     Over 60 lines: the steps of ``BatchRun.loop`` one after the other, so that the order
     can be read against it; each step is a kernel of ``harness.compiled.period``."""

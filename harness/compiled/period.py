@@ -18,6 +18,8 @@ import math
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 
 from harness import compiled
 from harness.engines.mapping import HOLD_SPEED
@@ -361,10 +363,34 @@ def log_row(row, logging, sd, measured, lyap, wp_index, sigma, st_v_ref, st_omeg
                 body_buf[row, b, j, 3 + k] = xquat[b, body_index[j], k]
 
 
+@intrinsic
+def _float64_pointer(typingctx, address):
+    """The int64 ``address`` as a pointer to float64, for ``numba.carray``."""
+    pointer = types.CPointer(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(pointer))
+
+    return pointer(types.int64), codegen
+
+
+def model_array_addresses(arrays) -> np.ndarray:
+    """(B, 2) int64: the address and the row count of each (rows, 2) float64 C-contiguous
+    array of ``arrays``, views into the models' own memory (``write_damping`` writes
+    through them). A ``numba.typed.List`` of the arrays would do the same, but numba
+    compiles a typed list's code in every process: 0.44 s, a tenth of ``run paper-fig4``."""
+    for a in arrays:
+        if a.dtype != np.float64 or a.ndim != 2 or a.shape[1] != 2 or not a.flags.c_contiguous:
+            raise ValueError(f"expected (rows, 2) C-contiguous float64 arrays, found {a.dtype} {a.shape}")
+    return np.array([[a.ctypes.data, a.shape[0]] for a in arrays], dtype=np.int64).reshape(-1, 2)
+
+
 @njit
 def write_damping(solreffriction, pairs, damping):
     """``damping`` (n, 4) of one simulation into its model's ``pair_solreffriction`` (npair, 2)
-    (the second number) at the pair ids ``pairs`` (n, 4)."""
+    (the second number) at the pair ids ``pairs`` (n, 4); ``solreffriction``: its address
+    and row count (a row of ``model_array_addresses``)."""
+    target = numba.carray(_float64_pointer(solreffriction[0]), (solreffriction[1], 2))
     for i in range(pairs.shape[0]):
         for w in range(4):
-            solreffriction[pairs[i, w], 1] = damping[i, w]
+            target[pairs[i, w], 1] = damping[i, w]

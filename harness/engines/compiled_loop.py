@@ -18,7 +18,6 @@ import mujoco
 import numba
 import numpy as np
 from mujoco.batch import SimulationError
-from numba import typed
 from numba.core.registry import CPUDispatcher
 
 from harness.compiled import controller as compiled_controller
@@ -57,8 +56,7 @@ class CompiledBatchRun(BatchRun):
         self.tyre_mode = L.TYRE_KERNEL if together else (L.TYRE_PYTHON if self.tyres.active else L.TYRE_NONE)
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))
-        # numba.typed.List is a class that pyright takes for its module of the same name
-        self.solref = typed.List(self.tyres.solreffriction)  # pyright: ignore[reportCallIssue]
+        self.solref = P.model_array_addresses(self.tyres.solreffriction)  # the models outlive the loop
         capacity = int(self.duration_ticks.max()) // self.log_every + 2 + B
         self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
         self.arrays: tuple = (
