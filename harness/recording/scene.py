@@ -35,10 +35,9 @@ class Logger:
         self._times: dict[int, tuple[np.ndarray, rr.TimeColumn]] = {}
 
     def static(self, path: str, *archetypes) -> None:
-        """Log ``archetypes`` at ``path`` once, with no time."""
+        """Log ``archetypes`` at ``path`` once, with no time (in one message)."""
         self.paths.add(path)
-        for a in archetypes:
-            self.rec.log(path, a, static=True)
+        self.rec.log(path, *archetypes, static=True)
 
     def columns(self, path: str, t: np.ndarray, columns) -> None:
         """Send ``columns`` at ``path`` for the rows at ``t`` (s), on ``sim_time``."""
