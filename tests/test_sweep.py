@@ -408,3 +408,31 @@ def test_friction_sweep_of_the_ladder_with_and_without_the_traction_limit(tmp_pa
     assert float(cells["False"]) > 0.5 and cells["True"] == "0"
     traction = report.split("## Friction and the traction limit", 1)[1].split("\n## ", 1)[0]
     assert "| 0.3 | 63.1 | 63.1, 200 | 1/2 |" in traction  # only the variant without the cap lies above it
+
+
+def test_the_report_measures_the_cars_of_at_most_twelve_variants_evenly_spaced(monkeypatch):
+    # 30 friction values 0.50, 0.51, ...: those of variants 0, 3, 5, 8, 11, 13, 16, 18, 21, 24, 26 and
+    # 29 (round(k 29 / 11), k = 0..11, worked by hand) are measured, and the report says so
+    from harness.card import stated
+    from harness.scenario import load, override
+    from harness.sweeps import report
+
+    measured = []
+
+    def fake_stated_cars(s, cache=None):
+        mu = s.physics.friction[0]
+        measured.append(mu)
+        return [{"robot": 0, "tyre": "compliant", "cornering_stiffness": 20.9, "friction": mu,
+                 "max_lateral_acceleration": 5.0, "traction_limited_acceleration": 3.0, "card_model_hash": str(mu)}]
+
+    monkeypatch.setattr(stated, "stated_cars", fake_stated_cars)
+    base = load("paper-fig5")
+    study = [override(base, "physics.friction[0]", round(0.5 + 0.01 * k, 6)) for k in range(30)]
+    lines = report.cars_section(study)
+    assert measured == [0.5, 0.53, 0.55, 0.58, 0.61, 0.63, 0.66, 0.68, 0.71, 0.74, 0.76, 0.79]
+    assert "those of 12 of the 30 variants (evenly spaced in the study's order" in lines[2]
+    assert sum(ln.startswith("- compliant tyre") for ln in lines) == 12
+    measured.clear()
+    small = report.cars_section(study[:12])  # no more than the bound: every variant, as before
+    assert measured == [round(0.5 + 0.01 * k, 6) for k in range(12)]
+    assert small[2] == "Each measured alone on its floor:"

@@ -14,8 +14,8 @@ import numpy as np
 from harness.sweeps.stats import fmt, fmt_m, groups, max_deviation, pct, robot_values, stats, wilson
 from harness.sweeps.traction import FRICTION_KEY, traction_section
 
-__all__ = ["FRICTION_KEY", "cars_section", "groups", "plot_heatmap", "plot_parameter", "stats", "wilson",
-           "worst_variants", "write_report"]
+__all__ = ["FRICTION_KEY", "MEASURED_VARIANTS", "cars_section", "groups", "plot_heatmap", "plot_parameter", "stats",
+           "wilson", "worst_variants", "write_report"]
 
 # -------------------------------------------------------------------------- plots
 
@@ -105,19 +105,40 @@ def worst_variants(rows: list[dict]) -> list[dict]:
     return bad
 
 
+#: at most this many variants have their cars measured for a study's report: each
+#: distinct car costs 0.15 s of physics after the study (its hash alone a model compile),
+#: which grew with the study (150 s for 1000 friction values) where the runs do not
+MEASURED_VARIANTS = 12
+
+
+def measured_subset(items: list) -> list:
+    """Up to ``MEASURED_VARIANTS`` of ``items``, evenly spaced in their order, the first
+    and the last included (all of them when there are no more)."""
+    if len(items) <= MEASURED_VARIANTS:
+        return list(items)
+    picks = np.unique(np.round(np.linspace(0, len(items) - 1, MEASURED_VARIANTS)).astype(int))
+    return [items[k] for k in picks]
+
+
 def cars_section(scenarios, measure: bool = True) -> list[str]:
     """Markdown lines stating each distinct car of the study: tyre, C_S and friction, and
-    with ``measure`` the limits measured on it (``harness.card.stated``)."""
+    with ``measure`` the limits measured on it (``harness.card.stated``), on the cars of
+    ``measured_subset`` of the variants that ran MuJoCo."""
     from harness.card.stated import car_lines, stated_cars
     from harness.scenario import Scenario
 
     runs = [s for s in scenarios if isinstance(s, Scenario)]
     lines = ["## The cars", ""]
-    if measure and any("mujoco" in s.simulation.engines for s in runs):
+    physical = [s for s in runs if "mujoco" in s.simulation.engines]
+    if measure and physical:
         cache: dict = {}
-        cars = [c for s in runs if "mujoco" in s.simulation.engines for c in stated_cars(s, cache)]
+        chosen = measured_subset(physical)
+        cars = [c for s in chosen for c in stated_cars(s, cache)]
         unique = list({c["card_model_hash"]: c for c in cars}.values())
-        lines += ["Each measured alone on its floor:", "", *[f"- {x}" for x in car_lines(unique, robots=False)]]
+        which = ("Each measured alone on its floor:" if len(chosen) == len(physical) else
+                 f"Each measured alone on its floor, those of {len(chosen)} of the {len(physical)} variants "
+                 "(evenly spaced in the study's order, the first and the last included):")
+        lines += [which, "", *[f"- {x}" for x in car_lines(unique, robots=False)]]
     else:
         seen = sorted({(s.physics.tyre.model, s.physics.tyre.cornering_stiffness, s.physics.friction[0]) for s in runs})
         lines += [f"- {m} tyre, C_S {c:g} /rad, friction {mu:g} (not measured: no MuJoCo run)" for m, c, mu in seen]
