@@ -196,3 +196,31 @@ def test_left_turn_steers_the_inner_wheel_more_and_does_not_slip():
     # would read -0.6 omega / max(|v|, 1 m/s), -0.4 here
     turning = left_turn & (run.state[:, 0, 4] > 0.5)
     assert turning.sum() >= 10 and np.all(c["slip_ratio"][turning, 0] < 0.02)
+
+
+def test_rows_go_to_the_periods_nearest_the_log_instants():
+    from harness.engines.rows import logged_periods
+
+    # row j at the period nearest j log_interval, a tie to the later (worked by hand):
+    # 0.05 s at 20 ms: 0, 2.5 -> 3, 5, 7.5 -> 8, 10; 0.03 s: 0, 1.5 -> 2, 3, 4.5 -> 5, 6, 7.5 -> 8, 9
+    assert np.flatnonzero(logged_periods(0.05, 0.02, 12)).tolist() == [0, 3, 5, 8, 10]
+    assert np.flatnonzero(logged_periods(0.03, 0.02, 9)).tolist() == [0, 2, 3, 5, 6, 8, 9]
+    assert np.flatnonzero(logged_periods(0.04, 0.02, 6)).tolist() == [0, 2, 4, 6]  # whole periods
+    assert logged_periods(0.01, 0.02, 3).all()  # under a period: every period
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "bicycle"])
+def test_a_run_logs_the_rows_the_kinematic_engine_does(straight_runs, engine):
+    # 0.05 s rows at a 20 ms period: row j within half a period of j * 0.05 s (every second
+    # period, as before, gave a row each 0.04 s: 25 % more rows than asked for)
+    from harness.engines.planar import run_planar
+
+    s, kin, phys = straight_runs
+    run = phys if engine == "mujoco" else run_planar(s, engine)
+    t = run.t[:-1]  # the last row is the run's end
+    interval, period = s.simulation.log_interval, s.physics.control_period
+    j = np.round(t / interval)
+    np.testing.assert_array_equal(j, np.arange(len(t)))
+    assert np.abs(t - j * interval).max() <= 0.5 * period + 1e-9
+    m = min(len(t), len(kin.t) - 1)  # the runs end at their own arrivals
+    np.testing.assert_allclose(kin.t[:m], j[:m] * interval, atol=1e-9)  # row j: the kinematic engine's instant j

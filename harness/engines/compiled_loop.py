@@ -57,7 +57,7 @@ class CompiledBatchRun(BatchRun):
         self.tyre = np.stack([self.tyres.gain, self.tyres.min_speed]) if together else np.ones((2, B, n, 4))
         self.damping = np.zeros((B, n, 4))
         self.solref = P.model_array_addresses(self.tyres.solreffriction)  # the models outlive the loop
-        capacity = int(self.duration_ticks.max()) // self.log_every + 2 + B
+        capacity = int(np.count_nonzero(self.log_at)) + 2 + B
         self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
         self.arrays: tuple = (
             self.sensordata, self.A, self.noise_draw, self.S, self.wp, self.mask,
@@ -108,7 +108,7 @@ class CompiledBatchRun(BatchRun):
                 self.noise_draw[b] = self.rngs[b].normal(0.0, 1.0, (n, 5)) * self.noise[b]
             if budget is not None and k % 8 == 0:
                 V[L.V_LATE] = time.perf_counter() - started > budget
-            at_log = k % self.log_every == 0
+            at_log = bool(self.log_at[k])
             flags = period(0, k, at_log, len(log.t), *fixed, *self.arrays)
             if flags & P.NEAR:
                 self.switch_waypoints(t, self.S[L.S_CONTROL])

@@ -49,6 +49,7 @@ from mujoco.batch import Batch, SimulationError
 
 import models
 from harness import compiled
+from harness.engines import rows
 from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
@@ -137,10 +138,9 @@ class BatchRun:
         self.noisy = np.flatnonzero(self.noise.max(axis=1) > 0)
         self.rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
         ph = variants[0].physics
-        self.substeps = ph.substeps
-        self.dt = ph.substeps * ph.timestep  # control period as realised by whole physics steps
+        self.substeps, self.dt = ph.substeps, ph.substeps * ph.timestep  # the period in whole physics steps
         self.duration_ticks = np.array([int(np.ceil(v.simulation.duration / self.dt - 1e-9)) for v in variants])
-        self.log_every = max(1, round(variants[0].simulation.log_interval / self.dt))
+        self.log_at = rows.logged_periods(variants[0].simulation.log_interval, self.dt, int(self.duration_ticks.max()))
         self.wp = np.stack([nav.waypoints for nav in self.navs])
         self.mask = np.stack([nav.point_mask for nav in self.navs])
         self.wp_index = np.stack([nav.waypoint_index for nav in self.navs])
@@ -260,7 +260,7 @@ class BatchRun:
         """(B,) variants that end at this period: failed, at their duration, or (at the
         logged instants) resting in their targets, the reference speed too."""
         ending = self.active & (self.failed | (k >= self.duration_ticks))
-        if k % self.log_every == 0:
+        if self.log_at[k]:
             ending |= self.active & at_rest(measured[..., :2], self.wp_index, self.goal, self.radius,
                                             self.rest_speed, measured[..., V], self.mapping.v_ref)
         return ending
@@ -277,7 +277,7 @@ class BatchRun:
 
     def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
-        logging = self.active & ending if k % self.log_every else self.active
+        logging = self.active if self.log_at[k] else self.active & ending
         if not logging.any():
             return
         cs = self.reader.read(self.sensordata)  # the full readout only at logged instants

@@ -51,7 +51,14 @@ from harness.engines.mujoco import layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import EngineRun, Event, EventKind
-from harness.engines.rows import BatchRowLog, LyapunovRises, failure_reason, wall_budget, wall_time_failure
+from harness.engines.rows import (
+    BatchRowLog,
+    LyapunovRises,
+    failure_reason,
+    logged_periods,
+    wall_budget,
+    wall_time_failure,
+)
 from harness.scenario import Scenario
 from lbcs.control import evaluate
 from lbcs.integrate import rk4_defined
@@ -136,7 +143,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     ph = s0.physics
     dt = ph.substeps * ph.timestep
     duration_ticks = np.array([int(np.ceil(v.simulation.duration / dt - 1e-9)) for v in variants])
-    log_every = max(1, round(s0.simulation.log_interval / dt))
+    log_at = logged_periods(s0.simulation.log_interval, dt, int(duration_ticks.max()))
     track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
 
     x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
@@ -188,7 +195,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
                 failed[b], failure[b] = True, reason
                 events[b].append(Event(t, None, EventKind.FAILURE, reason))
         ending = failed | (active & (k >= duration_ticks))
-        if k % log_every == 0:
+        if log_at[k]:
             ending |= active & at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., V],
                                        mapping.v_ref)
 
@@ -200,7 +207,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
                 events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         clamp_on = flags
 
-        logging = active & ending if k % log_every else active
+        logging = active if log_at[k] else active & ending
         if logging.any():
             steer = x[..., plant.model.STEER]
             left, right = models.ackermann(steer, mp.wheelbase, track)

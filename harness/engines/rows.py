@@ -33,6 +33,22 @@ def wall_time_failure(wall_time: float | None, t: float) -> str:
     return f"timed out: wall-time limit of {wall_time or 0.0:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
 
 
+def logged_periods(log_interval: float, period: float, ticks: int) -> np.ndarray:
+    """(ticks + 1,) bool: whether control period k (at k ``period`` s) logs a row, for the
+    engines that step whole control periods (MuJoCo, the planar ones). Row j goes to the
+    period nearest j ``log_interval`` (a tie to the later one), so that such a run logs the
+    rows the kinematic engine does (which interpolates to the instants themselves), each
+    within half a period of its instant: at 0.05 s and 20 ms, periods 0, 3, 5, 8, 10, ...
+    (every second period, as a whole number of periods would have it, was 25 % more rows
+    than asked for). Every period logs where ``log_interval`` is under a period."""
+    out = np.zeros(ticks + 1, dtype=bool)
+    ratio = log_interval / period
+    rows = np.arange(int(np.floor(ticks / ratio + 0.5)) + 2)
+    k = np.floor(rows * ratio + 0.5 + 1e-9).astype(np.int64)  # 1e-9: a tie that float leaves a hair short
+    out[k[k <= ticks]] = True
+    return out
+
+
 class BatchRowLog:
     """The logged instants of B runs stepped together: at each instant one copy of the
     batch's arrays (B, n, ...) and which runs logged it (``logged`` (B,)); split per run

@@ -156,11 +156,6 @@ class Simulation:
     rest_speed: float = _f(0.05, lo=0, lo_open=True)
     engines: tuple[str, ...] = ("kinematic", "mujoco")
 
-    @property
-    def log_every(self) -> int:
-        """Multiples of dt between logged rows."""
-        return max(1, round(self.log_interval / self.dt))
-
 
 @dataclass(frozen=True)
 class Tyre:
