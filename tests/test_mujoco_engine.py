@@ -207,6 +207,7 @@ def test_rows_go_to_the_periods_nearest_the_log_instants():
     assert np.flatnonzero(logged_periods(0.03, 0.02, 9)).tolist() == [0, 2, 3, 5, 6, 8, 9]
     assert np.flatnonzero(logged_periods(0.04, 0.02, 6)).tolist() == [0, 2, 4, 6]  # whole periods
     assert logged_periods(0.01, 0.02, 3).all()  # under a period: every period
+    assert logged_periods(1e-12, 0.02, 10**6).all()  # without listing the 5e16 instants asked for
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "bicycle"])

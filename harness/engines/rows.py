@@ -41,8 +41,10 @@ def logged_periods(log_interval: float, period: float, ticks: int) -> np.ndarray
     within half a period of its instant: at 0.05 s and 20 ms, periods 0, 3, 5, 8, 10, ...
     (every second period, as a whole number of periods would have it, was 25 % more rows
     than asked for). Every period logs where ``log_interval`` is under a period."""
-    out = np.zeros(ticks + 1, dtype=bool)
     ratio = log_interval / period
+    if ratio <= 1.0:
+        return np.ones(ticks + 1, dtype=bool)
+    out = np.zeros(ticks + 1, dtype=bool)
     rows = np.arange(int(np.floor(ticks / ratio + 0.5)) + 2)
     k = np.floor(rows * ratio + 0.5 + 1e-9).astype(np.int64)  # 1e-9: a tie that float leaves a hair short
     out[k[k <= ticks]] = True

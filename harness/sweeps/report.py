@@ -106,8 +106,8 @@ def worst_variants(rows: list[dict]) -> list[dict]:
 
 
 #: at most this many variants have their cars measured for a study's report: each
-#: distinct car costs 0.15 s of physics after the study (its hash alone a model compile),
-#: which grew with the study (150 s for 1000 friction values) where the runs do not
+#: distinct car costs 0.16 s of physics in this process after the study (its hash alone a
+#: model compile): 1.3 of the 1.7 s report of 8 friction variants, 160 s for 1000
 MEASURED_VARIANTS = 12
 
 
