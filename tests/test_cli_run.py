@@ -159,7 +159,7 @@ def test_run_recording_holds_both_engines_and_the_physics_cars(run_folder):
 
     paths = {chunk.entity_path for chunk in RrdReader(run_folder / "run.rrd").store().stream().to_chunks()}
     for engine in ("kinematic", "mujoco"):
-        assert f"/world/{engine}/robot0/pose" in paths and f"/world/{engine}/robot1/pose" in paths
+        assert f"/world/{engine}/robot0/car/pose" in paths and f"/world/{engine}/robot1/car" in paths
     # the MuJoCo chassis and wheels in 3D, from the compiled model and the logged body poses
     assert any(p.startswith("/scene/mujoco/robot0/") and "wheel" in p for p in paths)
     assert any(p.startswith("/plots/lyapunov/total/mujoco") for p in paths)

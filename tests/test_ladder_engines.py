@@ -127,7 +127,7 @@ def test_run_folder_of_the_ladder(tmp_path):
     assert "![paths of every engine](paths.png)" in markdown and "| criterion | actual | limit | result |" in markdown
     paths = {c.entity_path for c in RrdReader(tmp_path / "run.rrd").store().stream().to_chunks()}
     for engine in summary["engines"]:
-        assert f"/world/{engine}/robot0/pose" in paths
+        assert f"/world/{engine}/robot0/car/pose" in paths
     assert "/__properties/ladder" in paths
     assert result.comparison.ladder.end_to_end.name == "kinematic -> mujoco"
 

@@ -205,8 +205,8 @@ def test_file_written_through_a_pipe_or_from_memory(tmp_path, monkeypatch, scena
         monkeypatch.setattr(os, "mkfifo", no_fifo)
     result = recording.record_run(tmp_path / "run.rrd", scenario, {"kinematic": kin})
     chunks = RrdReader(result.path).store().stream().to_chunks()
-    pose = "/" + recording.robot_path("kinematic", 0, "pose")
-    assert sum(c.num_rows for c in chunks if c.entity_path == pose and not c.is_static) == len(kin.t)
+    car = "/" + recording.robot_path("kinematic", 0, "car")
+    assert sum(c.num_rows for c in chunks if c.entity_path == car and not c.is_static) == len(kin.t)
     assert not _copy_threads() and set(_pipe_folders()) == before
 
 
@@ -260,17 +260,25 @@ def test_expected_entity_paths(store, scenario):
 
 @pytest.mark.parametrize("engine", ["kinematic", "mujoco"])
 def test_positions_equal_the_rows(store, kin, fake_mujoco, engine):
+    """The car's frame is at each row's (x, y, 0) turned by theta about z; the trail holds
+    the same positions; the path is the whole run once."""
     run = {"kinematic": kin, "mujoco": fake_mujoco}[engine]
     for i in range(run.n_robots):
-        entity = store["/" + recording.robot_path(engine, i, "pose")]
-        times, values = _column(entity["temporal"], "Points2D:positions")
+        car = store["/" + recording.robot_path(engine, i, "car")]
+        assert not car["static"]  # nothing but the frame: its parts are its children
+        times, translation = _column(car["temporal"], "Transform3D:translation")
         np.testing.assert_array_equal(times, _ns(run.t))
-        xy = np.array([v[0] for v in values])  # one point per row
-        np.testing.assert_array_equal(xy, run.state[:, i, [X, Y]].astype(np.float32))
-        # heading arrows start at the pose and point along theta
-        _, vec = _column(store["/" + recording.robot_path(engine, i, "heading")]["temporal"], "Arrows2D:vectors")
-        ang = np.arctan2([v[0][1] for v in vec], [v[0][0] for v in vec])
-        np.testing.assert_allclose(np.cos(ang - run.state[:, i, THETA]), 1.0, atol=1e-5)
+        translation = np.array(translation)[:, 0]  # one transform per row
+        np.testing.assert_array_equal(translation[:, :2], run.state[:, i, [X, Y]].astype(np.float32))
+        np.testing.assert_array_equal(translation[:, 2], 0.0)
+        _, quat = _column(car["temporal"], "Transform3D:quaternion")
+        quat = np.array(quat)[:, 0]  # x y z w: a turn about z alone, by theta
+        np.testing.assert_array_equal(quat[:, :2], 0.0)
+        np.testing.assert_allclose(np.cos(2 * np.arctan2(quat[:, 2], quat[:, 3]) - run.state[:, i, THETA]), 1.0,
+                                   atol=1e-6)
+        times, trail = _column(store["/" + recording.robot_path(engine, i, "trail")]["temporal"], "Points2D:positions")
+        np.testing.assert_array_equal(times, _ns(run.t))
+        np.testing.assert_array_equal(np.array([v[0] for v in trail]), run.state[:, i, [X, Y]].astype(np.float32))
         # the static path is the whole run
         _, strips = _column(store["/" + recording.robot_path(engine, i, "path")]["static"], "LineStrips2D:strips")
         np.testing.assert_array_equal(np.array(strips[0][0]), run.state[:, i, [X, Y]].astype(np.float32))
@@ -293,31 +301,37 @@ def test_plots_equal_the_arrays(store, kin, fake_mujoco):
     np.testing.assert_array_equal(np.array(torque), fake_mujoco.columns["torque_left"])
 
 
-def test_outlines_and_waypoint_lines_equal_the_rows(store, scenario, kin):
-    """Each row's outline is the protective rectangle around the pose, turned by theta,
-    and the waypoint line runs from the pose to the current waypoint (both built as one
-    arrow array, not by rerun's per-strip conversion)."""
+def test_the_car_frame_carries_its_marker_heading_and_rectangle_and_the_waypoint_line_the_rows(
+        store, scenario, kin):
+    """In the car's frame, drawn once: the marker at the origin, the heading along +x
+    (1.2 wheelbases), the protective rectangle about the origin (half sizes: half the
+    wheelbase and track plus the clearances, worked out here), so that they stand at each
+    row's pose turned by theta; the waypoint line runs from the pose to the current
+    waypoint at every row (one arrow array, not rerun's per-strip conversion)."""
     from harness.engines.problem import Problem
 
     problem = Problem.of(scenario)
     veh = scenario.robots[1].vehicle
     half = np.array([0.5 * veh.wheelbase + veh.clearance[0], 0.5 * veh.track + veh.clearance[1]])
-    times, strips = _column(store["/" + recording.robot_path("kinematic", 1, "outline")]["temporal"],
-                            "LineStrips2D:strips")
+    parts = {p: store["/" + recording.robot_path("kinematic", 1, p)] for p in recording.CAR_PARTS}
+    assert all(not e["temporal"] for e in parts.values())  # static: they move with the frame
+    assert all(recording.robot_path("kinematic", 1, p).startswith(recording.robot_path("kinematic", 1, "car") + "/")
+               for p in recording.CAR_PARTS)
+    _, marker = _column(parts["pose"]["static"], "Points2D:positions")
+    np.testing.assert_array_equal(marker[0], [[0.0, 0.0]])
+    _, origins = _column(parts["heading"]["static"], "Arrows2D:origins")
+    _, vectors = _column(parts["heading"]["static"], "Arrows2D:vectors")
+    np.testing.assert_array_equal(origins[0], [[0.0, 0.0]])
+    np.testing.assert_allclose(vectors[0], [[1.2 * veh.wheelbase, 0.0]], atol=1e-6)
+    _, strips = _column(parts["outline"]["static"], "LineStrips2D:strips")
+    rectangle = np.array(strips[0][0])  # (5, 2)
+    np.testing.assert_allclose(rectangle, [[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]] * half, atol=1e-6)
+    times, lines = _column(store["/" + recording.robot_path("kinematic", 1, "waypoint")]["temporal"],
+                           "LineStrips2D:strips")
     np.testing.assert_array_equal(times, _ns(kin.t))
-    outline = np.array([row[0] for row in strips])  # (T, 5, 2): one strip per row
-    xy, theta = kin.state[:, 1, [X, Y]], kin.state[:, 1, THETA]
-    np.testing.assert_array_equal(outline[:, 0], outline[:, 4])  # closed
-    # float32 positions of ~30 m: 4e-6 m resolution
-    np.testing.assert_allclose(outline[:, :4].mean(axis=1), xy, atol=1e-5)
-    front_right_from_centre = outline[:, 0] - xy  # corner (+half_len, +half_width) turned by theta
-    c, s = np.cos(theta), np.sin(theta)
-    expected = np.column_stack([half[0] * c - half[1] * s, half[0] * s + half[1] * c])
-    np.testing.assert_allclose(front_right_from_centre, expected, atol=1e-5)
-    _, lines = _column(store["/" + recording.robot_path("kinematic", 1, "waypoint")]["temporal"],
-                       "LineStrips2D:strips")
     lines = np.array([row[0] for row in lines])  # (T, 2, 2)
-    np.testing.assert_allclose(lines[:, 0], xy, atol=1e-5)
+    xy = kin.state[:, 1, [X, Y]]
+    np.testing.assert_allclose(lines[:, 0], xy, atol=1e-5)  # float32 positions of ~30 m: 4e-6 m resolution
     np.testing.assert_allclose(lines[:, 1], problem.waypoint_xy(kin.waypoint[:, 1], 1), atol=1e-5)
 
 

@@ -7,7 +7,8 @@ One recording holds every engine's run of one scenario side by side:
   ignored, the targets with their radius, each robot's field-of-view wedge at the start,
   the same scene in 3D (walls, obstacle prisms) and the resolved scenario as text;
 - on the ``sim_time`` timeline (a duration), per engine and robot under parallel paths
-  ``world/<engine>/robot<i>/...``: pose, heading, protective rectangle, the line to the
+  ``world/<engine>/robot<i>/...``: the car's frame ``car`` (a transform per row) with
+  its pose marker, heading and protective rectangle drawn once in it, the line to the
   current waypoint, a trail, and the whole path once as a faint static line; in 3D under
   ``scene/<engine>/robot<i>``: the kinematic car as a semi-transparent ghost and, when
   the MuJoCo engine passes its model and body poses, its chassis and wheels;
@@ -33,6 +34,7 @@ are built only by the functions of ``recording.paths``.
 from harness.recording.blueprint import build_blueprint, default_views, single_view_blueprint
 from harness.recording.paths import (
     APPLICATION_ID,
+    CAR_PARTS,
     PLAN_PARTS,
     ROBOT_PARTS,
     STATIC_PATHS,
@@ -61,7 +63,7 @@ from harness.recording.style import robot_color
 from harness.recording.viewer import ViewerUnavailable, check_listening, spawn_viewer
 
 __all__ = [
-    "APPLICATION_ID", "DEFAULT_PORT", "ELLIPSE_POINTS", "PLAN_PARTS", "ROBOT_PARTS", "STATIC_PATHS",
+    "APPLICATION_ID", "CAR_PARTS", "DEFAULT_PORT", "ELLIPSE_POINTS", "PLAN_PARTS", "ROBOT_PARTS", "STATIC_PATHS",
     "TIMELINE", "RecordingDisabled", "RecordingError", "RecordingResult", "ViewerUnavailable", "build_blueprint",
     "check_listening", "default_views", "single_view_blueprint", "spawn_viewer",
     "channel_group", "close_stream", "events_path", "log_run", "open_stream", "plan_path",

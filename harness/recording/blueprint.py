@@ -45,8 +45,9 @@ def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -
     bounds = rrb.VisualBounds2D(x_range=[-2.0, eta1 + 2.0], y_range=[-eta2 - 2.0, 2.0])
     engines = list(engines)
     no_trails = [f"- /{robot_path(e, i, 'trail')}" for e in engines for i in range(s.n_robots)]
-    moving = [f"- /{robot_path(e, i, p)}" for e in engines for i in range(s.n_robots)
-              for p in ("pose", "heading", "outline", "waypoint")]
+    # the car's frame with what it carries, and the waypoint line: now, not so far
+    moving = [f"- /{path}" for e in engines for i in range(s.n_robots)
+              for path in (f"{robot_path(e, i, 'car')}/**", robot_path(e, i, "waypoint"))]
     everything = f"+ /{WORLD}/**"
     views: dict[str, object] = {
         "map": rrb.Spatial2DView(name="Map: both engines", origin=MAP_VIEW_ORIGIN,

@@ -48,7 +48,10 @@ STATIC_PATHS = {
 PLAN_PARTS = ("start", "target", "route", "field_of_view", "selected", "rejected", "ignored")
 
 
-ROBOT_PARTS = ("pose", "heading", "outline", "waypoint", "trail", "path")
+ROBOT_PARTS = ("car", "pose", "heading", "outline", "waypoint", "trail", "path")
+#: drawn once in the car's frame ``car`` (a transform per row): the pose marker, the heading
+#: and the protective rectangle, which moving with the car need no data of their own
+CAR_PARTS = ("pose", "heading", "outline")
 
 
 def plan_path(i: int, part: str) -> str:
@@ -59,13 +62,14 @@ def plan_path(i: int, part: str) -> str:
 
 
 def robot_path(engine: str, i: int, part: str | None = None) -> str:
-    """2D items of robot ``i`` on ``engine``: ``world/<engine>/robot<i>[/<part>]``."""
+    """2D items of robot ``i`` on ``engine``: ``world/<engine>/robot<i>[/<part>]``, the
+    ``CAR_PARTS`` under the car's frame ``world/<engine>/robot<i>/car``."""
     base = f"{WORLD}/{engine}/robot{i}"
     if part is None:
         return base
     if part not in ROBOT_PARTS:
         raise ValueError(f"unknown robot part {part!r}, expected one of {ROBOT_PARTS}")
-    return f"{base}/{part}"
+    return f"{base}/car/{part}" if part in CAR_PARTS else f"{base}/{part}"
 
 
 def scene_robot_path(engine: str, i: int) -> str:

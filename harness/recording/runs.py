@@ -75,13 +75,9 @@ def bodies_and_model(scenario: Scenario, runs: Mapping[str, EngineRun], bodies, 
     return bodies, model
 
 
-def _outline(xy: np.ndarray, theta: np.ndarray, half_len: float, half_width: float) -> np.ndarray:
-    """(T, 5, 2) closed rectangles centred on xy, rotated by theta."""
-    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]], dtype=float) * [half_len, half_width]
-    c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    x = corners[None, :, 0] * c - corners[None, :, 1] * sn
-    y = corners[None, :, 0] * sn + corners[None, :, 1] * c
-    return np.stack([x, y], axis=-1) + xy[:, None, :]
+def _rectangle(half_len: float, half_width: float) -> np.ndarray:
+    """(5, 2) the closed rectangle of half sizes (``half_len`` along x) about the origin."""
+    return np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]], dtype=float) * [half_len, half_width]
 
 
 def strips_array(points: np.ndarray) -> pa.Array:
@@ -95,6 +91,10 @@ def strips_array(points: np.ndarray) -> pa.Array:
 
 
 def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -> None:
+    """Per robot: the car's frame (a transform per row) carrying its pose marker, heading
+    and protective rectangle, drawn once; the trail and the line to the current waypoint
+    per row; the whole path once. (The marker, heading and rectangle as data of their own
+    at every row were 1.4 MB of paper-fig4's 10.3 and two sends more per robot.)"""
     t = np.asarray(run.t, dtype=float)
     for i, robot in enumerate(problem.scenario.robots):
         veh = robot.vehicle
@@ -102,19 +102,16 @@ def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -
         xy = np.ascontiguousarray(run.state[:, i, [X, Y]], dtype=float)
         theta = run.state[:, i, THETA]
         log.static(robot_path(engine, i, "path"), rr.LineStrips2D([xy], colors=[faint], radii=[0.04]))
-        log.static(robot_path(engine, i, "pose"), rr.Points2D.from_fields(
-            colors=[color], radii=[0.3], labels=[f"{engine} {i}"], show_labels=False))
-        log.columns(robot_path(engine, i, "pose"), t, rr.Points2D.columns(positions=xy))
+        log.columns(robot_path(engine, i, "car"), t, rr.Transform3D.columns(
+            translation=np.column_stack([xy, np.zeros(len(t))]), quaternion=yaw_quat_xyzw(theta)))
+        log.static(robot_path(engine, i, "pose"), rr.Points2D([[0.0, 0.0]], colors=[color], radii=[0.3],
+                                                               labels=[f"{engine} {i}"], show_labels=False))
+        log.static(robot_path(engine, i, "heading"), rr.Arrows2D(origins=[[0.0, 0.0]], vectors=[[1.2 * veh.wheelbase, 0.0]],
+                                                                  colors=[color], radii=[0.08]))
+        rectangle = _rectangle(0.5 * veh.wheelbase + veh.clearance[0], 0.5 * veh.track + veh.clearance[1])
+        log.static(robot_path(engine, i, "outline"), rr.LineStrips2D([rectangle], colors=[color], radii=[0.06]))
         log.static(robot_path(engine, i, "trail"), rr.Points2D.from_fields(colors=[color], radii=[0.08]))
         log.columns(robot_path(engine, i, "trail"), t, rr.Points2D.columns(positions=xy))
-        heading = 1.2 * veh.wheelbase * np.stack([np.cos(theta), np.sin(theta)], axis=-1)
-        log.static(robot_path(engine, i, "heading"), rr.Arrows2D.from_fields(colors=[color], radii=[0.08]))
-        log.columns(robot_path(engine, i, "heading"), t, rr.Arrows2D.columns(origins=xy, vectors=heading))
-        half_len = 0.5 * veh.wheelbase + veh.clearance[0]
-        half_width = 0.5 * veh.track + veh.clearance[1]
-        log.static(robot_path(engine, i, "outline"), rr.LineStrips2D.from_fields(colors=[color], radii=[0.06]))
-        log.columns(robot_path(engine, i, "outline"), t,
-                    rr.LineStrips2D.columns(strips=strips_array(_outline(xy, theta, half_len, half_width))))
         wp = np.stack([xy, problem.waypoint_xy(run.waypoint[:, i], i)], axis=1)  # (T, 2, 2)
         log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=[faint], radii=[0.04]))
         log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=strips_array(wp)))
