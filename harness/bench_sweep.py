@@ -11,8 +11,8 @@ in MuJoCo's hand-over between threads.
 
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
 time, (a) batched as a study runs them (a process pool of one worker per core, each
-running ``run_batch`` on chunks of up to ``CHUNK_PER_CORE`` variants, one MuJoCo
-thread), (b) one at a time in this process, (c) one at a time in a process pool of one
+running ``run_batch`` on chunks of the study's size, ``sweeps.study.chunk_size_for``,
+one MuJoCo thread), (b) one at a time in this process, (c) one at a time in a process pool of one
 worker per core; and whether (a) and (b) agree bit for bit.
 """
 
@@ -106,15 +106,15 @@ def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None 
                 duration: float | None = None) -> dict:
     """Wall seconds of ``count`` full-length variants batched, one at a time, and one at
     a time in a process pool; see the module docstring."""
-    from harness.sweeps.executors import CHUNK_PER_CORE
     from harness.sweeps.extras import runs_agree
+    from harness.sweeps.study import chunk_size_for
 
     cores = cores or os.cpu_count() or 1
     s = load(scenario)
     variants = variants_of(s if duration is None else override(s, "simulation.duration", duration), count)
-    # as a study runs them: a chunk per core (at most CHUNK_PER_CORE per core at a time),
-    # each a batch on one MuJoCo thread in its own worker process
-    size = min(CHUNK_PER_CORE, -(-count // cores))
+    # as a study runs them: chunks of the study's size, each a batch on one MuJoCo thread
+    # in one of a worker process per core
+    size = chunk_size_for(count, cores, cores)
     chunks = [variants[k:k + size] for k in range(0, count, size)]
     started = time.perf_counter()
     with cf.ProcessPoolExecutor(max_workers=cores, mp_context=multiprocessing.get_context("spawn")) as pool:
