@@ -20,6 +20,7 @@ import numba
 import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
+from numba.np.numpy_support import carray
 
 from harness import compiled
 from harness.engines.mapping import HOLD_SPEED
@@ -365,7 +366,7 @@ def log_row(row, logging, sd, measured, lyap, wp_index, sigma, st_v_ref, st_omeg
 
 @intrinsic
 def _float64_pointer(typingctx, address):
-    """The int64 ``address`` as a pointer to float64, for ``numba.carray``."""
+    """The int64 ``address`` as a pointer to float64, for ``carray``."""
     pointer = types.CPointer(types.float64)
 
     def codegen(context, builder, signature, args):
@@ -390,7 +391,9 @@ def write_damping(solreffriction, pairs, damping):
     """``damping`` (n, 4) of one simulation into its model's ``pair_solreffriction`` (npair, 2)
     (the second number) at the pair ids ``pairs`` (n, 4); ``solreffriction``: its address
     and row count (a row of ``model_array_addresses``)."""
-    target = numba.carray(_float64_pointer(solreffriction[0]), (solreffriction[1], 2))
+    # an intrinsic is called without numba's typing context, its first parameter
+    address = _float64_pointer(solreffriction[0])  # pyright: ignore[reportCallIssue]
+    target = carray(address, (solreffriction[1], 2))
     for i in range(pairs.shape[0]):
         for w in range(4):
             target[pairs[i, w], 1] = damping[i, w]
