@@ -101,6 +101,7 @@ class CompiledBatchRun(BatchRun):
         V, log, n = self.V, self.log, self.S.shape[2]
         fixed = (self.dt, self.substeps, self.rises.threshold, self.delayed, self.tyre_mode)
         period = period_entry((0, 0, True, 0, *fixed, *self.arrays))
+        log_at = self.log_at.tolist()  # Python bools, as the entry point was compiled for
         k = 0
         while True:
             t = k * self.dt
@@ -108,7 +109,7 @@ class CompiledBatchRun(BatchRun):
                 self.noise_draw[b] = self.rngs[b].normal(0.0, 1.0, (n, 5)) * self.noise[b]
             if budget is not None and k % 8 == 0:
                 V[L.V_LATE] = time.perf_counter() - started > budget
-            at_log = bool(self.log_at[k])
+            at_log = log_at[k]
             flags = period(0, k, at_log, len(log.t), *fixed, *self.arrays)
             if flags & P.NEAR:
                 self.switch_waypoints(t, self.S[L.S_CONTROL])
