@@ -187,8 +187,6 @@ def test_tyre_kernel_equals_the_schedule():
     assert np.ptp(damping) > 0  # the wheels' speeds differ: not a constant
 
 
-
-
 def test_write_damping_writes_each_models_own_memory():
     # two variants: each model's second column at its wheels' pairs, nothing else, and the
     # model itself (not a copy) changed; the first column and the other model untouched
@@ -207,6 +205,8 @@ def test_write_damping_writes_each_models_own_memory():
     np.testing.assert_array_equal(run.models[1].pair_solreffriction, before[1])
     with pytest.raises(ValueError, match="C-contiguous float64"):
         P.model_array_addresses([np.zeros((4, 4))[:, ::2]])
+
+
 def runs_both(s, monkeypatch, **kw):
     out = {}
     for flag in ("0", "1"):
