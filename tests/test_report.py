@@ -109,6 +109,23 @@ def test_landmark_numbers_do_not_overlap(figure):
             assert plot._overlap(boxes[a], boxes[b]) == 0.0, (ax.texts[a].get_text(), ax.texts[b].get_text())
 
 
+def test_landmark_numbers_are_placed_in_the_final_layout(figure):
+    """The numbers are placed where the saved figure draws them: their boxes as placed
+    equal their boxes after a full draw (which applies the equal aspect). Placed before
+    the aspect is applied, they were off by the axes' shrinking, and could overlap."""
+    import matplotlib.pyplot as plt
+
+    s, runs, _ = figure
+    nav = Navigator(s)
+    fig = plot.paths_figure(s, runs, nav.routes, nav.point_mask)
+    renderer = fig.canvas.get_renderer()
+    placed = [t.get_window_extent(renderer).bounds for t in fig.axes[0].texts]
+    fig.canvas.draw()
+    drawn = [t.get_window_extent(renderer).bounds for t in fig.axes[0].texts]
+    plt.close(fig)
+    np.testing.assert_allclose(placed, drawn, atol=1e-6)  # pixels
+
+
 def test_png_is_written_at_150_dpi_or_more(figure, tmp_path):
     s, runs, _ = figure
     path = plot.plot_paths(s, runs, tmp_path / "paths.png")
