@@ -410,7 +410,7 @@ def test_static_geometry(store, scenario):
                                    atol=1e-5)
 
 
-def test_mujoco_bodies_in_3d(store, bodies, kin, fake_mujoco):
+def test_mujoco_bodies_in_3d(store, bodies, kin, fake_mujoco, mj_model):
     entity = store["/scene/mujoco/robot0/car0"]
     times, trans = _column(entity["temporal"], "Transform3D:translation")
     np.testing.assert_array_equal(times, _ns(fake_mujoco.t))
@@ -420,6 +420,12 @@ def test_mujoco_bodies_in_3d(store, bodies, kin, fake_mujoco):
     chassis = store["/scene/mujoco/robot0/car0/car0_chassis"]["static"]
     _, half = _column(chassis, "Boxes3D:half_sizes")
     np.testing.assert_allclose(np.array(half[0]), [[1.1, 0.4, 0.15]], atol=1e-6)
+    # the geom's pose in its body, with its shape at the same entity
+    geom = mj_model.geom("car0_chassis")
+    _, offset = _column(chassis, "Transform3D:translation")
+    np.testing.assert_allclose(np.array(offset[0]), [geom.pos], atol=1e-6)
+    _, turn = _column(chassis, "Transform3D:quaternion")
+    np.testing.assert_allclose(np.array(turn[0]), [geom.quat[[1, 2, 3, 0]]], atol=1e-7)  # xyzw
     _, tyre = _column(store["/scene/mujoco/robot1/car1_rear_left_wheel/car1_rear_left_tyre"]["static"],
                       "Ellipsoids3D:half_sizes")
     np.testing.assert_allclose(np.array(tyre[0]), [[0.3, 0.1, 0.3]], atol=1e-6)
