@@ -8,6 +8,11 @@ the kernel flags it: waypoint switches, the events of new contacts and clamps, f
 (their reasons from the numpy controller), actuation delay, mixed tyre models.
 ``run_batch`` uses it when ``harness.compiled.available()``; the numbers agree with the
 numpy loop to round-off (``tests/test_compiled_period.py``).
+
+No Python thread may run beside this loop: each physics call hands the GIL back, and
+taking it again from a busy thread waits out the interpreter's switch interval (5 ms).
+2000 periods of paper-fig4 took 0.23 s alone and 10.6 s beside a thread spinning in
+Python.
 """
 
 from __future__ import annotations
