@@ -11,8 +11,8 @@ numpy loop to round-off (``tests/test_compiled_period.py``).
 
 No Python thread may run beside this loop: each physics call hands the GIL back, and
 taking it again from a busy thread waits out the interpreter's switch interval (5 ms).
-2000 periods of paper-fig4 took 0.23 s alone and 10.6 s beside a thread spinning in
-Python.
+The physics of 2000 paper-fig4 periods (``Batch.step``, 4 steps each) took 0.23 s alone
+and 10.6 s beside a thread spinning in Python.
 """
 
 from __future__ import annotations
