@@ -80,6 +80,13 @@ def _rectangle(half_len: float, half_width: float) -> np.ndarray:
     return np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]], dtype=float) * [half_len, half_width]
 
 
+def _planar_pose(state: np.ndarray, z: float):
+    """Transform3D columns of a robot's rows ``state`` (T, 5): at (x, y, ``z``), turned
+    by theta about z (the 2D car's frame at z = 0, the 3D ghost's at its wheel radius)."""
+    xyz = np.column_stack([state[:, X], state[:, Y], np.full(len(state), z)])
+    return rr.Transform3D.columns(translation=xyz, quaternion=yaw_quat_xyzw(state[:, THETA]))
+
+
 def strips_array(points: np.ndarray) -> pa.Array:
     """(T, k, 2) points as T line strips of k points, built as one arrow array: rerun's own
     conversion walks the strips in Python (70 ms for paper-fig4's 45,000, against 1 ms)."""
@@ -100,10 +107,8 @@ def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -
         veh = robot.vehicle
         color, faint = robot_color(i, engine), robot_color(i, alpha=70)
         xy = np.ascontiguousarray(run.state[:, i, [X, Y]], dtype=float)
-        theta = run.state[:, i, THETA]
         log.static(robot_path(engine, i, "path"), rr.LineStrips2D([xy], colors=[faint], radii=[0.04]))
-        log.columns(robot_path(engine, i, "car"), t, rr.Transform3D.columns(
-            translation=np.column_stack([xy, np.zeros(len(t))]), quaternion=yaw_quat_xyzw(theta)))
+        log.columns(robot_path(engine, i, "car"), t, _planar_pose(run.state[:, i], 0.0))
         log.static(robot_path(engine, i, "pose"), rr.Points2D([[0.0, 0.0]], colors=[color], radii=[0.3],
                                                                labels=[f"{engine} {i}"], show_labels=False))
         log.static(robot_path(engine, i, "heading"), rr.Arrows2D(origins=[[0.0, 0.0]], vectors=[[1.2 * veh.wheelbase, 0.0]],
@@ -127,8 +132,7 @@ def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun)
         base = scene_robot_path(engine, i)
         alpha = 90 if engine != "mujoco" else 160
         color = robot_color(i, alpha=alpha)
-        xyz = np.column_stack([run.state[:, i, X], run.state[:, i, Y], np.full(len(t), geo.wheel_radius)])
-        log.columns(base, t, rr.Transform3D.columns(translation=xyz, quaternion=yaw_quat_xyzw(run.state[:, i, THETA])))
+        log.columns(base, t, _planar_pose(run.state[:, i], geo.wheel_radius))
         log.static(f"{base}/chassis", rr.Boxes3D(centers=[[0.0, 0.0, geo.chassis_z]],
                                                  half_sizes=[[0.5 * d for d in geo.chassis_size]], colors=[color],
                                                  fill_mode="solid"))
