@@ -229,6 +229,26 @@ def test_a_stream_dropped_without_closing_ends_its_copy(tmp_path):
     assert (tmp_path / "dropped.rrd").stat().st_size > 0
 
 
+@pytest.mark.skipif(not Path("/proc/sys/fs/pipe-max-size").exists(), reason="pipe sizes are Linux's")
+def test_the_pipe_holds_a_megabyte_where_the_system_allows(tmp_path):
+    """The FIFO's buffer is raised from Linux's 64 KB to 1 MB, so that rerun's sink
+    waits less often on the copy thread."""
+    import fcntl
+    import os
+
+    from harness.recording import stream
+
+    if int(Path("/proc/sys/fs/pipe-max-size").read_text()) < 1 << 20 and os.geteuid() != 0:
+        pytest.skip("this system's ceiling for a pipe is under 1 MB (the pipe is left at its size)")
+    file = stream._PipedFile(tmp_path / "x.rrd")
+    try:
+        size = fcntl.fcntl(file.wfd, fcntl.F_GETPIPE_SZ)
+    finally:
+        file.close(timeout=10.0)
+    assert size == 1 << 20
+    assert not _copy_threads()
+
+
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="/dev/full is Linux's")
 def test_full_disk_is_an_error_and_leaves_nothing_running(scenario, kin):
     before = set(_pipe_folders())

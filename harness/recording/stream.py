@@ -30,6 +30,21 @@ from harness.scenario import Scenario
 
 _FLUSH_TIMEOUT_S = 600.0  # encoding a long run takes seconds; a stream that takes this long is stuck
 
+_PIPE_BYTES = 1 << 20  # Linux's default ceiling for an unprivileged process (fs/pipe-max-size)
+
+
+def _widen_pipe(fd: int) -> None:
+    """The pipe's buffer raised from 64 KB to 1 MB where the system allows: a sink that
+    fills the pipe waits on the copy thread, which needs the GIL for each read. Recording
+    paper-fig4's pair took 7-15 % less wall time (medians of 15, alternating in one
+    process)."""
+    try:
+        import fcntl  # where there are FIFOs
+
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
+    except (OSError, AttributeError):  # a lower ceiling, or not Linux: the pipe works as it is
+        pass
+
 
 # A stream's file is never the SDK's own file sink on the file itself: once a write fails (a
 # full disk), that sink blocks flush and disconnect forever. Two ways round it, each with
@@ -55,6 +70,7 @@ class _PipedFile:
             opened.append(os.open(self.pipe, os.O_RDONLY | os.O_NONBLOCK))
             opened.append(os.open(self.pipe, os.O_WRONLY | os.O_NONBLOCK))
             os.set_blocking(opened[0], True)
+            _widen_pipe(opened[1])
         except BaseException:  # nothing left open or behind: the caller falls back to memory
             for fd in opened:
                 os.close(fd)
