@@ -179,11 +179,45 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
     rows.append(_row("recording size (both engines)", first.bytes / 1e6, "MB"))
     rows.extend(ladder_rows(phys_s, kin_same, phys))
+    rows.append(exit_row(s))
     if long:
         rows.extend(long_rows())
     if scaling:
         rows.extend(scaling_rows(2.0 if quick else 10.0))
     return rows
+
+
+# a ``run`` in a child process, timed from main's return to the process's end
+_EXIT_CHILD = """
+import gc, sys, time
+from harness.cli import main
+status = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
+if sys.argv[3] == "frozen":
+    gc.freeze()
+print(time.monotonic(), flush=True)
+sys.exit(status)
+"""
+
+
+def exit_row(s, pairs: int = 2) -> dict:
+    """The interpreter's exit after a ``run`` of 5 s of ``s``, with the collector as it is
+    against every tracked object frozen first, as the console script does
+    (``harness.cli.console_main``): medians of ``pairs`` alternating child processes."""
+    import subprocess
+    import sys
+
+    exits: dict[str, list[float]] = {"plain": [], "frozen": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = Path(tmp) / "scenario.yaml"
+        scenario.write_text(override(s, "simulation.duration", 5.0).to_yaml())
+        for k in range(pairs):
+            for how, times in exits.items():
+                done = subprocess.run([sys.executable, "-c", _EXIT_CHILD, str(scenario), f"{tmp}/{how}{k}", how],
+                                      capture_output=True, text=True, check=True)
+                times.append(time.monotonic() - float(done.stdout.split()[-1]))
+    plain, frozen = (float(np.median(exits[how])) for how in ("plain", "frozen"))
+    return _row(f"process exit after run, {s.name} (5 s): collector as it is / frozen, as the console script exits",
+                plain / frozen, f"ratio of wall s ({plain:.2f} / {frozen:.2f} s; medians of {pairs} alternating processes)")
 
 
 def batch_rows(s, quick: bool) -> list[dict]:

@@ -8,6 +8,7 @@ a bench target (``bench --check``) or a write failed, 2 bad input, 128 + N after
 
 from __future__ import annotations
 
+import gc
 import json
 import signal
 import sys
@@ -283,5 +284,17 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, handler)
 
 
+def console_main() -> int:
+    """The ``lbcs-harness`` console script: ``main``, then every object the collector
+    tracks frozen (``gc.freeze``), so that the interpreter's shutdown, which runs several
+    full collections, skips them. After ``run paper-fig4`` (about 230,000 tracked objects:
+    mujoco, numba, rerun, matplotlib) the exit took 0.71-0.86 s, and 0.08-0.10 s frozen.
+    Files, streams and worker pools are closed before ``main`` returns; atexit handlers
+    and weakref finalizers still run."""
+    status = main()
+    gc.freeze()
+    return status
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console_main())

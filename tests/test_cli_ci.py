@@ -16,6 +16,7 @@ import yaml
 import harness
 from harness import bench
 from harness.cli import main
+from harness.scenario import parse
 
 ROOT = Path(__file__).resolve().parents[1]
 # one robot, kinematic only, 3 s: it cannot reach a target 20 m away (criteria FAIL)
@@ -28,6 +29,31 @@ def write(tmp_path, data, name="case.yaml") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def test_the_console_script_freezes_the_collector_after_main(monkeypatch):
+    """``lbcs-harness`` is ``console_main``: ``main``'s exit status, with every tracked
+    object frozen after it (not before), so that the interpreter's shutdown collections
+    skip them."""
+    from harness import cli
+
+    script = metadata.entry_points(group="console_scripts")["lbcs-harness"]
+    assert script.value == "harness.cli:console_main"
+    calls = []
+    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 3)
+    monkeypatch.setattr(cli.gc, "freeze", lambda: calls.append("freeze"))
+    assert cli.console_main() == 3
+    assert calls == ["main", "freeze"]
+
+
+def test_the_bench_times_the_exit_of_a_run_in_child_processes(tmp_path):
+    """The exit row runs ``run`` in a child per way of exiting (a 5 s kinematic run of
+    one robot here) and reads back when its ``main`` returned: two positive times."""
+    import re
+
+    row = bench.exit_row(parse(SHORT), pairs=1)
+    plain, frozen = map(float, re.search(r"\(([\d.]+) / ([\d.]+) s;", row["unit"]).groups())
+    assert plain > 0 and frozen > 0 and row["value"] > 0
 
 
 def test_version_comes_from_the_package_metadata(capsys):
