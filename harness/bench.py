@@ -178,8 +178,7 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row("recording cost / run time (both engines), the first recording in a process",
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
     rows.append(_row("recording size (both engines)", first.bytes / 1e6, "MB"))
-    rows.extend(ladder_rows(phys_s, kin_same, phys))
-    rows.append(exit_row(s))
+    rows += [*ladder_rows(phys_s, kin_same, phys), exit_row(s)]
     if long:
         rows.extend(long_rows())
     if scaling:
