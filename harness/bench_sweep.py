@@ -13,7 +13,8 @@ in MuJoCo's hand-over between threads.
 time, (a) batched as a study runs them (a process pool of one worker per core, each
 running ``run_batch`` on chunks of the study's size, ``sweeps.study.chunk_size_for``,
 one MuJoCo thread), (b) one at a time in this process, (c) one at a time in a process pool of one
-worker per core; and whether (a) and (b) agree bit for bit.
+worker per core, each the median of 2 rounds in alternating order; and whether (a) and (b)
+agree bit for bit.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import os
 import time
 
 import mujoco
+import numpy as np
 
 import models
 from harness import compiled
@@ -103,9 +105,12 @@ def _one_thread_batch(variants: list[Scenario]):
 
 
 def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None = None,
-                duration: float | None = None) -> dict:
+                duration: float | None = None, rounds: int = 2) -> dict:
     """Wall seconds of ``count`` full-length variants batched, one at a time, and one at
-    a time in a process pool; see the module docstring."""
+    a time in a process pool, each the median of ``rounds`` with the order reversed every
+    other round: in one fixed order the batched pool, run first, took 8 s where the
+    one-at-a-time pool took 6 s; alternated, 5.4-6.6 s against 5.6-8.4 s. See the module
+    docstring."""
     from harness.sweeps.extras import runs_agree
     from harness.sweeps.study import chunk_size_for
 
@@ -116,17 +121,25 @@ def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None 
     # in one of a worker process per core
     size = chunk_size_for(count, cores, cores)
     chunks = [variants[k:k + size] for k in range(0, count, size)]
-    started = time.perf_counter()
-    with cf.ProcessPoolExecutor(max_workers=cores, mp_context=multiprocessing.get_context("spawn")) as pool:
-        batched = [r for part in pool.map(_one_thread_batch, chunks) for r in part]
-    t_batched = time.perf_counter() - started
-    started = time.perf_counter()
-    single = [run_mujoco(v) for v in variants]
-    t_single = time.perf_counter() - started
-    started = time.perf_counter()
-    with cf.ProcessPoolExecutor(max_workers=cores, mp_context=multiprocessing.get_context("spawn")) as pool:
-        list(pool.map(run_mujoco, variants))
-    t_pool = time.perf_counter() - started
-    return {"variants": count, "cores": cores, "batched_s": t_batched, "single_s": t_single, "pool_s": t_pool,
-            "bitwise": all(runs_agree(a, b)[0] for a, b in zip(batched, single, strict=True)),
-            "simulated_s": sum(float(r.t[-1]) for r in batched)}
+    spawn = multiprocessing.get_context("spawn")
+
+    def batched():
+        with cf.ProcessPoolExecutor(max_workers=cores, mp_context=spawn) as pool:
+            return [r for part in pool.map(_one_thread_batch, chunks) for r in part]
+
+    def pooled():
+        with cf.ProcessPoolExecutor(max_workers=cores, mp_context=spawn) as pool:
+            return list(pool.map(run_mujoco, variants))
+
+    ways = {"batched": batched, "single": lambda: [run_mujoco(v) for v in variants], "pool": pooled}
+    seconds: dict[str, list[float]] = {way: [] for way in ways}
+    runs = {}
+    for k in range(rounds):
+        for way in (list(ways) if k % 2 == 0 else list(ways)[::-1]):
+            started = time.perf_counter()
+            runs[way] = ways[way]()
+            seconds[way].append(time.perf_counter() - started)
+    return {"variants": count, "cores": cores, "rounds": rounds,
+            **{f"{way}_s": float(np.median(t)) for way, t in seconds.items()},
+            "bitwise": all(runs_agree(a, b)[0] for a, b in zip(runs["batched"], runs["single"], strict=True)),
+            "simulated_s": sum(float(r.t[-1]) for r in runs["batched"])}

@@ -150,8 +150,8 @@ def _add_bench(sub, commands) -> None:
     p.add_argument("--check", action="store_true", help="exit 1 when a row misses its target")
     p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
     p.add_argument("--long", action="store_true",
-                   help="also 8 full-length paper-fig5 variants batched, one at a time and in a process pool "
-                   "(tens of minutes)")
+                   help="also 8 full-length paper-fig5 variants batched, one at a time and in a process pool, "
+                   "twice each (minutes)")
     p.add_argument("--scaling", action="store_true",
                    help="also the cost against 3-24 robots and 15 or 60 obstacles on both engines (minutes)")
     p.add_argument("--profile", action="store_true",

@@ -390,7 +390,7 @@ def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
     from harness.bench_sweep import full_length
 
     fl = full_length("paper-fig4", count=3, cores=2, duration=0.5)
-    assert fl["bitwise"] and fl["variants"] == 3 and fl["cores"] == 2
+    assert fl["bitwise"] and fl["variants"] == 3 and fl["cores"] == 2 and fl["rounds"] == 2
     assert fl["simulated_s"] == pytest.approx(1.5)
     assert min(fl["batched_s"], fl["single_s"], fl["pool_s"]) > 0
 
