@@ -186,22 +186,23 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     return rows
 
 
-# a ``run`` in a child process, timed from main's return to the process's end
+# a ``run`` in a child process through ``main`` or the console script's ``console_main``,
+# timed from its return to the process's end
 _EXIT_CHILD = """
-import gc, sys, time
-from harness.cli import main
-status = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
-if sys.argv[3] == "frozen":
-    gc.freeze()
+import sys, time
+from harness import cli
+scenario, out, how = sys.argv[1:]
+sys.argv = ["lbcs-harness", "run", scenario, "--out", out, "--quiet"]
+status = cli.console_main() if how == "frozen" else cli.main()
 print(time.monotonic(), flush=True)
 sys.exit(status)
 """
 
 
 def exit_row(s, pairs: int = 2) -> dict:
-    """The interpreter's exit after a ``run`` of 5 s of ``s``, with the collector as it is
-    against every tracked object frozen first, as the console script does
-    (``harness.cli.console_main``): medians of ``pairs`` alternating child processes."""
+    """The interpreter's exit after a ``run`` of 5 s of ``s``, called through ``main``
+    (the collector as it is) and through the console script's ``console_main`` (every
+    tracked object frozen first): medians of ``pairs`` alternating child processes."""
     import subprocess
     import sys
 
