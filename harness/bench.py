@@ -287,7 +287,8 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
 def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:
     """Full-length variants batched against one at a time and a process pool (wall time)."""
     fl = full_length(scenario, count)
-    unit = f"ratio of wall s, medians of {fl['rounds']} ({count} full-length {scenario} variants, {fl['cores']} cores"
+    unit = (f"ratio of wall s, medians of {fl['rounds']} ({count} full-length {scenario} variants, {fl['cores']} cores, "
+            f"workers by {fl['start_method']}, first pool {fl['first_pool_s']:.1f} s before")
     return [
         _row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
              f"{unit}: {fl['single_s']:.0f} / {fl['batched_s']:.0f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),

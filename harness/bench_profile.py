@@ -165,16 +165,20 @@ def period_profile(s: Scenario, batch: int, duration: float = 20.0, compiled_loo
     }
 
 
-def pool_startup(jobs: int = 2) -> float:
-    """Wall seconds to spawn a process pool of ``jobs`` workers and get one trivial
-    result back from each (imports of the harness in the workers included)."""
-    import concurrent.futures as cf
-    import multiprocessing
+def pool_startup(jobs: int = 2) -> tuple[float, float]:
+    """Wall seconds to start a study's process pool of ``jobs`` workers and get one
+    trivial result back from each (imports of the harness in the workers included): the
+    first pool of this process (with the forkserver's own start, where workers fork from
+    one) and a second one."""
+    from harness.sweeps import workers
 
-    started = time.perf_counter()
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        list(pool.map(_import_harness, range(jobs)))
-    return time.perf_counter() - started
+    seconds = []
+    for _ in range(2):
+        started = time.perf_counter()
+        with workers.pool(jobs) as pool:
+            list(pool.map(_import_harness, range(jobs)))
+        seconds.append(time.perf_counter() - started)
+    return seconds[0], seconds[1]
 
 
 def _import_harness(_):
@@ -235,7 +239,8 @@ def format_profile(profiles: list[dict], study: dict | None) -> str:
             f"{p['startup_s']:>14.2f} / {p['finish_s']:<11.2f}" for p in group))
     if study is not None:
         lines.append(f"\nstudy of {study['variants']} variants in one process: {study['total_cpu_s']:.1f} CPU s "
-                     f"(+ {study['pool_startup_wall_s']:.1f} s wall to start a 2-process pool)")
+                     f"(+ {study['pool_startup_wall_s'][0]:.2f} s wall to start its first 2-process pool, "
+                     f"{study['pool_startup_wall_s'][1]:.2f} s a later one)")
         for k, v in study["cpu_s"].items():
             lines.append(f"  {k:<22}{v:>8.1f} s {100 * study['fraction'][k]:>6.1f} %")
     return "\n".join(lines)

@@ -12,15 +12,15 @@ in MuJoCo's hand-over between threads.
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
 time, (a) batched as a study runs them (a process pool of one worker per core, each
 running ``run_batch`` on chunks of the study's size, ``sweeps.study.chunk_size_for``,
-one MuJoCo thread), (b) one at a time in this process, (c) one at a time in a process pool of one
-worker per core, each the median of 2 rounds in alternating order; and whether (a) and (b)
-agree bit for bit.
+one MuJoCo thread), (b) one at a time in this process, (c) one at a time in a process
+pool of one worker per core, each the median of 2 rounds in alternating order; and whether
+(a) and (b) agree bit for bit. The pools are a study's (``sweeps.workers``); the first one,
+which starts the forkserver where workers fork from one, is started and timed before
+the rounds, as this process's own imports are.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing
 import os
 import time
 
@@ -31,6 +31,7 @@ import models
 from harness import compiled
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.scenario import Scenario, load, override
+from harness.sweeps import workers
 
 # friction 1.0 down to 0.93: variants that all drive the whole course on both presets
 FRICTIONS = tuple(round(1.0 - 0.01 * b, 6) for b in range(8))
@@ -121,16 +122,23 @@ def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None 
     # in one of a worker process per core
     size = chunk_size_for(count, cores, cores)
     chunks = [variants[k:k + size] for k in range(0, count, size)]
-    spawn = multiprocessing.get_context("spawn")
 
     def batched():
-        with cf.ProcessPoolExecutor(max_workers=cores, mp_context=spawn) as pool:
+        with workers.pool(cores) as pool:
             return [r for part in pool.map(_one_thread_batch, chunks) for r in part]
 
     def pooled():
-        with cf.ProcessPoolExecutor(max_workers=cores, mp_context=spawn) as pool:
+        with workers.pool(cores) as pool:
             return list(pool.map(run_mujoco, variants))
 
+    # what a study's process has done before its first pool: the harness imported and its
+    # compiled loop loaded here (the warm module does both on import), the forkserver up
+    started = time.perf_counter()
+    import harness.sweeps.warm  # noqa: F401
+
+    with workers.pool(cores) as pool:
+        pool.submit(os.getpid).result()
+    server_s = time.perf_counter() - started
     ways = {"batched": batched, "single": lambda: [run_mujoco(v) for v in variants], "pool": pooled}
     seconds: dict[str, list[float]] = {way: [] for way in ways}
     runs = {}
@@ -139,7 +147,8 @@ def full_length(scenario: str = "paper-fig5", count: int = 8, cores: int | None 
             started = time.perf_counter()
             runs[way] = ways[way]()
             seconds[way].append(time.perf_counter() - started)
-    return {"variants": count, "cores": cores, "rounds": rounds,
+    return {"variants": count, "cores": cores, "rounds": rounds, "start_method": workers.start_method(),
+            "first_pool_s": server_s,
             **{f"{way}_s": float(np.median(t)) for way, t in seconds.items()},
             "bitwise": all(runs_agree(a, b)[0] for a, b in zip(runs["batched"], runs["single"], strict=True)),
             "simulated_s": sum(float(r.t[-1]) for r in runs["batched"])}

@@ -102,3 +102,12 @@ def test_period_profile_parts_add_up_to_the_loop():
     assert 0 < prof["physics_share"] < 1 and prof["startup_s"] > 0
     text = bench_profile.format_profile([prof], None)
     assert all(k in text for k in PERIOD_PARTS)
+
+
+def test_pool_startup_times_a_first_and_a_later_pool_and_the_table_states_both():
+    first, later = bench_profile.pool_startup(jobs=1)
+    assert first > 0 and later > 0
+    study = {"variants": 8, "total_cpu_s": 10.0, "cpu_s": {"physics": 6.0, "rest": 4.0},
+             "fraction": {"physics": 0.6, "rest": 0.4}, "pool_startup_wall_s": (1.234, 0.046)}
+    text = bench_profile.format_profile([], study)
+    assert "1.23 s wall to start its first 2-process pool, 0.05 s a later one" in text

@@ -388,11 +388,13 @@ def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
     """``bench --long``'s batched runs (a worker per core, each a one-thread batch) give
     the same numbers as one at a time: the per-variant kernels are independent of B."""
     from harness.bench_sweep import full_length
+    from harness.sweeps import workers
 
     fl = full_length("paper-fig4", count=3, cores=2, duration=0.5)
     assert fl["bitwise"] and fl["variants"] == 3 and fl["cores"] == 2 and fl["rounds"] == 2
     assert fl["simulated_s"] == pytest.approx(1.5)
-    assert min(fl["batched_s"], fl["single_s"], fl["pool_s"]) > 0
+    assert min(fl["batched_s"], fl["single_s"], fl["pool_s"], fl["first_pool_s"]) > 0
+    assert fl["start_method"] == workers.start_method()  # the pools a study uses
 
 
 def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():

@@ -25,6 +25,7 @@ from harness import sweeps as sw
 from harness.cli import main
 from harness.engines.results import EngineRun, RobotOutcome
 from harness.scenario import ScenarioError
+from harness.sweeps import workers
 
 ME = __name__
 BLOCKING = sw.Engines(mujoco=ME, kinematic=f"{ME}:blocking_kinematic")
@@ -109,8 +110,11 @@ def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
     scenario = _write(tmp_path / "stiff.yaml", STIFF)
     proc = _cli("sweep", scenario, "--vary", "lbcs.gains.convergence[0]=1e6,2e6,3e6", "--out", tmp_path / "study",
                 "--jobs", "2", "--quiet", "--timeout", "60")
+    # 2 workers and the resource tracker, and the forkserver the workers fork from where
+    # there is one (not a process the server runs while it starts, such as ldconfig)
+    expected = 3 + (workers.start_method() == "forkserver")
     deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and len([p for p in _children(proc.pid)]) < 3:  # 2 workers, a tracker
+    while time.monotonic() < deadline and len(_pool_processes(proc.pid)) < expected:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.2)
     time.sleep(1.0)  # the workers take their variants
@@ -129,6 +133,11 @@ def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
         time.sleep(0.1)
     assert not [p for p in before if _alive(p)], "processes left behind"
     assert (tmp_path / "study" / "study.json").exists()
+
+
+def _pool_processes(pid: int) -> list[str]:
+    """The multiprocessing processes below ``pid``: workers, tracker, forkserver."""
+    return [n for n in _names(_children(pid)) if "multiprocessing" in n]
 
 
 def _names(pids) -> list[str]:

@@ -1,14 +1,12 @@
-"""Running chunks: in this process, in a process pool (spawn), or as Ray tasks."""
+"""Running chunks: in this process, in a process pool (``sweeps.workers``), or as Ray tasks."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import multiprocessing
 import os
 import signal
 import threading
-import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
@@ -18,6 +16,7 @@ from typing import Any
 from harness.engines.results import EngineRun
 from harness.scenario import ScenarioError
 from harness.scenario.limits import run_size
+from harness.sweeps import workers
 from harness.sweeps.config import Engines, error_text
 from harness.sweeps.plan import Plan, Variant, kinematic_key
 from harness.sweeps.rows import result_row
@@ -80,30 +79,24 @@ class _SyncExecutor:
         pass
 
 
-def _watch_parent() -> None:
-    """In a worker: end this process when the sweep's process is gone (killed with
-    SIGKILL, say), instead of living on as an orphan."""
-    parent = os.getppid()
-
-    def watch():
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
-
-
 def _make_pool(jobs: int):
     if jobs <= 1:
         return _SyncExecutor()
-    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_watch_parent)
+    pool = None
     try:
-        pool.submit(os.getpid).result()  # workers that cannot start are not a variant's fault
+        with workers.signals_held():  # delivered once the first worker is the pool's, to be ended
+            pool = workers.pool(jobs, initializer=workers.watch_parent)
+            pool.submit(os.getpid).result()  # workers that cannot start are not a variant's fault
     except BrokenProcessPool:
-        pool.shutdown(wait=False)
+        if pool is not None:
+            pool.shutdown(wait=False)
         raise RuntimeError("sweep: worker processes could not start; a script that calls sweep with "
-                           "jobs > 1 needs `if __name__ == '__main__':` (spawn start method)") from None
+                           "jobs > 1 needs `if __name__ == '__main__':` (its workers import the main module)") from None
+    except BaseException:  # an interrupt while it started
+        if pool is not None:
+            _end_workers(pool)
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
     return pool
 
 
@@ -164,7 +157,12 @@ class _LocalRun:
 
     def submit(self) -> None:
         """Fill the window: chunks whose kinematic runs are known, else the next kinematic
-        run a chunk needs; a suspect of a crash runs alone."""
+        run a chunk needs; a suspect of a crash runs alone. A submit may start a worker:
+        signals wait until it is the pool's (``workers.signals_held``)."""
+        with workers.signals_held():
+            self._fill()
+
+    def _fill(self) -> None:
         kin, in_flight = self.kin, self.in_flight
         while len(in_flight) < self.window and self.queue:
             if any(kind == "chunk" and c.isolate for kind, c in in_flight.values()):
