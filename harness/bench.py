@@ -291,9 +291,9 @@ def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:
             f"workers by {fl['start_method']}, first pool {fl['first_pool_s']:.1f} s before")
     return [
         _row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
-             f"{unit}: {fl['single_s']:.0f} / {fl['batched_s']:.0f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),
+             f"{unit}: {fl['single_s']:.1f} / {fl['batched_s']:.1f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),
         _row(f"sweep: batched / process pool one-at-a-time, {count} full-length {scenario}",
-             fl["pool_s"] / fl["batched_s"], f"{unit}: {fl['pool_s']:.0f} / {fl['batched_s']:.0f} s)", "-"),
+             fl["pool_s"] / fl["batched_s"], f"{unit}: {fl['pool_s']:.1f} / {fl['batched_s']:.1f} s)", "-"),
     ]
 
 
