@@ -5,6 +5,7 @@ matter; the kinematic engine on one-robot scenarios where they do."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -133,6 +134,34 @@ def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
         time.sleep(0.1)
     assert not [p for p in before if _alive(p)], "processes left behind"
     assert (tmp_path / "study" / "study.json").exists()
+
+
+def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
+    """SIGKILL, which no handler sees: the workers end themselves (they watch the sweep's
+    process), and with them the resource tracker and the forkserver, within 10 s."""
+    scenario = _write(tmp_path / "stiff.yaml", STIFF)
+    proc = _cli("sweep", scenario, "--vary", "lbcs.gains.convergence[0]=1e6,2e6,3e6", "--out", tmp_path / "study",
+                "--jobs", "2", "--quiet", "--timeout", "60")
+    expected = 3 + (workers.start_method() == "forkserver")
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and len(_pool_processes(proc.pid)) < expected:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    time.sleep(1.0)  # the workers take their variants
+    before = _children(proc.pid)
+    assert len(before) >= expected, before
+    proc.kill()
+    proc.wait()  # not its pipes: a process left behind would hold them open
+    left = time.monotonic() + 10
+    while time.monotonic() < left and any(_alive(p) for p in before):
+        time.sleep(0.1)
+    behind = _names(p for p in before if _alive(p))
+    for p in [p for p in before if _alive(p)]:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(p, signal.SIGKILL)  # a failure leaves nothing running either
+    proc.stdout.close()
+    proc.stderr.close()
+    assert not behind, "processes left behind"
 
 
 def _pool_processes(pid: int) -> list[str]:

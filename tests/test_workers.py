@@ -5,6 +5,7 @@ import importlib
 import multiprocessing
 import os
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -55,21 +56,21 @@ def test_start_method_is_the_forkserver_on_linux_and_spawn_elsewhere(monkeypatch
 
 
 @linux_only
-def test_a_worker_starts_warm_with_the_owners_environment_and_its_initializer(monkeypatch, fresh_server):
+def test_a_worker_starts_warm_with_the_owners_environment_and_watches_it(monkeypatch, fresh_server):
     """The worker was forked from the server (not this process) with the warm module
     imported and the compiled loop loaded, sees a variable set here after the server
     started (a forked process would otherwise see the server's environment), and runs
-    the initializer it was given."""
+    its watch of this process."""
     name = "LBCS_TEST_WORKER_ENV"
     with workers.pool(1) as pool:  # the server is up from here on
         pool.submit(os.getpid).result()
     monkeypatch.setenv(name, "set after the server started")
-    with workers.pool(1, initializer=workers.watch_parent) as pool:
+    with workers.pool(1) as pool:
         state = pool.submit(_worker_state, name).result()
     assert state["ppid"] != os.getpid()  # its parent is the server
     assert state["warm"]
     assert state["env"] == "set after the server started"
-    assert "watch-parent" in state["threads"]
+    assert "watch-owner" in state["threads"]
     if "loaded" in state:
         assert state["loaded"] >= 1
 
@@ -164,3 +165,38 @@ def test_a_signal_while_the_first_worker_starts_ends_that_worker(sigterm_raises,
     time.sleep(3.0)  # the server has long finished starting: any fork asked of it is done
     assert multiprocessing.active_children() == []
     assert "Traceback" not in capfd.readouterr().err
+
+
+@linux_only
+def test_process_identity_names_a_live_process_and_not_an_ended_one():
+    me = workers.process_identity(os.getpid())
+    assert me is not None and me == workers.process_identity(os.getpid())
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and workers.process_identity(child.pid) is not None:
+        time.sleep(0.05)  # it exits and is a zombie until reaped: no identity either way
+    assert workers.process_identity(child.pid) is None
+    child.wait()
+    assert workers.process_identity(child.pid) is None
+
+
+@linux_only
+def test_watch_owner_ends_the_worker_once_its_owner_has_gone():
+    """A process that watches a short-lived owner ends (status 1) within about a second
+    of the owner's end; one that watches a live owner stays."""
+    code = ("import sys, time; from harness.sweeps import workers; "
+            "workers.watch_owner(int(sys.argv[1]), sys.argv[2]); time.sleep(30)")
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3)"])
+    identity = workers.process_identity(owner.pid)
+    assert identity is not None
+    watcher = subprocess.Popen([sys.executable, "-c", code, str(owner.pid), identity], start_new_session=True)
+    try:
+        time.sleep(1.5)
+        assert watcher.poll() is None  # the owner is still there
+        owner.wait()
+        assert watcher.wait(timeout=10) == 1
+    finally:
+        for proc in (owner, watcher):
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()

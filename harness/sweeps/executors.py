@@ -85,7 +85,7 @@ def _make_pool(jobs: int):
     pool = None
     try:
         with workers.signals_held():  # delivered once the first worker is the pool's, to be ended
-            pool = workers.pool(jobs, initializer=workers.watch_parent)
+            pool = workers.pool(jobs)
             pool.submit(os.getpid).result()  # workers that cannot start are not a variant's fault
     except BrokenProcessPool:
         if pool is not None:

@@ -4,14 +4,16 @@ A spawned worker imports mujoco, numba and the harness (0.65 s here) and loads t
 compiled loop on its first run (0.3 s more), in every worker of every pool. On Linux the
 workers are instead forked from multiprocessing's ``forkserver``: a process started once
 per study process that imports the harness and runs one tiny batch (``warm``) and then
-only forks. A worker so starts in milliseconds with all of that done. Fork's hazard,
-threads of the parent that the child lacks, does not arise: the server is a fresh
-interpreter that ran single-threaded code, never the study's process with its rerun or
-progress threads. Elsewhere (macOS, Windows) workers are spawned, Python's default
-there.
+only forks. A worker so starts in milliseconds with all of that done. What is forked
+is that server, a fresh interpreter that has only imported modules and run one batch on
+its main thread, never the study's process with its rerun or progress threads; its one
+other thread (pyarrow's jemalloc) is one its library resets in a forked child, as
+multiprocessing's old default, fork, has always relied on. Elsewhere (macOS, Windows)
+workers are spawned, Python's default there.
 
-A forked worker would see the environment the server started with; the initializer
-gives it the pool owner's environment as it is when the pool starts, as spawn does.
+A forked worker would see the environment the server started with; the pool's
+initializer gives it the owner's environment as it is when the pool starts, as spawn
+does, and starts its watch of the owner (``watch_owner``).
 Settings a library reads once at import (``NUMBA_*``) are those of the server's start.
 
 ``signals_held``: a worker that starts while SIGTERM or SIGINT unwinds the study would be
@@ -29,6 +31,7 @@ import signal
 import sys
 import threading
 import time
+from pathlib import Path
 
 # imported once by the forkserver; it warms what a worker runs (see ``warm``)
 PRELOAD = ["harness.sweeps.warm"]
@@ -50,33 +53,51 @@ def context():
     return ctx
 
 
-def pool(jobs: int, initializer=None) -> cf.ProcessPoolExecutor:
-    """A process pool of ``jobs`` workers with this process's environment, each also
-    running ``initializer()`` (picklable by reference) when it starts."""
+def pool(jobs: int) -> cf.ProcessPoolExecutor:
+    """A process pool of ``jobs`` workers with this process's environment, each watching
+    this process (``watch_owner``)."""
+    owner = os.getpid()
     return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=context(), initializer=_start,
-                                  initargs=(dict(os.environ), initializer))
+                                  initargs=(dict(os.environ), owner, process_identity(owner)))
 
 
-def _start(environ: dict, initializer) -> None:
+def _start(environ: dict, owner: int, identity: str | None) -> None:
     if os.environ != environ:
         os.environ.clear()
         os.environ.update(environ)
-    if initializer is not None:
-        initializer()
+    watch_owner(owner, identity)
 
 
-def watch_parent() -> None:
-    """In a worker: end this process when the study's process is gone (killed with
-    SIGKILL, say), instead of living on as an orphan. A forked worker's parent is the
-    forkserver, which exits once the study's process has (its pipe to it closes)."""
+def process_identity(pid: int) -> str | None:
+    """The start time of process ``pid`` (Linux's /proc), which with the pid names that
+    process alone even once the pid is reused; None where it has ended, is a zombie, or
+    there is no /proc."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return None if fields[0] in ("Z", "X") else fields[19]
+
+
+def watch_owner(owner: int, identity: str | None) -> None:
+    """In a worker: end this process within a second of the pool's owner going (killed
+    with SIGKILL, say), instead of living on as an orphan. The owner is watched by its
+    identity where /proc gives one: a forked worker's parent is the forkserver, which
+    lives on as long as any worker holds its pipe (each one does). Elsewhere, spawned,
+    the worker's parent is the owner."""
     parent = os.getppid()
 
+    def owner_alive() -> bool:
+        if identity is not None:
+            return process_identity(owner) == identity
+        return os.getppid() == parent
+
     def watch():
-        while os.getppid() == parent:
+        while owner_alive():
             time.sleep(1.0)
         os._exit(1)
 
-    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
+    threading.Thread(target=watch, daemon=True, name="watch-owner").start()
 
 
 @contextlib.contextmanager
