@@ -104,10 +104,8 @@ def _write(path: Path, data) -> Path:
 # ------------------------------------------------------------------------- signals
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
-    """Workers of a process pool busy with long variants: after the signal the sweep
-    exits with 128 + the signal within 5 s and none of its processes is left."""
+def _busy_sweep(tmp_path) -> tuple[subprocess.Popen, dict[int, int]]:
+    """A sweep with 2 workers busy with long variants, and its processes then."""
     scenario = _write(tmp_path / "stiff.yaml", STIFF)
     proc = _cli("sweep", scenario, "--vary", "lbcs.gains.convergence[0]=1e6,2e6,3e6", "--out", tmp_path / "study",
                 "--jobs", "2", "--quiet", "--timeout", "60")
@@ -120,7 +118,15 @@ def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
         time.sleep(0.2)
     time.sleep(1.0)  # the workers take their variants
     before = _children(proc.pid)
-    assert len(before) >= 2, before
+    assert len(before) >= expected, before
+    return proc, before
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
+    """Workers of a process pool busy with long variants: after the signal the sweep
+    exits with 128 + the signal within 5 s and none of its processes is left."""
+    proc, before = _busy_sweep(tmp_path)
     proc.send_signal(sig)
     try:
         _, err = proc.communicate(timeout=5)
@@ -139,17 +145,7 @@ def test_signal_ends_the_sweep_and_its_workers(sig, tmp_path):
 def test_a_killed_sweep_leaves_no_process_behind(tmp_path):
     """SIGKILL, which no handler sees: the workers end themselves (they watch the sweep's
     process), and with them the resource tracker and the forkserver, within 10 s."""
-    scenario = _write(tmp_path / "stiff.yaml", STIFF)
-    proc = _cli("sweep", scenario, "--vary", "lbcs.gains.convergence[0]=1e6,2e6,3e6", "--out", tmp_path / "study",
-                "--jobs", "2", "--quiet", "--timeout", "60")
-    expected = 3 + (workers.start_method() == "forkserver")
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and len(_pool_processes(proc.pid)) < expected:
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.2)
-    time.sleep(1.0)  # the workers take their variants
-    before = _children(proc.pid)
-    assert len(before) >= expected, before
+    proc, before = _busy_sweep(tmp_path)
     proc.kill()
     proc.wait()  # not its pipes: a process left behind would hold them open
     left = time.monotonic() + 10
