@@ -91,17 +91,21 @@ def test_a_warm_up_that_raises_leaves_the_import_whole(monkeypatch):
     warm module swallows the error (the worker meets it again in its own run)."""
     import harness.scenario
 
-    def broken(_name):
+    asked = []
+
+    def broken(name):
+        asked.append(name)
         raise RuntimeError("no presets today")
 
     monkeypatch.setattr(harness.scenario, "load", broken)
     monkeypatch.delitem(sys.modules, "harness.sweeps.warm", raising=False)
-    module = importlib.import_module("harness.sweeps.warm")
-    assert module.warm.__name__ == "warm"
+    module = importlib.import_module("harness.sweeps.warm")  # raises nothing
+    assert asked == ["paper-fig4"]  # the warm-up ran and met the error
+    assert sys.modules["harness.sweeps.warm"] is module
 
 
 class _Stop(Exception):
-    pass
+    """What the tests' SIGTERM handler raises."""
 
 
 def _raise_stop(signum, frame):
