@@ -21,7 +21,7 @@ def _worker_state(name: str) -> dict:
     """What a fresh worker has before it runs anything of a study."""
     import harness.compiled
 
-    state = {"pid": os.getpid(), "ppid": os.getppid(), "warm": "harness.sweeps.warm" in sys.modules,
+    state = {"ppid": os.getppid(), "warm": "harness.sweeps.warm" in sys.modules,
              "env": os.environ.get(name), "threads": sorted(t.name for t in threading.enumerate())}
     if harness.compiled.available():
         from harness.compiled import loop
