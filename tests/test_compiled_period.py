@@ -239,7 +239,8 @@ def assert_runs_agree(a, b):
             assert info_a[k] == info_b[k], k
         else:
             np.testing.assert_allclose(info_a[k], info_b[k], rtol=1e-9, atol=1e-12, err_msg=k)
-    for name in a.bodies:
+    assert (a.bodies is None) == (b.bodies is None)  # the planar engines have none
+    for name in a.bodies or {}:
         np.testing.assert_allclose(a.bodies[name][0], b.bodies[name][0], atol=1e-9)
 
 
@@ -413,3 +414,98 @@ def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
     # start: a smaller share, if those steps count once (counted twice: 0.58 against 0.53)
     apart = engine_cpu_rate([override(s, "simulation.duration", 0.05), s], nthread=1)[2]
     assert 0 < apart < share
+
+
+# --- the planar engines' plants (harness.compiled.planar) -------------------------------
+
+
+def random_planar_car(rng, B, n):
+    from harness.engines.car import PlanarCar
+    from harness.engines.single_track import switch_speed
+
+    def u(lo, hi):
+        return rng.uniform(lo, hi, (B, n))
+
+    wheelbase, share, friction, stiffness = u(0.8, 1.6), u(0.3, 0.7), u(0.3, 1.1), u(5.0, 25.0)
+    mass, radius = u(40.0, 200.0), u(0.2, 0.35)
+    return PlanarCar(wheelbase=wheelbase, front=share * wheelbase, rear=(1 - share) * wheelbase, mass=mass,
+                     yaw_inertia=mass * u(0.1, 0.4), height=u(0.2, 0.5), effective_mass=mass * 1.05,
+                     wheel_radius=radius, drive_damping=u(0.0, 2.0), friction=friction,
+                     cornering_stiffness=stiffness, max_steer=u(0.4, 0.6), steer_rate=u(1.0, 3.0),
+                     traction_force=0.5 * friction * mass * 9.81, kinematic_below=switch_speed(friction, stiffness))
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
+    """One period of ``Plant.step``, numpy against the kernel, from states that reach every
+    branch: cars below and above the kinematic switch (in one variant), reversing, each
+    axle's lateral force saturated and not, the steering at its limit, variants that take
+    different numbers of RK4 steps."""
+    import dataclasses
+
+    from harness.engines import single_track as st
+    from harness.engines.car import drive_acceleration
+    from harness.engines.planar import PLANTS
+
+    rng = np.random.default_rng(11)
+    B, n, dt = 8, 4, 0.02
+    car = random_planar_car(rng, B, n)
+    plant = PLANTS[engine]
+    start = np.zeros((B, n, 5))
+    start[..., 0:2] = rng.uniform(-20, 20, (B, n, 2))
+    start[..., 2] = rng.uniform(-np.pi, np.pi, (B, n))
+    start[..., 3] = rng.choice([0.0, 0.02, 0.3, 0.6, 1.5, 3.0, -0.8, -2.0], (B, n))
+    start[..., 4] = rng.uniform(-1.0, 1.0, (B, n))
+    x = plant.model.start(start, car)
+    steer = x[..., plant.model.STEER]
+    steer[:] = rng.uniform(-1, 1, (B, n)) * car.max_steer
+    steer[0, 0], steer[1, 1] = car.max_steer[0, 0], -car.max_steer[1, 1]  # at the limit, pushed out below
+    if engine == "single-track":
+        x[..., st.SLIP] = rng.uniform(-0.3, 0.3, (B, n))
+    steer_to = steer + rng.uniform(-0.2, 0.2, (B, n))
+    steer_to[0, 0], steer_to[1, 1] = car.max_steer[0, 0] + 0.1, -car.max_steer[1, 1] - 0.1
+    torque = rng.uniform(-80.0, 80.0, (B, n))
+    numpy_x, numpy_limited = plant.step(x, steer_to, torque, car, dt)
+    kernel_x, kernel_limited = dataclasses.replace(plant, compiled=True).step(x, steer_to, torque, car, dt)
+    close(kernel_x, numpy_x, rtol=1e-12, atol=1e-13)
+    np.testing.assert_array_equal(kernel_limited, numpy_limited)
+    assert np.isfinite(numpy_x).all()
+    if engine == "single-track":  # the branches were reached
+        u_a, _ = drive_acceleration(torque, x[..., st.SPEED], car)
+        speed = np.abs(x[..., st.SPEED])
+        counts = np.maximum(1, np.ceil(dt * st.stiffness(x, u_a, dt, car) / 2.5))
+        assert len(np.unique(counts)) > 2 and counts.max() > 4
+        slow = speed < car.kinematic_below
+        assert (slow.any(axis=1) & ~slow.all(axis=1)).any()
+        assert (~slow & (x[..., st.SPEED] < 0)).any()
+        held = st.hold(x, (steer_to - steer) / dt, u_a, car)
+        alpha_f, alpha_r = st.slip_angles(x, car)
+        front_sat = np.abs(held.stiff_f * alpha_f) > held.grip_f
+        rear_sat = np.abs(held.stiff_r * alpha_r) > held.cap_r
+        for saturated in (front_sat, rear_sat):
+            assert (saturated & ~slow).any() and (~saturated & ~slow).any()
+
+
+def planar_runs_both(variants, engine, monkeypatch):
+    from harness.engines.planar import run_batch
+
+    out = {}
+    for flag in ("0", "1"):
+        monkeypatch.setenv("LBCS_HARNESS_COMPILED", flag)
+        out[flag] = run_batch(variants, engine)
+    return out["0"], out["1"]
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
+    """The planar engines' loops with the compiled plant and controller against numpy's:
+    paper-fig4, then a batch with noise, delay, another friction and a variant ending early."""
+    base = override(load("paper-fig4"), "simulation.duration", 10.0)
+    numpy_runs, kernel_runs = planar_runs_both([base], engine, monkeypatch)
+    assert kernel_runs[0].info["compiled"] and not numpy_runs[0].info["compiled"]
+    assert_runs_agree(numpy_runs[0], kernel_runs[0])
+    noisy = override(override(base, "physics.sensor_noise", [0.02, 0.02, 0.01, 0.05, 0.02]), "seed", 4)
+    batch = [override(noisy, "physics.actuation_delay", 0.06), override(base, "physics.friction", [0.4, 0.005, 0.0001]),
+             override(base, "simulation.duration", 3.0)]
+    for a, b in zip(*planar_runs_both(batch, engine, monkeypatch), strict=True):
+        assert_runs_agree(a, b)

@@ -31,10 +31,20 @@ and 387 us per car for the 3 cars of a paper preset in one call, 15 and 46 us pe
 8 variants of them. So for a single run the package's scalar calls would be the cheaper
 physics (the controller and the bookkeeping cost more per control period than either);
 from a batch of a few variants the vectorised ones are.
+
+With numba (``harness.compiled.available``) the controller is the compiled one and a
+period's RK4 steps of every car run in one call (``harness.compiled.planar``); numpy stays
+the reference they are tested equal to (``tests/test_compiled_period.py``: 60 s of
+paper-fig4 agree to 3e-14 m on bicycle, 3e-13 m on single-track), and
+``info["compiled"]`` says which ran. paper-fig4 (168 s simulated), CPU s, medians of 4
+alternating runs in one process: bicycle 2.24 numpy against 1.53 compiled, single-track
+6.58 against 2.14. What is left is the rest of the period in numpy (mapping, navigation,
+rows, events), which the MuJoCo engine's loop has compiled too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -44,6 +54,7 @@ from types import ModuleType
 import numpy as np
 
 import models
+from harness import compiled
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
 from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
@@ -75,6 +86,7 @@ class Plant:
 
     engine: str
     model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, STEER, SPEED
+    compiled: bool = False  # a period's RK4 steps in harness.compiled.planar, else numpy's
 
     def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
         """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
@@ -83,7 +95,13 @@ class Plant:
         m = self.model
         u_delta = (steer_to - x[..., m.STEER]) / dt
         u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
-        counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(int)
+        counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(np.int64)
+        if self.compiled:
+            from harness.compiled import planar as kernels
+
+            kind, out = kernels.KINDS[self.engine], np.empty_like(x)
+            kernels.advance(kind, x, kernels.pack(kind, m.hold(x, u_delta, u_a, car), car), dt, counts, out)
+            return out, limited
         if (counts == counts[0]).all():
             return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited
         out = np.empty_like(x)
@@ -108,6 +126,16 @@ class Plant:
 PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}
 
 
+def _compiled_steps(engine: str):
+    """(plant, the controller's evaluate): the plant's steps and the controller as numba
+    kernels where ``harness.compiled.available()``, else numpy's (the reference)."""
+    if not compiled.available():
+        return PLANTS[engine], evaluate
+    from harness.compiled.controller import evaluate as compiled_evaluate
+
+    return dataclasses.replace(PLANTS[engine], compiled=True), compiled_evaluate
+
+
 def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
     """One scenario on ``engine`` (``bicycle`` or ``single-track``), a batch of one;
     ``progress(t)`` (t in s) now and then."""
@@ -128,7 +156,8 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     variants = [p.scenario for p in problems]
     if len({layout_key(v) for v in variants}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
-    plant, B, s0 = PLANTS[engine], len(variants), variants[0]
+    plant, evaluate = _compiled_steps(engine)
+    B, s0 = len(variants), variants[0]
     n = s0.n_robots
     car = planar_car(variants)
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
@@ -246,7 +275,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     wall = time.perf_counter() - started
     runs = []
     for b, p in enumerate(problems):
-        info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]),
+        info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]), "compiled": plant.compiled,
                 "traction_torque": traction_torque[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
                 "footprint_radius": [g.footprint_radius for g in geo[b]],
                 "protective_radius": p.protective_radius.tolist()}
