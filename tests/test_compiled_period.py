@@ -486,6 +486,22 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
             assert (saturated & ~slow).any() and (~saturated & ~slow).any()
 
 
+def assert_clamp_events_cover_the_logged_rises(run):
+    """Each rise of a limit flag between two logged rows (or set at the first) had a clamp
+    event at a period in between: per robot and limit, at least as many events."""
+    kinds = {"at_torque_limit": "torque", "at_steer_limit": "steering angle", "at_rate_limit": "steering rate"}
+    total = 0
+    for column, what in kinds.items():
+        on = run.columns[column] > 0.5  # (T, n)
+        rises = on[0].astype(int) + (on[1:] & ~on[:-1]).sum(axis=0)
+        for i, expected in enumerate(rises):
+            events = [e for e in run.events if e.kind == "clamp" and e.robot == i
+                      and e.message == f"robot {i}: {what} limit reached"]
+            assert len(events) >= expected, (column, i)
+            total += expected
+    assert total > 0, "no limit was reached: nothing checked"
+
+
 def planar_runs_both(variants, engine, monkeypatch):
     from harness.engines.planar import run_batch
 
@@ -504,6 +520,7 @@ def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
     numpy_runs, kernel_runs = planar_runs_both([base], engine, monkeypatch)
     assert kernel_runs[0].info["compiled"] and not numpy_runs[0].info["compiled"]
     assert_runs_agree(numpy_runs[0], kernel_runs[0])
+    assert_clamp_events_cover_the_logged_rises(kernel_runs[0])
     noisy = override(override(base, "physics.sensor_noise", [0.02, 0.02, 0.01, 0.05, 0.02]), "seed", 4)
     batch = [override(noisy, "physics.actuation_delay", 0.06), override(base, "physics.friction", [0.4, 0.005, 0.0001]),
              override(base, "simulation.duration", 3.0)]

@@ -32,14 +32,14 @@ and 387 us per car for the 3 cars of a paper preset in one call, 15 and 46 us pe
 physics (the controller and the bookkeeping cost more per control period than either);
 from a batch of a few variants the vectorised ones are.
 
-With numba (``harness.compiled.available``) the controller is the compiled one and a
-period's RK4 steps of every car run in one call (``harness.compiled.planar``); numpy stays
-the reference they are tested equal to (``tests/test_compiled_period.py``: 60 s of
-paper-fig4 agree to 3e-14 m on bicycle, 3e-13 m on single-track), and
-``info["compiled"]`` says which ran. paper-fig4 (168 s simulated), CPU s, medians of 4
-alternating runs in one process: bicycle 2.24 numpy against 1.53 compiled, single-track
-6.58 against 2.14. What is left is the rest of the period in numpy (mapping, navigation,
-rows, events), which the MuJoCo engine's loop has compiled too.
+With numba (``harness.compiled.available``) the controller and the mapping are the MuJoCo
+engine's kernels, and a period's RK4 steps of every car run in one call
+(``harness.compiled.planar``); numpy stays the reference they are tested equal to
+(``tests/test_compiled_period.py``: 60 s of paper-fig4 agree to 3e-14 m on bicycle,
+3e-13 m on single-track), and ``info["compiled"]`` says which ran. paper-fig4 (168 s
+simulated), CPU s, medians of 4 alternating runs in one process: bicycle 2.35 numpy
+against 1.30 compiled, single-track 6.98 against 1.57. The rest of the period (sensing,
+navigation, checks, rows, events) stays numpy; the MuJoCo engine's loop has it compiled.
 """
 
 from __future__ import annotations
@@ -57,7 +57,14 @@ import models
 from harness import compiled
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
-from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
+from harness.engines.mapping import (
+    Command,
+    MappingParams,
+    MappingState,
+    map_controls,
+    mapping_params,
+    turnable_yaw_rate,
+)
 from harness.engines.mujoco import layout_key
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
@@ -136,6 +143,28 @@ def _compiled_steps(engine: str):
     return dataclasses.replace(PLANTS[engine], compiled=True), compiled_evaluate
 
 
+def _commander(kernels: bool, mp: MappingParams):
+    """``map_controls`` as the loop calls it, ``(sigma (B, n, 2), measured (B, n, 5),
+    active (B,), state, dt) -> Command``; with ``kernels``, ``harness.compiled.period.command``
+    on the same ``MappingState`` (advanced in place), which leaves the commands of inactive
+    variants at 0 (the loop uses none of them)."""
+    if not kernels:
+        return lambda sigma, measured, active, st, dt: map_controls(
+            sigma[..., SIGMA_V], sigma[..., SIGMA_OMEGA], measured[..., V], measured[..., OMEGA], st, mp, dt)
+    from harness.compiled import period
+
+    packed = period.pack_mapping(mp)
+
+    def command(sigma, measured, active, st: MappingState, dt: float) -> Command:
+        out, flags = np.zeros(mp.wheelbase.shape + (3,)), np.zeros(mp.wheelbase.shape + (4,), dtype=bool)
+        period.command(sigma, measured, active, packed, st.v_ref, st.omega_ref, st.steer, st.integral, st.direction,
+                       dt, out, flags)
+        return Command(torque=out[..., 0], steer=out[..., 1], v_cmd=out[..., 2], at_torque_limit=flags[..., 0],
+                       at_steer_limit=flags[..., 1], at_rate_limit=flags[..., 2], floor_active=flags[..., 3])
+
+    return command
+
+
 def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
     """One scenario on ``engine`` (``bicycle`` or ``single-track``), a batch of one;
     ``progress(t)`` (t in s) now and then."""
@@ -162,6 +191,7 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     car = planar_car(variants)
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
     mp = mapping_params(variants, geo)
+    map_period = _commander(plant.compiled, mp)
     params = Params.stack([p.params for p in problems])
     navs = [Navigator(p) for p in problems]
     goal = np.stack([p.targets for p in problems])
@@ -228,11 +258,11 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
             ending |= active & at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., V],
                                        mapping.v_ref)
 
-        cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V],
-                           measured[..., OMEGA], mapping, mp, dt)
+        cmd = map_period(ev.sigma, measured, active, mapping, dt)
         flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
         for what, flag, was in zip(CLAMPS, flags, clamp_on, strict=True):
-            for b, i in np.argwhere(flag & ~was & active[:, None]):
+            rising = flag & ~was & active[:, None]
+            for b, i in np.argwhere(rising) if rising.any() else ():
                 events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         clamp_on = flags
 
