@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import compiled
 from harness.bench_scaling import growth, scaling_table
 from harness.bench_sweep import against_bare, full_length, variants_of
 from harness.engines.kinematic import run_kinematic
@@ -267,7 +268,7 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
         from harness.engines.reference import package_parameters, package_rhs
     except ImportError:  # the optional extra 'card' is not installed
         package_parameters = None
-    for label, module, code in (("KS", bicycle, "ks"), ("ST", single_track, "st")):
+    for label, module, code, engine in (("KS", bicycle, "ks", "bicycle"), ("ST", single_track, "st", "single-track")):
         x1 = np.zeros((1, s.n_robots, module.DIM))
         x1[..., module.SPEED] = 3.0
         if package_parameters is not None:
@@ -281,7 +282,24 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
             cost = timeit.timeit(lambda m=module, x=x, car=car: m.rhs(x, 0.1, 0.2, car), number=number) / number
             out.append(_row(f"{label} model per car: vectorised, {batch} x {s.n_robots} cars in one call",
                             1e6 * cost / (batch * s.n_robots), "us"))
+            if compiled.available():
+                out.append(_row(f"{label} model per car: compiled, {batch} x {s.n_robots} cars in one RK4 step",
+                                kernel_rhs_cost(engine, x, car, number), "us per right-hand side"))
     return out
+
+
+def kernel_rhs_cost(engine: str, x, car, number: int) -> float:
+    """us per car and right-hand side of the planar engine's kernel (``harness.compiled.planar``),
+    timed over one RK4 step (four right-hand sides) of every car in ``x``."""
+    from harness.compiled import planar as kernels
+    from harness.engines.planar import PLANTS
+
+    kind, out = kernels.KINDS[engine], np.empty_like(x)
+    packed = kernels.pack(kind, PLANTS[engine].model.hold(x, 0.1, 0.2, car), car)
+    counts = np.ones(len(x), dtype=np.int64)
+    kernels.advance(kind, x, packed, 0.02, counts, out)  # compiled or loaded before timing
+    cost = timeit.timeit(lambda: kernels.advance(kind, x, packed, 0.02, counts, out), number=number) / number
+    return 1e6 * cost / (4 * x.shape[0] * x.shape[1])
 
 
 def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:

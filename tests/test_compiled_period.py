@@ -526,3 +526,13 @@ def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
              override(base, "simulation.duration", 3.0)]
     for a, b in zip(*planar_runs_both(batch, engine, monkeypatch), strict=True):
         assert_runs_agree(a, b)
+
+
+def test_bench_states_the_planar_kernels_cost_per_car():
+    from harness.bench import model_cost_rows
+
+    rows = {r["name"]: r for r in model_cost_rows(load("paper-fig4"), number=3)}
+    for label in ("KS", "ST"):
+        for batch in (1, 8):
+            row = rows[f"{label} model per car: compiled, {batch} x 3 cars in one RK4 step"]
+            assert row["unit"] == "us per right-hand side" and 0 < row["value"] < 1e4
