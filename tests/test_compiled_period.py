@@ -1,13 +1,17 @@
 """The compiled control period (``harness.compiled.period``, ``harness.engines.compiled_loop``)
-against the numpy reference it replaces: kernel by kernel on inputs that reach every
-branch, then the whole loop.
+and the planar engines' plant kernel (``harness.compiled.planar``) against the numpy
+reference they replace: kernel by kernel on inputs that reach every branch, then the
+whole loops.
 
 Tolerances: the kernels call the C library's tan, atan, atan2 and hypot where numpy may
 use its own vectorised ones (SVML on AVX-512 machines), which differ by an ulp or two;
 a single kernel is therefore equal to 1e-14 relative (a few ulps), not bit for bit, and
 its flags are equal. Over a closed loop those ulps pass through the contacts; 10 s of
 paper-fig4 measured 1.3e-14 m in the state and 3.8e-12 N m in the torques: the loop is
-checked to 1e-9 (state) and 1e-7 (every channel), a thousand times that.
+checked to 1e-9 (state) and 1e-7 (every channel), a thousand times that. The planar
+plant's period of up to 40 RK4 steps goes through the same ulps without contacts: checked
+to 1e-12 relative; 60 s of paper-fig4 measured 3e-14 m (bicycle) and 3e-13 m
+(single-track) in the state.
 """
 
 from __future__ import annotations
