@@ -519,7 +519,9 @@ def planar_runs_both(variants, engine, monkeypatch):
 @pytest.mark.parametrize("engine", ["bicycle", "single-track"])
 def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
     """The planar engines' loops with the compiled plant and controller against numpy's:
-    paper-fig4, then a batch with noise, delay, another friction and a variant ending early."""
+    paper-fig4, then a batch with noise, delay, another friction, a variant ending early and
+    one on ice. On single-track (as on MuJoCo) robot 1, starting at 5 m/s beside obstacle 12,
+    leaves the domain at 0.78 s with mu 0.4 and at 0.66 s on ice (mu 0.05): failures too."""
     base = override(load("paper-fig4"), "simulation.duration", 10.0)
     numpy_runs, kernel_runs = planar_runs_both([base], engine, monkeypatch)
     assert kernel_runs[0].info["compiled"] and not numpy_runs[0].info["compiled"]
@@ -527,9 +529,13 @@ def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
     assert_clamp_events_cover_the_logged_rises(kernel_runs[0])
     noisy = override(override(base, "physics.sensor_noise", [0.02, 0.02, 0.01, 0.05, 0.02]), "seed", 4)
     batch = [override(noisy, "physics.actuation_delay", 0.06), override(base, "physics.friction", [0.4, 0.005, 0.0001]),
-             override(base, "simulation.duration", 3.0)]
-    for a, b in zip(*planar_runs_both(batch, engine, monkeypatch), strict=True):
+             override(base, "simulation.duration", 3.0), override(base, "physics.friction", [0.05, 0.005, 0.0001])]
+    numpy_runs, kernel_runs = planar_runs_both(batch, engine, monkeypatch)
+    for a, b in zip(numpy_runs, kernel_runs, strict=True):
         assert_runs_agree(a, b)
+    if engine == "single-track":  # a failing variant ends alone, and the rest go on
+        assert kernel_runs[-1].failure is not None and kernel_runs[-1].t[-1] < 1.0
+        assert kernel_runs[2].failure is None and kernel_runs[2].t[-1] == pytest.approx(3.0)
 
 
 def test_bench_states_the_planar_kernels_cost_per_car():
