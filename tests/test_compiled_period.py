@@ -460,6 +460,7 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     start[..., 2] = rng.uniform(-np.pi, np.pi, (B, n))
     start[..., 3] = rng.choice([0.0, 0.02, 0.3, 0.6, 1.5, 3.0, -0.8, -2.0], (B, n))
     start[..., 4] = rng.uniform(-1.0, 1.0, (B, n))
+    start[2, 0, 3] = 2.0
     x = plant.model.start(start, car)
     steer = x[..., plant.model.STEER]
     steer[:] = rng.uniform(-1, 1, (B, n)) * car.max_steer
@@ -469,6 +470,7 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     steer_to = steer + rng.uniform(-0.2, 0.2, (B, n))
     steer_to[0, 0], steer_to[1, 1] = car.max_steer[0, 0] + 0.1, -car.max_steer[1, 1] - 0.1
     torque = rng.uniform(-80.0, 80.0, (B, n))
+    car.height[2, 0], torque[2, 0] = 12.0, 500.0  # a car this tall lifts its front axle: grip_f < 0
     numpy_x, numpy_limited = plant.step(x, steer_to, torque, car, dt)
     kernel_x, kernel_limited = dataclasses.replace(plant, compiled=True).step(x, steer_to, torque, car, dt)
     close(kernel_x, numpy_x, rtol=1e-12, atol=1e-13)
@@ -488,6 +490,7 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
         rear_sat = np.abs(held.stiff_r * alpha_r) > held.cap_r
         for saturated in (front_sat, rear_sat):
             assert (saturated & ~slow).any() and (~saturated & ~slow).any()
+        assert held.grip_f[2, 0] < 0 and not slow[2, 0]
 
 
 def assert_clamp_events_cover_the_logged_rises(run):

@@ -54,8 +54,8 @@ def _clip(a, lo, hi):
 
 
 @njit
-def _maximum(a, b):
-    # np.maximum: NaN if either is NaN
+def maximum(a, b):
+    """``np.maximum`` of two floats: NaN if either is NaN."""
     return a + b if math.isnan(a) or math.isnan(b) else (a if a >= b else b)
 
 
@@ -257,18 +257,18 @@ def rises(now, active, threshold, scale, previous, count, largest, count_robot, 
     for b in range(B):
         if not active[b]:
             continue
-        scale[b] = _maximum(scale[b], _row_sum(now[b]))
+        scale[b] = maximum(scale[b], _row_sum(now[b]))
         limit = threshold * scale[b]
         rise_robot = now[b] - previous[b]
         rise = _row_sum(rise_robot)
         for i in range(n):
             if rise_robot[i] > limit:
                 count_robot[b, i] += 1
-                largest_robot[b, i] = _maximum(largest_robot[b, i], rise_robot[i])
+                largest_robot[b, i] = maximum(largest_robot[b, i], rise_robot[i])
             previous[b, i] = now[b, i]
         if rise > limit:
             count[b] += 1
-            largest[b] = _maximum(largest[b], rise)
+            largest[b] = maximum(largest[b], rise)
 
 
 @njit
@@ -314,7 +314,7 @@ def tyre_damping(sd, linvel, angvel, quat, wheel_offset, gain, min_speed, active
                 ox, oy = wheel_offset[i, w, 0], wheel_offset[i, w, 1]
                 rx, ry = c * ox - s * oy, s * ox + c * oy
                 speed = math.hypot(vx - omega * ry, vy + omega * rx)
-                damping[b, i, w] = -(gain[b, i, w] / _maximum(abs(speed), min_speed[b, i, w]))
+                damping[b, i, w] = -(gain[b, i, w] / maximum(abs(speed), min_speed[b, i, w]))
 
 
 # the per-robot channels a logged row holds besides state, L_i and the waypoint, in the
@@ -351,9 +351,9 @@ def log_row(row, logging, sd, measured, lyap, wp_index, sigma, st_v_ref, st_omeg
             v, omega = sd[b, a[4]], measured[b, i, OMEGA]
             c[11] = sd[b, a[5]]
             half = 0.5 * rear_track[i] * omega
-            slip_left = (sd[b, a[6]] * wheel_radius[i] - (v - half)) / _maximum(abs(v - half), 1.0)
-            slip_right = (sd[b, a[7]] * wheel_radius[i] - (v + half)) / _maximum(abs(v + half), 1.0)
-            c[12] = _maximum(abs(slip_left), abs(slip_right))
+            slip_left = (sd[b, a[6]] * wheel_radius[i] - (v - half)) / maximum(abs(v - half), 1.0)
+            slip_right = (sd[b, a[7]] * wheel_radius[i] - (v + half)) / maximum(abs(v + half), 1.0)
+            c[12] = maximum(abs(slip_left), abs(slip_right))
             for k in range(4):
                 c[13 + k] = 1.0 if flags[b, i, k] else 0.0
             c[17] = abs(measured[b, i, V]) * math.tan(mapping[b, i, M_MAX_STEER]) / mapping[b, i, M_WHEELBASE]

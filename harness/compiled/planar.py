@@ -11,8 +11,8 @@ single-track's 8.6 s on paper-fig4 (profiled). Here every car's steps run in one
 The inputs held over the period (``hold``: the constrained steering rate, the
 acceleration, the axle stiffnesses and grip limits) stay numpy, once per period, as in the
 reference; :func:`pack` lays them and the car out per car as :data:`BICYCLE_FIELDS` or
-:data:`SINGLE_TRACK_FIELDS`. A clamp keeps a NaN slip angle NaN, as ``np.minimum`` /
-``np.maximum`` do, so a state that turns non-finite fails on the same check.
+:data:`SINGLE_TRACK_FIELDS`. ``maximum`` and ``_min_max`` keep NaN as numpy does, so a
+state that turns non-finite fails on the same check.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from harness import compiled
+from harness.compiled.period import maximum
 
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising
 njit = numba.njit(cache=compiled.configure_cache(__file__), nogil=True, error_model="numpy")
@@ -47,13 +48,11 @@ def pack(kind: int, held, car) -> np.ndarray:
 
 
 @njit
-def _clamp(a, lo, hi):
-    """``np.minimum(np.maximum(a, lo), hi)`` for finite bounds, NaN kept."""
-    if a < lo:
-        return lo
-    if a > hi:
-        return hi
-    return a
+def _min_max(a, lo, hi):
+    """``np.minimum(np.maximum(a, lo), hi)``: NaN kept, and ``hi`` where ``lo > hi`` (a
+    front axle that a hard acceleration has lifted has a negative grip bound)."""
+    m = maximum(a, lo)
+    return m + hi if math.isnan(m) or math.isnan(hi) else (m if m <= hi else hi)
 
 
 @njit
@@ -88,9 +87,9 @@ def _single_track_flow(x, p, out):
         out[S_SLIP] = slip_rate
         return
     s = -1.0 if v < 0 else 1.0
-    speed = abs(v) if abs(v) > below else below
-    f_yf = _clamp(stiff_f * (s * (delta - beta) - front * r / speed), -grip_f, grip_f)
-    f_yr = _clamp(stiff_r * (-s * beta + rear * r / speed), -cap_r, cap_r)
+    speed = maximum(abs(v), below)
+    f_yf = _min_max(stiff_f * (s * (delta - beta) - front * r / speed), -grip_f, grip_f)
+    f_yr = _min_max(stiff_r * (-s * beta + rear * r / speed), -cap_r, cap_r)
     out[S_XC] = v * math.cos(psi + beta)
     out[S_YC] = v * math.sin(psi + beta)
     out[S_YAW] = r
