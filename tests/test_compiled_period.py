@@ -449,7 +449,7 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
 
     from harness.engines import single_track as st
     from harness.engines.car import drive_acceleration
-    from harness.engines.planar import PLANTS
+    from harness.engines.planar import PLANTS, RK4_REACH
 
     rng = np.random.default_rng(11)
     B, n, dt = 8, 4, 0.02
@@ -479,7 +479,7 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     if engine == "single-track":  # the branches were reached
         u_a, _ = drive_acceleration(torque, x[..., st.SPEED], car)
         speed = np.abs(x[..., st.SPEED])
-        counts = np.maximum(1, np.ceil(dt * st.stiffness(x, u_a, dt, car) / 2.5))
+        counts = np.maximum(1, np.ceil(dt * st.stiffness(x, u_a, dt, car) / RK4_REACH))
         assert len(np.unique(counts)) > 2 and counts.max() > 4
         slow = speed < car.kinematic_below
         assert (slow.any(axis=1) & ~slow.all(axis=1)).any()

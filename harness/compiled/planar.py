@@ -111,11 +111,12 @@ def advance(kind, x, p, dt, counts, out):
     ``x`` (B, n, dim) under its packed inputs ``p`` (B, n, k), into ``out`` (B, n, dim);
     ``lbcs.integrate.rk4`` per car, in its order of operations."""
     B, n, dim = x.shape
-    y, k1, k2, k3, k4 = np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim)
+    state, y, k1, k2, k3, k4 = (np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim),
+                                np.empty(dim))
     for b in range(B):
         h = dt / counts[b]
         for i in range(n):
-            state = x[b, i].copy()
+            state[:] = x[b, i]
             for _ in range(counts[b]):
                 _flow(kind, state, p[b, i], k1)
                 for j in range(dim):

@@ -30,9 +30,9 @@ machine): the package's KS 12 us and ST 149 us per car and call; the vectorised 
 and 387 us per car for the 3 cars of a paper preset in one call, 15 and 46 us per car for
 8 variants of them. So for a single run the package's scalar calls would be the cheaper
 physics (the controller and the bookkeeping cost more per control period than either);
-from a batch of a few variants the vectorised ones are. The compiled kernels below beat
-both: 0.13 us per car and right-hand side for ST at one variant, against the package's
-7.3 us and the vectorised 17.8 us in the same bench.
+from a batch of a few variants the vectorised ones are. The compiled kernels
+(``harness.compiled.planar``) beat both: 0.13 us per car and right-hand side for ST at
+one variant, against the package's 7.3 us and the vectorised 17.8 us in the same bench.
 
 With numba (``harness.compiled.available``) the controller and the mapping are the MuJoCo
 engine's kernels, and a period's RK4 steps of every car run in one call
