@@ -46,9 +46,9 @@ from mujoco.batch import Batch
 
 import models
 from harness import compiled
+from harness.engines import closed_loop, rows, tyres
 from harness.engines import kinematic as kinematic_engine
 from harness.engines import mujoco as mujoco_engine
-from harness.engines import rows, tyres
 from harness.scenario import Scenario, load, override
 
 PERIOD_PARTS = ("physics", "tyre schedule", "sensor gather", "controller", "mapping", "logging",
@@ -99,8 +99,8 @@ def timed_engine(timers: Timers, physics: str | Callable[[], str] = "physics"):
         (Batch, "step", physics),
         (tyres.TyreSchedule, "apply", "tyre schedule"),
         (models.CarReader, "essentials", "sensor gather"),
-        (mujoco_engine, "evaluate", "controller"),
-        (mujoco_engine, "map_controls", "mapping"),
+        (closed_loop, "evaluate", "controller"),
+        (closed_loop, "map_controls", "mapping"),
         (models, "ackermann", "mapping"),
         (models.CarReader, "read", "logging"),
         (rows.BatchRowLog, "add", "logging"),

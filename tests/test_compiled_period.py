@@ -26,6 +26,7 @@ from harness.compiled import period as P  # noqa: E402
 from harness.engines import mapping, rows  # noqa: E402
 from harness.engines import mujoco as mujoco_engine  # noqa: E402
 from harness.engines.compiled_loop import CompiledBatchRun  # noqa: E402
+from harness.engines.problem import at_rest  # noqa: E402
 from harness.scenario import load, override  # noqa: E402
 
 RTOL = 1e-14
@@ -300,7 +301,7 @@ def test_ends_at_duration_failure_and_rest_only_at_logged_instants():
     np.testing.assert_array_equal(ending, [True, True, False, False])
     P.ends(11, True, *args)
     np.testing.assert_array_equal(ending, [True, True, True, False])
-    expected = mujoco_engine.at_rest(measured[..., :2], wp_index, goal, radius, rest_speed[:, None], measured[..., 3],
+    expected = at_rest(measured[..., :2], wp_index, goal, radius, rest_speed[:, None], measured[..., 3],
                                      v_ref)
     np.testing.assert_array_equal(ending[2:], expected[2:])
 

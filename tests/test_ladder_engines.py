@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from harness.compare import ladder
+from harness.engines import planar
 from harness.engines.kinematic import run_kinematic
 from harness.engines.planar import run_batch, run_planar
 from harness.scenario import parse
@@ -184,3 +185,24 @@ def test_validation_pair_of_unknown_or_equal_engines_is_refused(pair):
     with pytest.raises(ScenarioError) as err:
         one_robot(0.0, validation={"pairs": [pair]})
     assert any(p.startswith("validation.pairs[0]: found") for p in err.value.problems)
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_actuation_delay_is_exact_and_holds_every_command(engine, monkeypatch):
+    """The planar plant gets each period's command ``physics.actuation_delay`` (0.2 s, 10
+    periods) later, all run long, and nothing before the delay. A queue one period long
+    or short, or one that applied the newest command once it filled, fails this."""
+    commanded, applied = [], []
+    original = planar.PlanarRun.apply_commands
+
+    def spy(self, cmd):
+        original(self, cmd)
+        commanded.append([cmd.steer[0, 0], cmd.torque[0, 0]])
+        applied.append(self.applied[0, 0].copy())  # steering angle, torque
+
+    monkeypatch.setattr(planar.PlanarRun, "apply_commands", spy)
+    run_planar(one_robot(0.5, duration=1.5, physics={"actuation_delay": 0.2}), engine)
+    commanded, applied = np.array(commanded), np.array(applied)
+    assert len(commanded) > 60 and not np.any(applied[:10])  # nothing applied before the delay
+    np.testing.assert_array_equal(applied[10:], commanded[:-10])
+    assert np.abs(commanded[10:] - commanded[:-10]).max(axis=0).min() > 0.05  # rad, N m: both changed meanwhile

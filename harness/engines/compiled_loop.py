@@ -28,8 +28,9 @@ from numba.core.registry import CPUDispatcher
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
 from harness.compiled import period as P
+from harness.engines.closed_loop import CLAMPS
 from harness.engines.mapping import Command
-from harness.engines.mujoco import CLAMPS, BatchRun, failure_for
+from harness.engines.mujoco import BatchRun, failure_for
 from harness.engines.problem import Problem
 from harness.engines.results import Event, EventKind
 from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_failure

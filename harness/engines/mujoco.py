@@ -40,7 +40,6 @@ others go on.
 from __future__ import annotations
 
 import time
-from collections import deque
 from collections.abc import Sequence
 
 import mujoco
@@ -49,21 +48,17 @@ from mujoco.batch import Batch, SimulationError
 
 import models
 from harness import compiled
-from harness.engines import rows
-from harness.engines.mapping import MappingState, map_controls, mapping_params, turnable_yaw_rate
-from harness.engines.navigation import Navigator
-from harness.engines.problem import Problem, at_rest
+from harness.engines.closed_loop import ClosedLoop
+from harness.engines.mapping import MappingState, turnable_yaw_rate
+from harness.engines.problem import Problem
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import BatchRowLog, LyapunovRises, failure_reason, wall_budget, wall_time_failure
+from harness.engines.rows import failure_reason
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
-from lbcs.control import evaluate
-from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
-from lbcs.params import Params
+from lbcs.model import SIGMA_OMEGA, SIGMA_V, V
 
 UPRIGHT_MIN = 0.5  # cos of 60 degrees: a chassis tilted further counts as flipped
 WARNING_NAMES = {int(getattr(mujoco.mjtWarning, w)): w for w in dir(mujoco.mjtWarning) if w.startswith("mjWARN_")}
-CLAMPS = ("torque", "steering angle", "steering rate")  # the limits a Command flags, in its order
 
 
 def layout_key(s: Scenario) -> str:
@@ -103,15 +98,17 @@ def _batch_class(problems: list[Problem]) -> type[BatchRun]:
     return BatchRun
 
 
-class BatchRun:
-    """B variants in one ``mujoco.batch.Batch``: the loop's state and its steps, each
-    on arrays (B, n) (variants, robots)."""
-
-    compiled = False  # the numpy loop (harness.engines.compiled_loop: the compiled one)
+class BatchRun(ClosedLoop):
+    """B variants in one ``mujoco.batch.Batch``: ``ClosedLoop`` with the MuJoCo car's
+    sensors, checks, rows and actuators."""
 
     def __init__(self, problems: list[Problem], nthread: int):
-        self.problems = problems
         variants = [p.scenario for p in problems]
+        geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
+        # what the tyres transmit at the floor's own friction
+        traction = np.array([[g.traction_torque(v.physics.friction[0]) for g in gs]
+                             for v, gs in zip(variants, geo, strict=True)])
+        super().__init__(problems, geo, traction)
         B, n = len(problems), problems[0].n_robots
         self.batch, compiled, self.hashes = start_batch(variants, nthread)
         self.models = compiled  # each variant's, for its recording
@@ -121,107 +118,23 @@ class BatchRun:
         self.flat_ctrl = models.ctrl_indices(compiled[0]).reshape(-1)
         self.body_ids = _car_bodies(compiled[0], n)
         self.body_index = np.array(list(self.body_ids.values()), dtype=int)
-        self.params = Params.stack([p.params for p in problems])
-        self.geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-        self.mp = mapping_params(variants, self.geo)
-        self.track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
         self.tyres = TyreSchedule(compiled, self.reader)
-        # what the tyres transmit at the floor's own friction; time above it per robot
-        self.traction = np.array([[g.traction_torque(v.physics.friction[0]) for g in gs]
-                                  for v, gs in zip(variants, self.geo)])
-        self.above_traction = np.zeros((B, n))
-        self.navs = [Navigator(p) for p in problems]
-        self.goal = np.stack([p.targets for p in problems])
-        self.radius = np.stack([p.target_radius for p in problems])
-        self.rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
-        self.noise = np.array([v.physics.sensor_noise for v in variants])  # (B, 5)
-        self.noisy = np.flatnonzero(self.noise.max(axis=1) > 0)
-        self.rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
-        ph = variants[0].physics
-        self.substeps, self.dt = ph.substeps, ph.substeps * ph.timestep  # the period in whole physics steps
-        self.duration_ticks = np.array([int(np.ceil(v.simulation.duration / self.dt - 1e-9)) for v in variants])
-        self.log_at = rows.logged_periods(variants[0].simulation.log_interval, self.dt, int(self.duration_ticks.max()))
-        self.wp = np.stack([nav.waypoints for nav in self.navs])
-        self.mask = np.stack([nav.point_mask for nav in self.navs])
-        self.wp_index = np.stack([nav.waypoint_index for nav in self.navs])
-        self.reach = np.stack([nav.reach() for nav in self.navs])  # distance at which a navigator is asked
         cs = self.reader.read(self.sensordata)
         self.mapping = MappingState.start(cs.v, cs.omega)
-        self.delayed = any(v.physics.delay_periods for v in variants)
-        self.pending = [deque([None] * v.physics.delay_periods) for v in variants]
         self.command = np.zeros((B, n, 4))  # CTRL_FIELDS order
-        self.log = BatchRowLog()
-        self.rises = LyapunovRises(n, B)
-        self.events: list[list[Event]] = [[] for _ in range(B)]
-        self.failure: list[str | None] = [None] * B
         self.collisions = np.zeros((B, n), dtype=int)
         self.in_contact = np.zeros((B, n), dtype=bool)
-        self.clamp_on = (np.zeros((B, n), dtype=bool),) * len(CLAMPS)
-        self.active, self.failed = np.ones(B, dtype=bool), np.zeros(B, dtype=bool)
-        self.steps = np.zeros(B, dtype=int)
-        self.ids = np.arange(B)  # the variants still stepping
+        self.contacts, self.upright = np.zeros((B, n)), np.ones((B, n))  # of the last reading
 
-    def loop(self, progress, started: float) -> None:
-        """One control period per pass until every variant has ended (``started``: the
-        ``time.perf_counter()`` the batch started at, for ``limits.wall_time``)."""
-        budget = wall_budget([p.scenario for p in self.problems])
-        k = 0
-        while True:
-            t = k * self.dt
-            measured, estimate, contacts, upright = self.read_sensors()
-            self.switch_waypoints(t, estimate)
-            ctrl_state = estimate  # the controller sees the measured pose and its reference velocities
-            ctrl_state[..., V], ctrl_state[..., OMEGA] = self.mapping.v_ref, self.mapping.omega_ref
-            ev = evaluate(ctrl_state, self.wp, self.mask, self.params)
-            self.count_collisions(t, contacts)
-            self.check_failures(t, measured, upright, ev)
-            if budget is not None and k % 8 == 0:
-                self.check_wall_time(t, time.perf_counter() - started > budget)
-            ending = self.ending(k, measured)
-            cmd = map_controls(ev.sigma[..., SIGMA_V], ev.sigma[..., SIGMA_OMEGA], measured[..., V],
-                               measured[..., OMEGA], self.mapping, self.mp, self.dt)
-            self.record_clamps(t, cmd)
-            active = self.active
-            self.above_traction[active] += self.dt * (np.abs(cmd.torque[active]) > self.traction[active])
-            self.log_rows(k, t, measured, ev, cmd, ending)
-            self.rises.add(ev.lyapunov, self.active)
-            if ending.any():
-                self.active &= ~ending
-                self.steps[ending] = k * self.substeps
-                if not self.active.any():
-                    return
-                self.ids = np.flatnonzero(self.active)
-            self.apply_commands(cmd)
-            self.step(t)
-            k += 1
-            if progress is not None and k % 250 == 0:
-                progress(k * self.dt)
-
-    def read_sensors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The measured state (B, n, 5), its estimate with ``physics.sensor_noise``,
-        collision contact counts and the chassis up-axis z (B, n)."""
-        measured, contacts, upright = self.reader.essentials(self.sensordata)
-        estimate = measured.copy()
-        for b in self.noisy:
-            estimate[b] += self.rngs[b].normal(0.0, 1.0, (measured.shape[1], STATE_DIM)) * self.noise[b]
-        return measured, estimate, contacts, upright
-
-    def switch_waypoints(self, t: float, estimate: np.ndarray) -> None:
-        """Waypoint switches on the estimated positions; a navigator is only asked where
-        a robot is near its current waypoint."""
-        near = np.hypot(estimate[..., 0] - self.wp[..., 0], estimate[..., 1] - self.wp[..., 1]) < self.reach
-        if not near.any():
-            return
-        for b in np.flatnonzero(self.active & near.any(axis=1)).tolist():
-            nav = self.navs[b]
-            for i, landmark in nav.update(t, estimate[b, :, :2]):
-                self.events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
-                self.rises.switch(b)
-            self.wp[b], self.mask[b], self.wp_index[b] = nav.waypoints, nav.point_mask, nav.waypoint_index
-            self.reach[b] = nav.reach()
+    def read_sensors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The measured state (B, n, 5) and its estimate; the collision contact counts
+        and the chassis up-axis z (B, n) kept for ``check_failures``."""
+        measured, self.contacts, self.upright = self.reader.essentials(self.sensordata)
+        return measured, self.with_noise(measured)
 
     def count_collisions(self, t: float, contacts: np.ndarray) -> None:
-        """Contacts of a car with anything but the floor; each new one is an event."""
+        """Contacts of a car with anything but the floor (``contacts`` (B, n)); each new
+        one is an event."""
         touching = contacts > 0
         new = touching & ~self.in_contact & self.active[:, None]
         self.in_contact = touching
@@ -231,9 +144,12 @@ class BatchRun:
                 self.events[b].append(Event(t, int(i), EventKind.COLLISION,
                                             f"robot {i} touched something other than the floor"))
 
-    def check_failures(self, t: float, measured, upright, ev) -> None:
-        """Variants to end as failed: non-finite state, a flipped car, a MuJoCo warning,
-        or the controller's state outside the Lyapunov domain."""
+    def check_failures(self, t: float, measured, ev) -> None:
+        """The new contacts of the last reading first (``count_collisions``), then the
+        variants to end as failed: non-finite state, a flipped car, a MuJoCo warning, or
+        the controller's state outside the Lyapunov domain."""
+        self.count_collisions(t, self.contacts)
+        upright = self.upright
         suspect = self.active & (
             ~np.isfinite(measured).all(axis=(1, 2)) | (upright < UPRIGHT_MIN).any(axis=1)
             | (self.batch.warning[:, :, 1] > 0).any(axis=1) | ~ev.in_domain.all(axis=1)
@@ -242,38 +158,6 @@ class BatchRun:
             for b in np.flatnonzero(suspect).tolist():
                 self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch))
             self.failed |= suspect
-
-    def check_wall_time(self, t: float, over: np.ndarray) -> None:
-        """Variants still running whose share of the batch's wall time is over (``over``
-        (B,)) fail: ``limits.wall_time``."""
-        late = self.active & ~self.failed & over
-        for b in np.flatnonzero(late).tolist():
-            self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
-        self.failed |= late
-
-    def fail(self, b: int, t: float, reason: str) -> None:
-        """Variant ``b`` ends as failed at ``t`` s: its reason and a failure event."""
-        self.failure[b] = reason
-        self.events[b].append(Event(t, None, EventKind.FAILURE, reason))
-
-    def ending(self, k: int, measured: np.ndarray) -> np.ndarray:
-        """(B,) variants that end at this period: failed, at their duration, or (at the
-        logged instants) resting in their targets, the reference speed too."""
-        ending = self.active & (self.failed | (k >= self.duration_ticks))
-        if self.log_at[k]:
-            ending |= self.active & at_rest(measured[..., :2], self.wp_index, self.goal, self.radius,
-                                            self.rest_speed, measured[..., V], self.mapping.v_ref)
-        return ending
-
-    def record_clamps(self, t: float, cmd) -> None:
-        """An event each time a robot reaches one of its actuator limits."""
-        flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
-        for what, flag, was in zip(CLAMPS, flags, self.clamp_on, strict=True):
-            rising = flag & ~was & self.active[:, None]
-            if rising.any():
-                for b, i in np.argwhere(rising):
-                    self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
-        self.clamp_on = flags
 
     def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
@@ -304,8 +188,7 @@ class BatchRun:
         command[..., 0], command[..., 1], command[..., 2], command[..., 3] = cmd.torque, cmd.torque, left, right
         if self.delayed:
             for b in ids:
-                self.pending[b].append(command[b].copy())  # command is rewritten every period
-                applied = self.pending[b].popleft()
+                applied = self.delayed_command(b, command[b])
                 if applied is not None:
                     self.ctrl[b, self.flat_ctrl] = applied.reshape(-1)
         elif len(ids) == B:
@@ -332,12 +215,7 @@ class BatchRun:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
         out = []
         for b, p in enumerate(self.problems):
-            info = {**self.rises.summary(b), "physics_steps": int(self.steps[b]), "control_period": self.dt,
-                    "model_hash": self.hashes[b], "substeps": self.substeps, "compiled": self.compiled,
-                    "footprint_radius": [g.footprint_radius for g in self.geo[b]],
-                    "traction_torque": self.traction[b].tolist(),
-                    "time_above_traction_limit": self.above_traction[b].tolist(),
-                    "protective_radius": p.protective_radius.tolist()}
+            info = {**self.info(b), "model_hash": self.hashes[b], "substeps": self.substeps}
             _, logged = self.log.rows(b)
             pos, quat = logged["body_pos"], logged["body_quat"]  # (T, nbody, 3), (T, nbody, 4)
             out.append(self.log.to_run(
@@ -347,6 +225,7 @@ class BatchRun:
                                    for j, name in enumerate(self.body_ids)}, model=self.models[b],
             ))
         return out
+
 
 def start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[mujoco.MjModel], list[str]]:
     """A persistent batch with one compiled model per variant, every car at its start."""

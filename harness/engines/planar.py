@@ -1,15 +1,15 @@
-"""The closed loop of the planar engines, ``bicycle`` and ``single-track``: the MuJoCo
-car's loop with a single-track model in place of the rigid body.
+"""The planar engines, ``bicycle`` and ``single-track``: the MuJoCo car's closed loop
+(``harness.engines.closed_loop``) with a single-track model in place of the rigid body.
 
-The same as ``harness.engines.mujoco`` where the two can be the same: each control period
-(``physics.control_period``, realised as ``physics.substeps`` steps of ``physics.timestep``)
-the state is measured (``physics.sensor_noise`` added to the estimate), waypoints switch on
-the estimate (``navigation``), the controller is evaluated at the measured pose with the
-reference velocities and mapped onto torque and steering (``mapping``, the same
-parameters as the MuJoCo car), and the command is applied ``physics.actuation_delay``
-later. A variant ends at rest in its targets (checked at the logged instants), at
-``simulation.duration``, or as failed when the state leaves the Lyapunov domain or turns
-non-finite. Batch first, like the MuJoCo engine: B variants of one layout at once.
+Each control period (``physics.control_period``, realised as ``physics.substeps`` steps of
+``physics.timestep``) runs the steps of ``ClosedLoop.loop``, as on MuJoCo: the state is
+measured (``physics.sensor_noise`` added to the estimate), waypoints switch on the
+estimate, the controller is evaluated at the measured pose with the reference velocities
+and mapped onto torque and steering (the same parameters as the MuJoCo car), and the
+command is applied ``physics.actuation_delay`` later. A variant ends at rest in its
+targets (checked at the logged instants), at ``simulation.duration``, or as failed when
+the state leaves the Lyapunov domain or turns non-finite. Batch first, like the MuJoCo
+engine: B variants of one layout at once (``PlanarRun``).
 
 The plant: within a period the front-wheel angle moves at the constant rate that takes it
 to the commanded angle by the period's end (the mapping has limited that rate already;
@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
@@ -59,34 +58,17 @@ import models
 from harness import compiled
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
-from harness.engines.mapping import (
-    Command,
-    MappingParams,
-    MappingState,
-    map_controls,
-    mapping_params,
-    turnable_yaw_rate,
-)
+from harness.engines.closed_loop import ClosedLoop, kernel_commander
+from harness.engines.mapping import Command, MappingState, turnable_yaw_rate
 from harness.engines.mujoco import layout_key
-from harness.engines.navigation import Navigator
-from harness.engines.problem import Problem, at_rest
-from harness.engines.results import EngineRun, Event, EventKind
-from harness.engines.rows import (
-    BatchRowLog,
-    LyapunovRises,
-    failure_reason,
-    logged_periods,
-    wall_budget,
-    wall_time_failure,
-)
+from harness.engines.problem import Problem
+from harness.engines.results import EngineRun
+from harness.engines.rows import failure_reason
 from harness.scenario import Scenario
-from lbcs.control import evaluate
 from lbcs.integrate import rk4_defined
-from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
-from lbcs.params import Params
+from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, V
 
 RK4_REACH = 2.5  # h * (largest rate) at most this: RK4's real stability bound is 2.79
-CLAMPS = ("torque", "steering angle", "steering rate")
 
 
 @dataclass(frozen=True)
@@ -135,36 +117,84 @@ class Plant:
 PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}
 
 
-def _compiled_steps(engine: str):
-    """(plant, the controller's evaluate): the plant's steps and the controller as numba
-    kernels where ``harness.compiled.available()``, else numpy's (the reference)."""
-    if not compiled.available():
-        return PLANTS[engine], evaluate
-    from harness.compiled.controller import evaluate as compiled_evaluate
+class PlanarRun(ClosedLoop):
+    """B variants on a planar ``plant``: ``ClosedLoop`` with the model's state for
+    sensors, the domain for failures, and RK4 for the plant. With ``plant.compiled``
+    the controller and the mapping are the MuJoCo engine's kernels too."""
 
-    return dataclasses.replace(PLANTS[engine], compiled=True), compiled_evaluate
+    def __init__(self, problems: list[Problem], plant: Plant):
+        variants = [p.scenario for p in problems]
+        car = planar_car(variants)
+        geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
+        super().__init__(problems, geo, 0.5 * car.traction_force * car.wheel_radius)  # mu F_z r per rear wheel
+        self.plant, self.car, self.compiled = plant, car, plant.compiled
+        if plant.compiled:
+            from harness.compiled.controller import evaluate as compiled_evaluate
 
+            self.evaluate, self.map_controls = compiled_evaluate, kernel_commander(self.mp)
+        B, n = len(problems), problems[0].n_robots
+        self.x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
+        measured = plant.model.observe(self.x, car)
+        self.mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
+        self.applied = np.zeros((B, n, 2))  # steering angle, torque in force
+        self.held = np.zeros((B, n), dtype=bool)  # whether the traction limit held the drive force
 
-def _commander(kernels: bool, mp: MappingParams):
-    """``map_controls`` as the loop calls it, ``(sigma (B, n, 2), measured (B, n, 5),
-    active (B,), state, dt) -> Command``; with ``kernels``, ``harness.compiled.period.command``
-    on the same ``MappingState`` (advanced in place), which leaves the commands of inactive
-    variants at 0 (the loop uses none of them)."""
-    if not kernels:
-        return lambda sigma, measured, active, st, dt: map_controls(
-            sigma[..., SIGMA_V], sigma[..., SIGMA_OMEGA], measured[..., V], measured[..., OMEGA], st, mp, dt)
-    from harness.compiled import period
+    def read_sensors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The model's state as measured (B, n, 5) and its estimate."""
+        measured = self.plant.model.observe(self.x, self.car)
+        return measured, self.with_noise(measured)
 
-    packed = period.pack_mapping(mp)
+    def check_failures(self, t: float, measured, ev) -> None:
+        """Variants to end as failed: non-finite state, or the controller's state outside
+        the Lyapunov domain (there are no contacts: an obstacle is the domain's boundary)."""
+        suspect = self.active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
+        for b in np.flatnonzero(suspect).tolist():
+            self.fail(b, t, failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t))
+        self.failed |= suspect
 
-    def command(sigma, measured, active, st: MappingState, dt: float) -> Command:
-        out, flags = np.zeros(mp.wheelbase.shape + (3,)), np.zeros(mp.wheelbase.shape + (4,), dtype=bool)
-        period.command(sigma, measured, active, packed, st.v_ref, st.omega_ref, st.steer, st.integral, st.direction,
-                       dt, out, flags)
-        return Command(torque=out[..., 0], steer=out[..., 1], v_cmd=out[..., 2], at_torque_limit=flags[..., 0],
-                       at_steer_limit=flags[..., 1], at_rate_limit=flags[..., 2], floor_active=flags[..., 3])
+    def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
+        """A row per active variant at the logged instants, and the last row of those ending."""
+        logging = self.active if self.log_at[k] else self.active & ending
+        if not logging.any():
+            return
+        model, x, mp, mapping = self.plant.model, self.x, self.mp, self.mapping
+        steer = x[..., model.STEER]
+        left, right = models.ackermann(steer, mp.wheelbase, self.track)
+        self.log.add(
+            logging, t, measured, ev.lyapunov, self.wp_index,
+            sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
+            v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
+            steer_cmd=cmd.steer, steer=steer, steer_left=left, steer_right=right,
+            torque_left=self.applied[..., 1], torque_right=self.applied[..., 1],
+            lateral_slip=model.lateral_slip(x, self.car), slip_ratio=model.slip_ratio(x, self.car),
+            at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
+            at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
+            turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
+            at_traction_limit=self.held,
+        )
 
-    return command
+    def apply_commands(self, cmd: Command) -> None:
+        """Steering angle and torque held from now on, ``physics.actuation_delay`` later."""
+        command = np.stack([cmd.steer, cmd.torque], axis=-1)
+        if not self.delayed:
+            self.applied[self.ids] = command[self.ids]
+            return
+        for b in self.ids:
+            now = self.delayed_command(b, command[b])
+            if now is not None:
+                self.applied[b] = now
+
+    def step(self, t: float) -> None:
+        """One control period of every car (``Plant.step``); the ended variants' states stay."""
+        with np.errstate(all="ignore"):  # a failed variant may hold non-finite numbers
+            x_new, self.held = self.plant.step(self.x, self.applied[..., 0], self.applied[..., 1], self.car, self.dt)
+        self.x = np.where(self.active[:, None, None], x_new, self.x)
+
+    def runs(self, engine: str, wall: float) -> list[EngineRun]:
+        """Each variant's ``EngineRun``; the wall time is shared out evenly."""
+        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.failure[b],
+                                wall_time=wall / len(self.problems), info=self.info(b))
+                for b, p in enumerate(self.problems)]
 
 
 def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
@@ -174,142 +204,14 @@ def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
 
 
 def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None) -> list[EngineRun]:
-    """Variants of one layout (``mujoco.layout_key``) together on ``engine``. A variant
-    that fails ends alone, with its reason in ``EngineRun.failure``.
-
-    Over 60 lines: one control period's steps share a dozen arrays. The MuJoCo engine's
-    loop, which this one follows step by step, holds them in a class (``mujoco.BatchRun``)
-    whose methods are the named steps; a base class of the two loops would give both the
-    same steps once (a change still to make).
-    """
+    """Variants of one layout (``mujoco.layout_key``) together on ``engine``, with the
+    compiled plant, controller and mapping where ``harness.compiled.available()``. A
+    variant that fails ends alone, with its reason in ``EngineRun.failure``."""
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
-    variants = [p.scenario for p in problems]
-    if len({layout_key(v) for v in variants}) != 1:
+    if len({layout_key(p.scenario) for p in problems}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
-    plant, evaluate = _compiled_steps(engine)
-    B, s0 = len(variants), variants[0]
-    n = s0.n_robots
-    car = planar_car(variants)
-    geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-    mp = mapping_params(variants, geo)
-    map_period = _commander(plant.compiled, mp)
-    params = Params.stack([p.params for p in problems])
-    navs = [Navigator(p) for p in problems]
-    goal = np.stack([p.targets for p in problems])
-    radius = np.stack([p.target_radius for p in problems])
-    rest_speed = np.array([v.simulation.rest_speed for v in variants])[:, None]
-    noise = np.array([v.physics.sensor_noise for v in variants])
-    rngs = [np.random.default_rng([v.seed, 3]) for v in variants]
-    ph = s0.physics
-    dt = ph.substeps * ph.timestep
-    duration_ticks = np.array([int(np.ceil(v.simulation.duration / dt - 1e-9)) for v in variants])
-    log_at = logged_periods(s0.simulation.log_interval, dt, int(duration_ticks.max()))
-    track = np.array([[r.vehicle.track for r in v.robots] for v in variants])
-
-    x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
-    measured = plant.model.observe(x, car)
-    mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
-    pending = [deque([None] * v.physics.delay_periods) for v in variants]
-    applied = np.zeros((B, n, 2))  # steering angle, torque in force
-    log = BatchRowLog()
-    rises = LyapunovRises(n, B)
-    events: list[list[Event]] = [[] for _ in range(B)]
-    failure: list[str | None] = [None] * B
-    active = np.ones(B, dtype=bool)
-    clamp_on = (np.zeros((B, n), dtype=bool),) * 3
-    traction = np.zeros((B, n), dtype=bool)
-    traction_torque = 0.5 * car.traction_force * car.wheel_radius  # mu F_z r per rear wheel
-    above_traction = np.zeros((B, n))  # s, commanded torque above it
-    wp = np.stack([nav.waypoints for nav in navs])
-    mask = np.stack([nav.point_mask for nav in navs])
-    wp_index = np.stack([nav.waypoint_index for nav in navs])
-    reach = np.stack([nav.reach() for nav in navs])  # distance at which a navigator is asked
-    steps = np.zeros(B, dtype=int)
-    budget = wall_budget(variants)
-    k = 0
-    while True:
-        t = k * dt
-        measured = plant.model.observe(x, car)
-        estimate = measured.copy()
-        for b in np.flatnonzero(noise.max(axis=1) > 0):
-            estimate[b] += rngs[b].normal(0.0, 1.0, (n, STATE_DIM)) * noise[b]
-        # the navigators only need a call where a robot is near its current waypoint
-        near = np.hypot(estimate[..., 0] - wp[..., 0], estimate[..., 1] - wp[..., 1]) < reach
-        for b in np.flatnonzero(active & near.any(axis=1)).tolist():
-            for i, landmark in navs[b].update(t, estimate[b, :, :2]):
-                events[b].append(Event(t, i, EventKind.WAYPOINT, f"robot {i} reached landmark {landmark}"))
-                rises.switch(b)
-            wp[b], mask[b], wp_index[b] = navs[b].waypoints, navs[b].point_mask, navs[b].waypoint_index
-            reach[b] = navs[b].reach()
-        estimate[..., V], estimate[..., OMEGA] = mapping.v_ref, mapping.omega_ref
-        ev = evaluate(estimate, wp, mask, params)
-
-        failed = active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
-        for b in np.flatnonzero(failed):
-            reason = failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
-            failure[b] = reason
-            events[b].append(Event(t, None, EventKind.FAILURE, reason))
-        if budget is not None and k % 8 == 0:  # limits.wall_time
-            for b in np.flatnonzero(active & ~failed & (time.perf_counter() - started > budget)):
-                reason = wall_time_failure(variants[b].limits.wall_time, t)
-                failed[b], failure[b] = True, reason
-                events[b].append(Event(t, None, EventKind.FAILURE, reason))
-        ending = failed | (active & (k >= duration_ticks))
-        if log_at[k]:
-            ending |= active & at_rest(measured[..., :2], wp_index, goal, radius, rest_speed, measured[..., V],
-                                       mapping.v_ref)
-
-        cmd = map_period(ev.sigma, measured, active, mapping, dt)
-        flags = (cmd.at_torque_limit, cmd.at_steer_limit, cmd.at_rate_limit)
-        for what, flag, was in zip(CLAMPS, flags, clamp_on, strict=True):
-            rising = flag & ~was & active[:, None]
-            for b, i in np.argwhere(rising) if rising.any() else ():
-                events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
-        clamp_on = flags
-
-        logging = active if log_at[k] else active & ending
-        if logging.any():
-            steer = x[..., plant.model.STEER]
-            left, right = models.ackermann(steer, mp.wheelbase, track)
-            slip, spin = plant.model.lateral_slip(x, car), plant.model.slip_ratio(x, car)
-            log.add(
-                logging, t, measured, ev.lyapunov, wp_index,
-                sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
-                v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
-                steer_cmd=cmd.steer, steer=steer, steer_left=left, steer_right=right,
-                torque_left=applied[..., 1], torque_right=applied[..., 1], lateral_slip=slip, slip_ratio=spin,
-                at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
-                at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
-                turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
-                at_traction_limit=traction,
-            )
-        rises.add(ev.lyapunov, active)
-        above_traction[active] += dt * (np.abs(cmd.torque[active]) > traction_torque[active])
-        steps[ending] = k * ph.substeps
-        active &= ~ending
-        if not active.any():
-            break
-
-        command = np.stack([cmd.steer, cmd.torque], axis=-1)
-        for b in np.flatnonzero(active):
-            pending[b].append(command[b])
-            now = pending[b].popleft()
-            if now is not None:
-                applied[b] = now
-        with np.errstate(all="ignore"):  # a failed variant may hold non-finite numbers
-            x_new, traction = plant.step(x, applied[..., 0], applied[..., 1], car, dt)
-        x = np.where(active[:, None, None], x_new, x)
-        k += 1
-        if progress is not None and k % 250 == 0:
-            progress(k * dt)
-
-    wall = time.perf_counter() - started
-    runs = []
-    for b, p in enumerate(problems):
-        info = {**rises.summary(b), "control_period": dt, "physics_steps": int(steps[b]), "compiled": plant.compiled,
-                "traction_torque": traction_torque[b].tolist(), "time_above_traction_limit": above_traction[b].tolist(),
-                "footprint_radius": [g.footprint_radius for g in geo[b]],
-                "protective_radius": p.protective_radius.tolist()}
-        runs.append(log.to_run(b, engine, p, navs[b], events[b], failure[b], wall_time=wall / B, info=info))
-    return runs
+    plant = dataclasses.replace(PLANTS[engine], compiled=compiled.available())
+    run = PlanarRun(problems, plant)
+    run.loop(progress, started)
+    return run.runs(engine, time.perf_counter() - started)
