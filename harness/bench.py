@@ -320,7 +320,8 @@ def scaling_rows(duration: float) -> list[dict]:
     exponent of its growth with the number of robots."""
     table = scaling_table(duration)
     rows = [_row(f"scaling: {e['engine']}, {e['robots']} robots, {e['obstacles']} obstacles", e["cpu_per_sim_s"],
-                 f"CPU s / simulated s ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot"
+                 f"CPU s / simulated s beyond the start ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot; "
+                 f"the start {1e3 * e['start_up_cpu_s']:.0f} ms"
                  + (f"; ended early: {e['failure']})" if e["failure"] else ")"))
             for e in table]
     rows += [_row(f"scaling exponent: {g['engine']}, {g['obstacles']} obstacles, robots {g['robots'][0]} -> "
