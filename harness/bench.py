@@ -147,8 +147,8 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     one = against_bare([phys_s], nthread=1, repeats=REPEATS)
     period = f"{phys_s.physics.control_period * 1e3:g} ms control period"
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
-                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare "
-                     f"before and after differ by {100 * one['bare_spread']:.0f} %)", ">= 0.85"))
+                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare: "
+                     "mj_step replaying the engine's controls)", ">= 0.85"))
     rows.append(_row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
                      "ratio of CPU s in the run (its physics calls timed; no bare run to drift against)"))
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)

@@ -2,8 +2,8 @@
 one-at-a-time runs.
 
 ``against_bare``: one ``run_batch`` of variants; its physics steps per CPU second of this
-process (all threads) against bare ``mj_step`` per CPU second on the same scene,
-measured just before and just after. CPU time makes the ratio a per-core figure that
+process (all threads) against bare ``mj_step`` per CPU second on the same scenes driven by
+the same controls (``bare_replay_rate``), measured in turn. CPU time makes the ratio a per-core figure that
 other work on the machine disturbs less than wall time would. The bench's per-core row
 runs the batch on one MuJoCo thread, as a study's workers do when it has a chunk per
 core; a second row runs it on a thread per core in one process, which costs CPU time
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -42,23 +43,104 @@ def variants_of(s: Scenario, count: int = len(FRICTIONS)) -> list[Scenario]:
     return [override(s, "physics.friction[0]", round(1.0 - 0.01 * b, 6)) for b in range(count)]
 
 
-def bare_cpu_rate(s: Scenario, steps: int) -> float:
-    """Physics steps per CPU second of ``mj_step`` in C on the compiled scene, the cars
-    driving off at their start speeds."""
-    m = models.build_model(s)
-    d = mujoco.MjData(m)
-    models.initial_state(m, d, s)
-    mujoco.mj_step(m, d, nstep=10)  # warm up
-    started = time.process_time()
-    mujoco.mj_step(m, d, nstep=steps)
-    return steps / (time.process_time() - started)
+@dataclass
+class Tape:
+    """What one ``run_batch`` gave MuJoCo before each control period's physics call:
+    ``ctrl`` (B, nu), each variant's compliant-tyre pair damping, and the variants that
+    stepped (None: all). ``substeps``: physics steps per period."""
+
+    substeps: int
+    periods: list[tuple[np.ndarray, list[np.ndarray], np.ndarray | None]] = field(default_factory=list)
 
 
-def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int, float]:
+def record_tape(variants: list[Scenario], nthread: int) -> Tape:
+    """Run ``variants`` once (untimed) and keep their ``Tape``."""
+    from harness.engines import mujoco as engine
+
+    cls: type = engine.BatchRun
+    if compiled.available():
+        from harness.engines.compiled_loop import CompiledBatchRun
+
+        cls = CompiledBatchRun  # its step is the outermost (it may call BatchRun.step)
+    tape = Tape(variants[0].physics.substeps)
+    original = cls.__dict__["step"]
+
+    def step(run, t):
+        every = len(run.ids) == len(run.problems)
+        tape.periods.append((run.ctrl.copy(), [sf[:, 1].copy() for sf in run.tyres.solreffriction],
+                             None if every else run.ids.copy()))
+        original(run, t)
+
+    cls.step = step
+    try:
+        run_batch(variants, nthread=nthread)
+    finally:
+        cls.step = original
+    return tape
+
+
+class Replay:
+    """The bare side of ``against_bare``: ``tape`` replayed with ``mj_step`` on a fresh
+    compiled scene per variant from its start, the engine's controls and tyre damping set
+    before each period's steps, so that the cars drive as the engine drove them. (Coasting
+    from their start speeds instead, they run into obstacles and walls, whose contacts
+    made a step 13-16 % dearer than one of the engine's.) Called with a time (as the
+    engine's ``progress``, every 250 control periods) it replays the periods the engine
+    has stepped since the last call, so that the two take turns every few tens of ms and
+    the machine's speed drifting moves both alike; ``finish`` replays the rest.
+
+    The replay is the engine's run bit for bit over the first period only:
+    ``Batch.step`` continues from its last stage, and paper-fig4's replay is 1.5e-5 m
+    apart after 2 periods, so later on the paths part."""
+
+    def __init__(self, variants: list[Scenario], tape: Tape, every: int = 250):
+        self.tape, self.every = tape, every
+        self.sims = []
+        for b, s in enumerate(variants):
+            m = models.build_model(s)
+            d = mujoco.MjData(m)
+            models.initial_state(m, d, s)
+            inputs = [(ctrl[b], damp[b]) for ctrl, damp, ids in tape.periods if ids is None or b in ids]
+            self.sims.append((m, d, inputs))
+        self.done = 0  # periods of the tape replayed
+        self.cpu, self.steps = 0.0, 0  # of the physics loops
+        self.total = 0.0  # CPU s of every call, bookkeeping included (what the engine's timing leaves out)
+
+    def __call__(self, _t: float | None = None) -> None:
+        """The engine's ``progress``: replay the ``every`` periods it has stepped since."""
+        self.advance(self.done + self.every)
+
+    def finish(self) -> None:
+        """Replay what is left of the tape."""
+        self.advance(len(self.tape.periods))
+
+    def advance(self, upto: int) -> None:
+        """Replay each variant's periods up to tape period ``upto``."""
+        called = time.process_time()
+        for m, d, inputs in self.sims:
+            damping, todo = m.pair_solreffriction[:, 1], inputs[self.done:upto]
+            started = time.process_time()
+            for ctrl, damp in todo:
+                d.ctrl[:] = ctrl
+                damping[:] = damp
+                mujoco.mj_step(m, d, nstep=self.tape.substeps)
+            self.cpu += time.process_time() - started
+            self.steps += len(todo) * self.tape.substeps
+        self.done = max(self.done, upto)
+        self.total += time.process_time() - called
+
+    @property
+    def rate(self) -> float:
+        """Physics steps per CPU second of the replay so far."""
+        return self.steps / self.cpu
+
+
+def engine_cpu_rate(variants: list[Scenario], nthread: int, between=None) -> tuple[float, int, float]:
     """Physics steps per CPU second (all threads) of one ``run_batch``, its steps, and the
     share of its CPU time spent in the physics calls (``step`` of the loop's class): a
     ratio within one run, which the machine's speed drifting between the bare and the
-    engine measurements cannot move."""
+    engine measurements cannot move. ``between``: called as the run's ``progress``; the
+    CPU time of its calls (its ``total``) is not the engine's."""
     from harness.bench_profile import Timers
     from harness.engines import mujoco as engine
 
@@ -73,8 +155,8 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int,
         cls.step = timers.wrap("physics", step, loop=False)
     try:
         started = time.process_time()
-        runs = run_batch(variants, nthread=nthread)
-        seconds = time.process_time() - started
+        runs = run_batch(variants, nthread=nthread, progress=between)
+        seconds = time.process_time() - started - (between.total if between is not None else 0.0)
     finally:
         for cls, step in saved:
             cls.step = step
@@ -83,20 +165,19 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int) -> tuple[float, int,
 
 
 def against_bare(variants: list[Scenario], nthread: int, repeats: int = 1) -> dict:
-    """The engine's CPU rate over bare ``mj_step``'s, the bare rate measured on the first
-    variant before and after the engine run (their mean, and both for the spread).
-    ``repeats`` > 1: that many such measurements, and the one of the median ratio, with
-    the lowest and highest ratios (``ratio_range``): on a machine shared with other work
-    the bare rate moves by a third within a minute, and one measurement with it."""
-    probe = max(2000, int(variants[0].simulation.duration / variants[0].physics.timestep) // 4)
+    """The engine's CPU rate over bare ``mj_step``'s replaying the engine's controls, the
+    two taking turns within the run (``Replay``). ``repeats`` > 1: that many such
+    measurements, and the one of the median ratio, with the lowest and highest ratios
+    (``ratio_range``): on a machine shared with other work the speed moves by a third
+    within a minute."""
+    tape = record_tape(variants, nthread)
     tries = []
     for _ in range(repeats):
-        before = bare_cpu_rate(variants[0], probe)
-        engine, steps, share = engine_cpu_rate(variants, nthread)
-        after = bare_cpu_rate(variants[0], probe)
-        bare = 0.5 * (before + after)
-        tries.append({"ratio": engine / bare, "engine": engine, "bare": bare, "bare_spread": abs(before - after) / bare,
-                      "steps": steps, "physics_share": share})
+        bare = Replay(variants, tape)
+        engine, steps, share = engine_cpu_rate(variants, nthread, between=bare)
+        bare.finish()
+        tries.append({"ratio": engine / bare.rate, "engine": engine, "bare": bare.rate, "steps": steps,
+                      "physics_share": share})
     tries.sort(key=lambda r: r["ratio"])
     return {**tries[(len(tries) - 1) // 2], "ratio_range": (tries[0]["ratio"], tries[-1]["ratio"]), "repeats": repeats}
 
