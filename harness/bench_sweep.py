@@ -3,8 +3,9 @@ one-at-a-time runs.
 
 ``against_bare``: one ``run_batch`` of variants; its physics steps per CPU second of this
 process (all threads) against bare ``mj_step`` per CPU second on the same scenes driven by
-the same controls (``bare_replay_rate``), measured in turn. CPU time makes the ratio a per-core figure that
-other work on the machine disturbs less than wall time would. The bench's per-core row
+the same controls (``Replay``), the two taking turns every 250 control periods. CPU time
+makes the ratio a per-core figure that other work on the machine disturbs less than wall
+time would. The bench's per-core row
 runs the batch on one MuJoCo thread, as a study's workers do when it has a chunk per
 core; a second row runs it on a thread per core in one process, which costs CPU time
 in MuJoCo's hand-over between threads.
