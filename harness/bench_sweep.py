@@ -83,12 +83,14 @@ def record_tape(variants: list[Scenario], nthread: int) -> Tape:
 class Replay:
     """The bare side of ``against_bare``: ``tape`` replayed with ``mj_step`` on a fresh
     compiled scene per variant from its start, the engine's controls and tyre damping set
-    before each period's steps, so that the cars drive as the engine drove them. (Coasting
-    from their start speeds instead, they run into obstacles and walls, whose contacts
-    made a step 13-16 % dearer than one of the engine's.) Called with a time (as the
-    engine's ``progress``, every 250 control periods) it replays the periods the engine
-    has stepped since the last call, so that the two take turns every few tens of ms and
-    the machine's speed drifting moves both alike; ``finish`` replays the rest.
+    before each period's steps, so that the cars drive as the engine drove them, over the
+    whole run. Called with a time (as the engine's ``progress``, every 250 control
+    periods) it replays the periods the engine has stepped since the last call, so that
+    the two take turns every few tens of ms and the machine's speed drifting moves both
+    alike; ``finish`` replays the rest. (Bare runs before and after the engine's, as the
+    bench had them, differed by up to 47 % on a shared 2-core machine. Their workload, the
+    cars coasting from their start speeds over a quarter of the run, cost about what the
+    replay of that quarter costs: 0.94-1.01 of its rate in alternating pairs.)
 
     The replay is the engine's run bit for bit over the first period only:
     ``Batch.step`` continues from its last stage, and paper-fig4's replay is 1.5e-5 m
