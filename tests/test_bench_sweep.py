@@ -21,12 +21,14 @@ def test_against_bare_repeated_reports_the_median_measurement_and_the_range(monk
 
     class FakeReplay:
         rate = 1000.0
+        made: list = []
 
         def __init__(self, variants, tape):
-            pass
+            self.finished = False
+            FakeReplay.made.append(self)
 
         def finish(self):
-            pass
+            self.finished = True
 
     monkeypatch.setattr(bench_sweep, "record_tape", lambda variants, nthread: None)
     monkeypatch.setattr(bench_sweep, "Replay", FakeReplay)
@@ -34,6 +36,7 @@ def test_against_bare_repeated_reports_the_median_measurement_and_the_range(monk
     out = bench_sweep.against_bare([load("paper-fig4")], nthread=1, repeats=3)
     assert out["ratio"] == 0.9 and out["engine"] == 900.0 and out["physics_share"] == 0.8
     assert out["ratio_range"] == (0.6, 1.2) and out["repeats"] == 3
+    assert len(FakeReplay.made) == 3 and all(r.finished for r in FakeReplay.made)  # a replay per repeat, finished
 
 
 def test_tape_holds_every_period_and_its_replay_drives_the_engine_first_steps_exactly():
