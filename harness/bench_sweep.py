@@ -3,11 +3,10 @@ one-at-a-time runs.
 
 ``against_bare``: one ``run_batch`` of variants; its physics steps per CPU second of this
 process (all threads) against bare ``mj_step`` per CPU second on the same scenes driven by
-the same controls (``Replay``), the two taking turns every 250 control periods. CPU time
-makes the ratio a per-core figure that other work on the machine disturbs less than wall
-time would. The bench's per-core row
-runs the batch on one MuJoCo thread, as a study's workers do when it has a chunk per
-core; a second row runs it on a thread per core in one process, which costs CPU time
+the same controls (``Replay``), the two taking turns every 250 control periods
+(``PROGRESS_PERIODS``). CPU time makes the ratio a per-core figure that other work on
+the machine disturbs less than wall time would. The bench's per-core row runs the batch
+on one MuJoCo thread, as a study's workers do when it has a chunk per core; a second row runs it on a thread per core in one process, which costs CPU time
 in MuJoCo's hand-over between threads.
 
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
@@ -31,6 +30,7 @@ import numpy as np
 
 import models
 from harness import compiled
+from harness.engines.closed_loop import PROGRESS_PERIODS
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.scenario import Scenario, load, override
 from harness.sweeps import workers
@@ -54,15 +54,22 @@ class Tape:
     periods: list[tuple[np.ndarray, list[np.ndarray], np.ndarray | None]] = field(default_factory=list)
 
 
-def record_tape(variants: list[Scenario], nthread: int) -> Tape:
-    """Run ``variants`` once (untimed) and keep their ``Tape``."""
+def loop_classes() -> list[type]:
+    """The MuJoCo engine's loop classes whose ``step`` (one period's physics call) the
+    bench wraps: ``BatchRun``, then ``CompiledBatchRun`` where it is the one that runs."""
     from harness.engines import mujoco as engine
 
-    cls: type = engine.BatchRun
+    classes: list[type] = [engine.BatchRun]
     if compiled.available():
         from harness.engines.compiled_loop import CompiledBatchRun
 
-        cls = CompiledBatchRun  # its step is the outermost (it may call BatchRun.step)
+        classes.append(CompiledBatchRun)
+    return classes
+
+
+def record_tape(variants: list[Scenario], nthread: int) -> Tape:
+    """Run ``variants`` once (untimed) and keep their ``Tape``."""
+    cls = loop_classes()[-1]  # the one that runs; its step is the outermost (it may call BatchRun.step)
     tape = Tape(variants[0].physics.substeps)
     original = cls.__dict__["step"]
 
@@ -84,8 +91,8 @@ class Replay:
     """The bare side of ``against_bare``: ``tape`` replayed with ``mj_step`` on a fresh
     compiled scene per variant from its start, the engine's controls and tyre damping set
     before each period's steps, so that the cars drive as the engine drove them, over the
-    whole run. Called with a time (as the engine's ``progress``, every 250 control
-    periods) it replays the periods the engine has stepped since the last call, so that
+    whole run. Called with a time (as the engine's ``progress``, every ``PROGRESS_PERIODS``
+    control periods) it replays the periods the engine has stepped since the last call, so that
     the two take turns every few tens of ms and the machine's speed drifting moves both
     alike; ``finish`` replays the rest. (Bare runs before and after the engine's, as the
     bench had them, differed by up to 47 % on a shared 2-core machine. Their workload, the
@@ -96,7 +103,7 @@ class Replay:
     ``Batch.step`` continues from its last stage, and paper-fig4's replay is 1.5e-5 m
     apart after 2 periods, so later on the paths part."""
 
-    def __init__(self, variants: list[Scenario], tape: Tape, every: int = 250):
+    def __init__(self, variants: list[Scenario], tape: Tape, every: int = PROGRESS_PERIODS):
         self.tape, self.every = tape, every
         self.sims = []
         for b, s in enumerate(variants):
@@ -145,14 +152,8 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int, between=None) -> tup
     engine measurements cannot move. ``between``: called as the run's ``progress``; the
     CPU time of its calls (its ``total``) is not the engine's."""
     from harness.bench_profile import Timers
-    from harness.engines import mujoco as engine
 
-    classes = [engine.BatchRun]
-    if compiled.available():
-        from harness.engines.compiled_loop import CompiledBatchRun
-
-        classes.append(CompiledBatchRun)
-    saved = [(cls, cls.__dict__["step"]) for cls in classes]
+    saved = [(cls, cls.__dict__["step"]) for cls in loop_classes()]
     timers = Timers()  # outermost calls only: CompiledBatchRun.step may call BatchRun.step
     for cls, step in saved:
         cls.step = timers.wrap("physics", step, loop=False)

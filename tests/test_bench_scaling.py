@@ -50,8 +50,7 @@ def test_scaled_scene_puts_robots_at_rest_in_lanes_and_landmarks_clear_of_obstac
     assert set(lm[:, 1]) <= {bench_scaling.EDGE, eta2 - bench_scaling.EDGE}  # along the north and south walls
 
 
-def test_scaling_table_has_an_entry_per_engine_robots_and_obstacles(monkeypatch):
-    monkeypatch.setattr(bench_scaling, "START_UP", 0.1)
+def test_scaling_table_has_an_entry_per_engine_robots_and_obstacles():
     table = bench_scaling.scaling_table(0.3, robots=(3, 6), obstacles=(15,))
     assert [(e["engine"], e["robots"]) for e in table] == [("kinematic", 3), ("mujoco", 3), ("kinematic", 6),
                                                           ("mujoco", 6)]

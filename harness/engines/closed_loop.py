@@ -29,6 +29,7 @@ from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
 
 CLAMPS = ("torque", "steering angle", "steering rate")  # the limits a Command flags, in its order
+PROGRESS_PERIODS = 250  # control periods between calls of a run's ``progress`` (5 s at 20 ms)
 
 
 class ClosedLoop:
@@ -111,7 +112,7 @@ class ClosedLoop:
             self.apply_commands(cmd)
             self.step(t)
             k += 1
-            if progress is not None and k % 250 == 0:
+            if progress is not None and k % PROGRESS_PERIODS == 0:
                 progress(k * self.dt)
 
     def with_noise(self, measured: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from numba.core.registry import CPUDispatcher
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
 from harness.compiled import period as P
-from harness.engines.closed_loop import CLAMPS
+from harness.engines.closed_loop import CLAMPS, PROGRESS_PERIODS
 from harness.engines.mapping import Command
 from harness.engines.mujoco import BatchRun, failure_for
 from harness.engines.problem import Problem
@@ -134,7 +134,7 @@ class CompiledBatchRun(BatchRun):
                 self.tyres.apply(self.sensordata, self.ids)
             self.step(t)
             k += 1
-            if progress is not None and k % 250 == 0:
+            if progress is not None and k % PROGRESS_PERIODS == 0:
                 progress(k * self.dt)
 
     def step(self, t: float) -> None:
