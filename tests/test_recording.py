@@ -587,3 +587,18 @@ def test_robot_colours_are_one_palette():
         png = np.round(np.array(to_rgb(ROBOT_COLOURS[i % len(ROBOT_COLOURS)])) * 255).astype(int).tolist()
         assert png == recording.robot_color(i)[:3]
     assert ROBOT_COLOURS[1] == "#ff7f0e"  # robot 1 is orange in both
+
+
+def test_colours_stored_as_written(store, scenario):
+    """The file's colours, written out by hand as 0xRRGGBBAA: robot 1 orange (#ff7f0e) at
+    the kinematic engine's alpha 110 (0x6e), the obstacles' (190, 75, 60), and the plot
+    series robot by robot (a packing that swapped channels or robots would fail)."""
+    from harness.recording.style import packed
+
+    assert packed([255, 127, 14, 110], [1, 2, 3, 4]).tolist() == [0xFF7F0E6E, 0x01020304]
+    _, pose = _column(store["/" + recording.robot_path("kinematic", 1, "pose")]["static"], "Points2D:colors")
+    assert pose[0] == [0xFF7F0E6E]
+    _, obstacles = _column(store["/world/obstacles"]["static"], "LineStrips2D:colors")
+    assert obstacles[0] == [0xBE4B3CFF]
+    _, series = _column(store["/" + recording.plot_path("speeds", "v", "mujoco")]["static"], "SeriesLines:colors")
+    assert series[0] == [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF][:scenario.n_robots]

@@ -27,7 +27,7 @@ from harness.recording.paths import (
     scene_robot_path,
 )
 from harness.recording.scene import Logger, log_scene_static, log_static, yaw_quat_xyzw
-from harness.recording.style import EVENT_LEVELS, PALETTE, robot_color
+from harness.recording.style import EVENT_LEVELS, PALETTE, packed, robot_color
 from harness.scenario import Scenario
 from lbcs.model import OMEGA, THETA, V, X, Y
 
@@ -107,18 +107,18 @@ def _log_engine_2d(log: Logger, problem: Problem, engine: str, run: EngineRun) -
         veh = robot.vehicle
         color, faint = robot_color(i, engine), robot_color(i, alpha=70)
         xy = np.ascontiguousarray(run.state[:, i, [X, Y]], dtype=float)
-        log.static(robot_path(engine, i, "path"), rr.LineStrips2D([xy], colors=[faint], radii=[0.04]))
+        log.static(robot_path(engine, i, "path"), rr.LineStrips2D([xy], colors=packed(faint), radii=[0.04]))
         log.columns(robot_path(engine, i, "car"), t, _planar_pose(run.state[:, i], 0.0))
-        log.static(robot_path(engine, i, "pose"), rr.Points2D([[0.0, 0.0]], colors=[color], radii=[0.3],
+        log.static(robot_path(engine, i, "pose"), rr.Points2D([[0.0, 0.0]], colors=packed(color), radii=[0.3],
                                                                labels=[f"{engine} {i}"], show_labels=False))
         log.static(robot_path(engine, i, "heading"), rr.Arrows2D(origins=[[0.0, 0.0]], vectors=[[1.2 * veh.wheelbase, 0.0]],
-                                                                  colors=[color], radii=[0.08]))
+                                                                  colors=packed(color), radii=[0.08]))
         rectangle = _rectangle(0.5 * veh.wheelbase + veh.clearance[0], 0.5 * veh.track + veh.clearance[1])
-        log.static(robot_path(engine, i, "outline"), rr.LineStrips2D([rectangle], colors=[color], radii=[0.06]))
-        log.static(robot_path(engine, i, "trail"), rr.Points2D.from_fields(colors=[color], radii=[0.08]))
+        log.static(robot_path(engine, i, "outline"), rr.LineStrips2D([rectangle], colors=packed(color), radii=[0.06]))
+        log.static(robot_path(engine, i, "trail"), rr.Points2D.from_fields(colors=packed(color), radii=[0.08]))
         log.columns(robot_path(engine, i, "trail"), t, rr.Points2D.columns(positions=xy))
         wp = np.stack([xy, problem.waypoint_xy(run.waypoint[:, i], i)], axis=1)  # (T, 2, 2)
-        log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=[faint], radii=[0.04]))
+        log.static(robot_path(engine, i, "waypoint"), rr.LineStrips2D.from_fields(colors=packed(faint), radii=[0.04]))
         log.columns(robot_path(engine, i, "waypoint"), t, rr.LineStrips2D.columns(strips=strips_array(wp)))
 
 
@@ -134,11 +134,11 @@ def _log_kinematic_car_3d(log: Logger, s: Scenario, engine: str, run: EngineRun)
         color = robot_color(i, alpha=alpha)
         log.columns(base, t, _planar_pose(run.state[:, i], geo.wheel_radius))
         log.static(f"{base}/chassis", rr.Boxes3D(centers=[[0.0, 0.0, geo.chassis_z]],
-                                                 half_sizes=[[0.5 * d for d in geo.chassis_size]], colors=[color],
+                                                 half_sizes=[[0.5 * d for d in geo.chassis_size]], colors=packed(color),
                                                  fill_mode="solid"))
         L, l, r, w = geo.wheelbase, geo.track, geo.wheel_radius, geo.wheel_width
         wheels = [[sx * 0.5 * L, sy * 0.5 * l, 0.0] for sx in (1, -1) for sy in (1, -1)]
-        log.static(f"{base}/wheels", rr.Ellipsoids3D(centers=wheels, half_sizes=[[r, 0.5 * w, r]] * 4, colors=[color],
+        log.static(f"{base}/wheels", rr.Ellipsoids3D(centers=wheels, half_sizes=[[r, 0.5 * w, r]] * 4, colors=packed(color),
                                                     fill_mode="solid"))
 
 
@@ -161,15 +161,15 @@ def _geom_archetype(model: Any, g: int, color) -> Any:
     size = np.array(model.geom_size[g], dtype=float)
     T = mujoco.mjtGeom
     if kind == T.mjGEOM_BOX:
-        return rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
+        return rr.Boxes3D(half_sizes=[size], colors=packed(color), fill_mode="solid")
     if kind == T.mjGEOM_ELLIPSOID:
-        return rr.Ellipsoids3D(half_sizes=[size], colors=[color], fill_mode="solid")
+        return rr.Ellipsoids3D(half_sizes=[size], colors=packed(color), fill_mode="solid")
     if kind == T.mjGEOM_SPHERE:
-        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[color], fill_mode="solid")
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=packed(color), fill_mode="solid")
     if kind == T.mjGEOM_CYLINDER:
-        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color], fill_mode="solid")
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=packed(color), fill_mode="solid")
     if kind == T.mjGEOM_CAPSULE:
-        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=[color])
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=packed(color))
     if kind == T.mjGEOM_MESH:
         m = int(model.geom_dataid[g])
         va, vn = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
@@ -218,7 +218,7 @@ def _series(log: Logger, path: str, t: np.ndarray, values: np.ndarray, colors, n
     entity wrote the time 89 times over for paper-fig4: 7.9 MB, against 4.2 MB)."""
     values = np.asarray(values, dtype=float).reshape(len(t), -1)
     k = values.shape[1]
-    log.static(path, rr.SeriesLines(colors=colors, names=names, widths=[width] * k))
+    log.static(path, rr.SeriesLines(colors=packed(*colors), names=names, widths=[width] * k))
     log.columns(path, t, rr.Scalars.columns(scalars=values.reshape(-1)).partition(np.full(len(t), k)))
 
 

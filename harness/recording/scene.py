@@ -18,6 +18,7 @@ from harness.recording.style import (
     OBSTACLE_COLOR,
     REJECTED_COLOR,
     WALL_COLOR,
+    packed,
     robot_color,
 )
 from harness.scenario import Scenario
@@ -74,18 +75,18 @@ def log_static(log: Logger, problem: Problem) -> None:
     walls = models.wall_boxes(s.workspace)  # as thick as the model has them, outside the workspace
     log.static(STATIC_PATHS["walls"], rr.Boxes2D(centers=[c[:2] for c, _ in walls.values()],
                                                  half_sizes=[h[:2] for _, h in walls.values()],
-                                                 colors=[WALL_COLOR], radii=[0.05]))
+                                                 colors=packed(WALL_COLOR), radii=[0.05]))
     if s.obstacles:
         strips = [ellipse_polyline(o.center, o.semi_axes, o.angle, ELLIPSE_POINTS) for o in s.obstacles]
         log.static(
             STATIC_PATHS["obstacles"],
-            rr.LineStrips2D(strips, colors=[OBSTACLE_COLOR], radii=[0.1], labels=[f"O{q}" for q in range(len(strips))]),
+            rr.LineStrips2D(strips, colors=packed(OBSTACLE_COLOR), radii=[0.1], labels=[f"O{q}" for q in range(len(strips))]),
         )
     landmarks = problem.landmarks
     if len(landmarks):
         log.static(
             STATIC_PATHS["landmarks"],
-            rr.Points2D(landmarks, colors=[GREY], radii=[0.25], labels=[f"L{k}" for k in range(len(landmarks))]),
+            rr.Points2D(landmarks, colors=packed(GREY), radii=[0.25], labels=[f"L{k}" for k in range(len(landmarks))]),
         )
     for i, robot in enumerate(s.robots):
         color = robot_color(i, alpha=255)
@@ -93,17 +94,17 @@ def log_static(log: Logger, problem: Problem) -> None:
         route = list(problem.routes[i])
         rejected = np.flatnonzero(problem.point_mask[i])
         ignored = [k for k in range(len(landmarks)) if k not in route and k not in set(rejected.tolist())]
-        log.static(plan_path(i, "start"), rr.Points2D([robot.start], colors=[color], radii=[0.4], labels=[f"start {i}"]))
+        log.static(plan_path(i, "start"), rr.Points2D([robot.start], colors=packed(color), radii=[0.4], labels=[f"start {i}"]))
         log.static(
             plan_path(i, "target"),
-            rr.LineStrips2D([ellipse_polyline(robot.target, (robot.target_radius,) * 2, 0.0, ELLIPSE_POINTS)], colors=[color], radii=[0.08]),
-            rr.Points2D([robot.target], colors=[color], radii=[0.2], labels=[f"target {i}"]),
+            rr.LineStrips2D([ellipse_polyline(robot.target, (robot.target_radius,) * 2, 0.0, ELLIPSE_POINTS)], colors=packed(color), radii=[0.08]),
+            rr.Points2D([robot.target], colors=packed(color), radii=[0.2], labels=[f"target {i}"]),
         )
         legs = np.vstack([np.asarray(robot.start, float), landmarks[route].reshape(-1, 2), np.asarray(robot.target, float)])
-        log.static(plan_path(i, "route"), rr.LineStrips2D([legs], colors=[faint], radii=[0.05]))
+        log.static(plan_path(i, "route"), rr.LineStrips2D([legs], colors=packed(faint), radii=[0.05]))
         log.static(
             plan_path(i, "field_of_view"),
-            rr.LineStrips2D([fov_wedge(robot.start, robot.target, s.lbcs.field_of_view)], colors=[faint], radii=[0.05]),
+            rr.LineStrips2D([fov_wedge(robot.start, robot.target, s.lbcs.field_of_view)], colors=packed(faint), radii=[0.05]),
         )
         for part, idx, col, radius, labels in (
             ("selected", route, color, 0.6, [f"robot{i} #{n + 1}: L{k}" for n, k in enumerate(route)]),
@@ -111,7 +112,7 @@ def log_static(log: Logger, problem: Problem) -> None:
             ("ignored", ignored, IGNORED_COLOR, 0.35, [f"robot{i} ignores L{k}" for k in ignored]),
         ):
             pts = landmarks[idx].reshape(-1, 2)
-            log.static(plan_path(i, part), rr.Points2D(pts, colors=[col], radii=[radius], labels=labels, show_labels=False))
+            log.static(plan_path(i, part), rr.Points2D(pts, colors=packed(col), radii=[radius], labels=labels, show_labels=False))
     log.static(STATIC_PATHS["scenario"], rr.TextDocument(s.to_yaml(), media_type="text/plain"))
 
 
@@ -127,7 +128,7 @@ def log_scene_static(log: Logger, s: Scenario) -> None:
     prisms), the landmarks and the target rings."""
     walls = models.wall_boxes(s.workspace)
     log.static(STATIC_PATHS["scene_walls"], rr.Boxes3D(
-        centers=[c for c, _ in walls.values()], half_sizes=[h for _, h in walls.values()], colors=[WALL_COLOR],
+        centers=[c for c, _ in walls.values()], half_sizes=[h for _, h in walls.values()], colors=packed(WALL_COLOR),
         fill_mode="solid"))
     if s.obstacles:
         verts, tris, offset = [], [], 0
@@ -142,9 +143,9 @@ def log_scene_static(log: Logger, s: Scenario) -> None:
     if s.landmarks:
         lm = np.array(s.landmarks, dtype=float).reshape(-1, 2)
         log.static(STATIC_PATHS["scene_landmarks"], rr.Points3D(
-            np.column_stack([lm, np.full(len(lm), 0.05)]), colors=[GREY], radii=[0.25]))
+            np.column_stack([lm, np.full(len(lm), 0.05)]), colors=packed(GREY), radii=[0.25]))
     rings = [np.column_stack([ellipse_polyline(r.target, (r.target_radius,) * 2, 0.0, ELLIPSE_POINTS), np.full(ELLIPSE_POINTS + 1, 0.02)])
              for r in s.robots]
     if rings:
         log.static(STATIC_PATHS["scene_targets"], rr.LineStrips3D(
-            rings, colors=[robot_color(i, alpha=255) for i in range(len(rings))], radii=[0.05]))
+            rings, colors=packed(*(robot_color(i, alpha=255) for i in range(len(rings)))), radii=[0.05]))

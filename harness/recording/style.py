@@ -39,3 +39,11 @@ def robot_color(i: int, engine: str | None = None, alpha: int | None = None) -> 
     if alpha is None:
         alpha = ENGINE_ALPHA.get(engine or "", 200)
     return [*(int(c) for c in PALETTE[i % len(PALETTE)]), int(alpha)]
+
+
+def packed(*colors) -> np.ndarray:
+    """RGBA colours (0-255 each) as rerun's packed 0xRRGGBBAA, one per colour. rerun's own
+    conversion of four ints takes about 30 us a colour; packed, recording paper-fig4's
+    pair took 4-5 % less wall time (medians of 9, in 3 alternating processes each)."""
+    return np.array([(int(r) << 24) | (int(g) << 16) | (int(b) << 8) | int(a) for r, g, b, a in colors],
+                    dtype=np.uint32)
