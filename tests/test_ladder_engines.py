@@ -206,3 +206,30 @@ def test_actuation_delay_is_exact_and_holds_every_command(engine, monkeypatch):
     assert len(commanded) > 60 and not np.any(applied[:10])  # nothing applied before the delay
     np.testing.assert_array_equal(applied[10:], commanded[:-10])
     assert np.abs(commanded[10:] - commanded[:-10]).max(axis=0).min() > 0.05  # rad, N m: both changed meanwhile
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_rows_hold_each_logged_period_s_command_and_the_ending_period(engine, monkeypatch):
+    """A row holds its period's command and the mapping's flags (``control_columns``),
+    logged every 0.1 s, and the period a run ends at is its last row even between the
+    logged instants: 3.01 s at 20 ms periods ends at period 151, t = 3.02 s. Starting at
+    rest at right angles to the target, so that the turn-speed floor holds in some rows
+    (11 of 32 measured on the bicycle) and the steering-rate limit in others."""
+    seen = {}
+    original = planar.PlanarRun.record_clamps
+
+    def spy(self, t, cmd):
+        seen[round(t, 9)] = {"turn_floor": cmd.floor_active[0, 0], "at_rate_limit": cmd.at_rate_limit[0, 0],
+                             "at_steer_limit": cmd.at_steer_limit[0, 0], "at_torque_limit": cmd.at_torque_limit[0, 0],
+                             "v_cmd": cmd.v_cmd[0, 0], "steer_cmd": cmd.steer[0, 0]}
+        original(self, t, cmd)
+
+    monkeypatch.setattr(planar.PlanarRun, "record_clamps", spy)
+    run = run_planar(one_robot(1.57, simulation={"duration": 3.01, "log_interval": 0.1}), engine)
+    assert run.t[-1] == pytest.approx(3.02, abs=1e-12)
+    np.testing.assert_allclose(run.t[:-1], 0.1 * np.arange(31), atol=1e-12)
+    for name in seen[0.0]:
+        expected = [seen[round(t, 9)][name] for t in run.t]
+        np.testing.assert_array_equal(run.columns[name][:, 0], expected, err_msg=name)
+    flags = np.array([[seen[round(t, 9)][n] for n in ("turn_floor", "at_rate_limit")] for t in run.t])
+    assert 0 < flags[:, 0].sum() < len(run.t) and (flags[:, 0] != flags[:, 1]).any()  # the flags tell rows apart

@@ -19,7 +19,14 @@ from collections import deque
 
 import numpy as np
 
-from harness.engines.mapping import Command, MappingParams, MappingState, map_controls, mapping_params
+from harness.engines.mapping import (
+    Command,
+    MappingParams,
+    MappingState,
+    map_controls,
+    mapping_params,
+    turnable_yaw_rate,
+)
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
 from harness.engines.results import Event, EventKind
@@ -169,6 +176,24 @@ class ClosedLoop:
                     self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {what} limit reached"))
         self.clamp_on = flags
 
+    def logging_now(self, k: int, ending: np.ndarray) -> np.ndarray | None:
+        """(B,) the variants that log a row at period ``k``: every active one at the logged
+        instants, and those ``ending`` now; None when none does."""
+        logging = self.active if self.log_at[k] else self.active & ending
+        return logging if logging.any() else None
+
+    def control_columns(self, measured: np.ndarray, ev, cmd: Command) -> dict[str, np.ndarray]:
+        """The columns of a row both engines log: the controller's sigma, the mapping's
+        references and commands, its limit flags, and the yaw rate the car can turn."""
+        mapping, mp = self.mapping, self.mp
+        return dict(
+            sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
+            v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd, steer_cmd=cmd.steer,
+            at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
+            at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
+            turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
+        )
+
     def delayed_command(self, b: int | np.integer, command: np.ndarray) -> np.ndarray | None:
         """Variant ``b``'s command to apply now: ``command`` queued, the one from
         ``physics.actuation_delay`` ago out (None while the queue fills)."""
@@ -193,7 +218,8 @@ class ClosedLoop:
         raise NotImplementedError
 
     def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending: np.ndarray) -> None:
-        """A row per active variant at the logged instants, and the last row of those ending."""
+        """A row per active variant at the logged instants, and the last row of those ending
+        (``logging_now``): ``control_columns`` and the plant's own."""
         raise NotImplementedError
 
     def apply_commands(self, cmd: Command) -> None:

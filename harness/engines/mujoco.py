@@ -49,13 +49,12 @@ from mujoco.batch import Batch, SimulationError
 import models
 from harness import compiled
 from harness.engines.closed_loop import ClosedLoop
-from harness.engines.mapping import MappingState, turnable_yaw_rate
+from harness.engines.mapping import MappingState
 from harness.engines.problem import Problem
 from harness.engines.results import EngineKind, EngineRun, Event, EventKind
 from harness.engines.rows import failure_reason
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
-from lbcs.model import SIGMA_OMEGA, SIGMA_V, V
 
 UPRIGHT_MIN = 0.5  # cos of 60 degrees: a chassis tilted further counts as flipped
 WARNING_NAMES = {int(getattr(mujoco.mjtWarning, w)): w for w in dir(mujoco.mjtWarning) if w.startswith("mjWARN_")}
@@ -161,22 +160,15 @@ class BatchRun(ClosedLoop):
 
     def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
-        logging = self.active if self.log_at[k] else self.active & ending
-        if not logging.any():
+        logging = self.logging_now(k, ending)
+        if logging is None:
             return
         cs = self.reader.read(self.sensordata)  # the full readout only at logged instants
-        mapping, mp = self.mapping, self.mp
         self.log.add(
-            logging, t, measured, ev.lyapunov, self.wp_index,
-            sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
-            v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
-            steer_cmd=cmd.steer, steer=cs.steer.mean(axis=-1),
-            steer_left=cs.steer[..., 0], steer_right=cs.steer[..., 1],
+            logging, t, measured, ev.lyapunov, self.wp_index, **self.control_columns(measured, ev, cmd),
+            steer=cs.steer.mean(axis=-1), steer_left=cs.steer[..., 0], steer_right=cs.steer[..., 1],
             torque_left=cs.actuator_force[..., 0], torque_right=cs.actuator_force[..., 1],
             lateral_slip=cs.lateral_slip, slip_ratio=np.abs(cs.slip_ratio).max(axis=-1),
-            at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
-            at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
-            turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
             body_pos=self.xpos[:, self.body_index], body_quat=self.xquat[:, self.body_index],
         )
 

@@ -59,14 +59,14 @@ from harness import compiled
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
 from harness.engines.closed_loop import ClosedLoop, kernel_commander
-from harness.engines.mapping import Command, MappingState, turnable_yaw_rate
+from harness.engines.mapping import Command, MappingState
 from harness.engines.mujoco import layout_key
 from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
 from harness.engines.rows import failure_reason
 from harness.scenario import Scenario
 from lbcs.integrate import rk4_defined
-from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, V
+from lbcs.model import OMEGA, V
 
 RK4_REACH = 2.5  # h * (largest rate) at most this: RK4's real stability bound is 2.79
 
@@ -154,22 +154,17 @@ class PlanarRun(ClosedLoop):
 
     def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
-        logging = self.active if self.log_at[k] else self.active & ending
-        if not logging.any():
+        logging = self.logging_now(k, ending)
+        if logging is None:
             return
-        model, x, mp, mapping = self.plant.model, self.x, self.mp, self.mapping
+        model, x = self.plant.model, self.x
         steer = x[..., model.STEER]
-        left, right = models.ackermann(steer, mp.wheelbase, self.track)
+        left, right = models.ackermann(steer, self.mp.wheelbase, self.track)
         self.log.add(
-            logging, t, measured, ev.lyapunov, self.wp_index,
-            sigma1=ev.sigma[..., SIGMA_V], sigma2=ev.sigma[..., SIGMA_OMEGA],
-            v_ref=mapping.v_ref, omega_cmd=mapping.omega_ref, v_cmd=cmd.v_cmd,
-            steer_cmd=cmd.steer, steer=steer, steer_left=left, steer_right=right,
+            logging, t, measured, ev.lyapunov, self.wp_index, **self.control_columns(measured, ev, cmd),
+            steer=steer, steer_left=left, steer_right=right,
             torque_left=self.applied[..., 1], torque_right=self.applied[..., 1],
             lateral_slip=model.lateral_slip(x, self.car), slip_ratio=model.slip_ratio(x, self.car),
-            at_torque_limit=cmd.at_torque_limit, at_steer_limit=cmd.at_steer_limit,
-            at_rate_limit=cmd.at_rate_limit, turn_floor=cmd.floor_active,
-            turnable=turnable_yaw_rate(measured[..., V], mp.wheelbase, mp.max_steer),
             at_traction_limit=self.held,
         )
 
