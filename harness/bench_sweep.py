@@ -6,8 +6,9 @@ process (all threads) against bare ``mj_step`` per CPU second on the same scenes
 the same controls (``Replay``), the two taking turns every 250 control periods
 (``PROGRESS_PERIODS``). CPU time makes the ratio a per-core figure that other work on
 the machine disturbs less than wall time would. The bench's per-core row runs the batch
-on one MuJoCo thread, as a study's workers do when it has a chunk per core; a second row runs it on a thread per core in one process, which costs CPU time
-in MuJoCo's hand-over between threads.
+on one MuJoCo thread, as a study's workers do when it has a chunk per core; a second row
+runs it on a thread per core in one process, which costs CPU time in MuJoCo's hand-over
+between threads.
 
 ``full_length`` (``bench --long``, minutes): 8 or more full-length variants, in wall
 time, (a) batched as a study runs them (a process pool of one worker per core, each

@@ -301,8 +301,7 @@ def test_ends_at_duration_failure_and_rest_only_at_logged_instants():
     np.testing.assert_array_equal(ending, [True, True, False, False])
     P.ends(11, True, *args)
     np.testing.assert_array_equal(ending, [True, True, True, False])
-    expected = at_rest(measured[..., :2], wp_index, goal, radius, rest_speed[:, None], measured[..., 3],
-                                     v_ref)
+    expected = at_rest(measured[..., :2], wp_index, goal, radius, rest_speed[:, None], measured[..., 3], v_ref)
     np.testing.assert_array_equal(ending[2:], expected[2:])
 
 
