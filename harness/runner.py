@@ -14,6 +14,7 @@ import pyarrow as pa
 from harness import runfolder
 from harness.compare import ladder, metrics, plot, report, validation
 from harness.compare.comparison import Comparison
+from harness.compare.requirements import RequirementResult, evaluate_requirements
 from harness.engines import ENGINES, run_engine
 from harness.engines.problem import Problem
 from harness.engines.results import EngineKind, EngineRun
@@ -35,6 +36,8 @@ class RunResult:
     runs: Mapping[str, EngineRun]  # engine name -> run, in the order run
     comparison: Comparison | None  # mujoco against kinematic, and the ladder table
     criteria: tuple[validation.Criterion, ...]
+    # engine -> requirement name -> its robustness on that engine's run (the scenario's order)
+    requirements: Mapping[str, Mapping[str, RequirementResult]] = dataclasses.field(default_factory=dict)
     record: bool = False  # whether ``write`` adds the rerun recording run.rrd
 
     @property
@@ -64,6 +67,8 @@ class RunResult:
             **({"cars": cars} if cars is not None else {}),
             "engines": {name: run.summary() for name, run in self.runs.items()},
             "comparison": self.comparison.to_dict() if self.comparison is not None else None,
+            "requirements": {engine: {name: r.to_dict() for name, r in by_name.items()}
+                             for engine, by_name in self.requirements.items()},
             "validation": {
                 "passed": self.passed,
                 "criteria": [{"name": c.name, "actual": c.actual, "limit": c.limit, "passed": c.passed}
@@ -75,7 +80,8 @@ class RunResult:
         """The text of ``report.txt``."""
         cars = self.cars() if cars is None else cars
         steps = self.comparison.ladder if self.comparison is not None else None
-        return report.text_report(self.scenario, dict(self.runs), self.comparison, list(self.criteria), cars, steps)
+        return report.text_report(self.scenario, dict(self.runs), self.comparison, list(self.criteria), cars, steps,
+                                  self.requirements)
 
     def table(self, engine: str) -> pa.Table:
         """``engine``'s rows as a ``pyarrow.Table``, the contents of ``<engine>.parquet``:
@@ -103,7 +109,8 @@ class RunResult:
         text = self.report(cars)
         runfolder.atomic_write(out / "report.txt", lambda p: p.write_text(text))
         steps = self.comparison.ladder if self.comparison is not None else None
-        markdown = report.markdown_report(self.scenario, dict(self.runs), list(self.criteria), steps)
+        markdown = report.markdown_report(self.scenario, dict(self.runs), list(self.criteria), steps,
+                                          self.requirements)
         runfolder.atomic_write(out / "report.md", lambda p: p.write_text(markdown))
         phase(PHASES[2])
         p, runs = self.problem, dict(self.runs)
@@ -177,5 +184,6 @@ def run(
     steps = ladder.ladder(runs)
     if steps is not None:  # the ladder table, also where kinematic or mujoco did not run
         comparison = dataclasses.replace(comparison or Comparison(robots=()), ladder=steps)
-    criteria = tuple(validation.judge(s, runs))
-    return RunResult(problem, runs, comparison, criteria, record=record)
+    requirements = evaluate_requirements(s, problem.targets, runs)
+    criteria = tuple(validation.judge(s, runs) + validation.requirement_criteria(requirements))
+    return RunResult(problem, runs, comparison, criteria, requirements, record=record)

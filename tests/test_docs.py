@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.scenario import LandmarkGenerator, Obstacle, ObstacleGenerator, Robot, Scenario
+from harness.scenario import LandmarkGenerator, Obstacle, ObstacleGenerator, Requirement, Robot, Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -53,6 +53,7 @@ def scenario_keys() -> dict[str, object]:
     keys.update(_leaves(Obstacle, "obstacles[k]."))
     keys.update(_leaves(ObstacleGenerator, "obstacles.generate."))
     keys.update(_leaves(LandmarkGenerator, "landmarks.generate."))
+    keys.update(_leaves(Requirement, "requirements[i]."))
     return keys
 
 
@@ -71,7 +72,7 @@ def _cell(text: str):
 def test_scenario_reference_lists_every_key_with_its_default():
     rows = {m.group(1): m.group(3).strip() for m in ROW.finditer((DOCS / "scenario.md").read_text())}
     keys = scenario_keys()
-    documented_sections = {"robots", "landmarks", "obstacles", "robots[i].vehicle"}
+    documented_sections = {"robots", "landmarks", "obstacles", "robots[i].vehicle", "requirements"}
     missing = [k for k, d in keys.items() if d is not SECTION and k not in rows]
     assert not missing, f"docs/scenario.md has no row for {missing}"
     for key in documented_sections:

@@ -56,11 +56,17 @@ def _nearest(p: np.ndarray, q: np.ndarray, chunk: int = 64) -> np.ndarray:
     return np.sqrt(best)
 
 
-def time_aligned_deviation(ta, xa, tb, xb) -> tuple[float, float]:
-    """(mean, max) distance at equal times on ``ta``; a run that ended holds its last
-    position (robots at rest stay where they are)."""
+def time_aligned_distance(ta, xa, tb, xb) -> np.ndarray:
+    """(len(ta),) distance (m) of positions ``xa`` at times ``ta`` to path ``xb`` at times
+    ``tb`` interpolated at the same times; a run that ended holds its last position
+    (robots at rest stay where they are)."""
     xb_at = np.stack([np.interp(ta, tb, xb[:, 0]), np.interp(ta, tb, xb[:, 1])], axis=-1)
-    d = np.linalg.norm(xa - xb_at, axis=-1)
+    return np.linalg.norm(xa - xb_at, axis=-1)
+
+
+def time_aligned_deviation(ta, xa, tb, xb) -> tuple[float, float]:
+    """(mean, max) of ``time_aligned_distance``."""
+    d = time_aligned_distance(ta, xa, tb, xb)
     return float(d.mean()), float(d.max())
 
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from harness.compare import tables
 from harness.compare.comparison import Comparison
 from harness.compare.ladder import Ladder, markdown_table, text_table
+from harness.compare.requirements import RequirementResult
 from harness.compare.tables import cell, format_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
@@ -90,14 +92,31 @@ def comparison_text(comparison: Comparison) -> str:
     return "\n".join(parts)
 
 
+def requirement_rows(requirements: Mapping[str, Mapping[str, RequirementResult]]) -> list[list[str]]:
+    """Per engine and requirement: robustness, when and which robot decide it, holds."""
+    return [[name, engine, f"{r.robustness:.4g}", "-" if r.time is None else f"{r.time:.2f}", str(r.robot),
+             "holds" if r.holds else "VIOLATED"]
+            for engine, by_name in requirements.items() for name, r in by_name.items()]
+
+
+REQUIREMENT_HEADER = ["requirement", "engine", "robustness", "at t (s)", "robot", "result"]
+
+
 def markdown_report(s: Scenario, runs: dict[str, EngineRun], criteria: list[Criterion],
-                    steps: Ladder | None = None) -> str:
+                    steps: Ladder | None = None,
+                    requirements: Mapping[str, Mapping[str, RequirementResult]] | None = None) -> str:
     """report.md: the paths, the fidelity ladder (``steps``: each adjacent step and each
-    engine against kinematic) and the verdicts, as Markdown beside ``report.txt``."""
+    engine against kinematic), the requirements' robustness and the verdicts, as Markdown
+    beside ``report.txt``."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", "", "![paths of every engine](paths.png)", ""]
     if steps is not None:
         lines += ["## Fidelity ladder", "", "Each step: the upper engine's run against the lower one's "
                   "(deviations in m, differences in s).", "", markdown_table(steps), ""]
+    if requirements:
+        lines += ["## Requirements", "", "Robustness: the margin by which the formula holds (negative: violated "
+                  "by that much), the smallest over robots, and when it is decided.", "",
+                  tables.markdown_table(REQUIREMENT_HEADER, requirement_rows(requirements)), "",
+                  *(f"- `{r.name}`: `{r.formula}`" for r in s.requirements), ""]
     lines += ["## Validation", "", tables.markdown_table(["criterion", "actual", "limit", "result"],
                                                         [list(c.row()) for c in criteria]), "",
               "Per-robot outcomes, the comparison and the car: `report.txt`; every number: `summary.json`."]
@@ -105,10 +124,11 @@ def markdown_report(s: Scenario, runs: dict[str, EngineRun], criteria: list[Crit
 
 
 def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison | None,
-                criteria: list[Criterion], cars: list[dict] | None = None, steps: Ladder | None = None) -> str:
+                criteria: list[Criterion], cars: list[dict] | None = None, steps: Ladder | None = None,
+                requirements: Mapping[str, Mapping[str, RequirementResult]] | None = None) -> str:
     """report.txt: the cars (``cars``: ``harness.card.stated.stated_cars``), each engine's
     outcomes per robot, the comparison, the fidelity ladder (``steps``, with three engines
-    or more), the verdicts."""
+    or more), the requirements' robustness, the verdicts."""
     lines = [f"# {s.name}: LbCS on {' and '.join(runs)}", ""]
     if cars:
         from harness.card.stated import car_lines
@@ -120,6 +140,10 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
         lines += [comparison_text(comparison), ""]
     if steps is not None and len(steps.engines) > 2:
         lines += ["## fidelity ladder (each step: the upper engine against the lower)", text_table(steps), ""]
+    if requirements:
+        lines += [format_table(REQUIREMENT_HEADER, requirement_rows(requirements),
+                               "## requirements (robustness: the margin, smallest over robots; negative: violated)"),
+                  *(f"  {r.name}: {r.formula}" for r in s.requirements), ""]
     lines += [table(criteria, "## validation"), ""]
     from harness.compare.plot import line_style
 

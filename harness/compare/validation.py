@@ -9,10 +9,12 @@ failure reason on any engine.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
 from harness.compare.ladder import compare_pair
+from harness.compare.requirements import RequirementResult
 from harness.compare.tables import format_table
 from harness.engines.results import EngineKind, EngineRun
 from harness.scenario import Scenario
@@ -20,11 +22,13 @@ from harness.scenario import Scenario
 
 @dataclass(frozen=True)
 class Criterion:
-    """One validation criterion: its name, the run's value, the limit and the verdict."""
+    """One validation criterion: its name, the run's value, the limit and the verdict;
+    ``detail`` says where it was decided (a requirement's robot and time)."""
     name: str
     actual: object
     limit: object
     passed: bool
+    detail: str = ""
 
     def row(self) -> tuple[str, str, str, str]:
         """(name, actual, limit, pass/FAIL) as text, for a table."""
@@ -56,6 +60,17 @@ def judge(s: Scenario, runs: dict[str, EngineRun]) -> list[Criterion]:
     for lower, upper in v.pairs:
         if lower in runs and upper in runs:
             out += _pair_criteria(v, compare_pair(runs[lower], runs[upper]))
+    return out
+
+
+def requirement_criteria(results: Mapping[str, Mapping[str, RequirementResult]]) -> list[Criterion]:
+    """One criterion per engine and requirement: its robustness against 0, with the robot
+    and the time that decide it."""
+    out = []
+    for engine, by_name in results.items():
+        for name, r in by_name.items():
+            when = "no instant decides it" if r.time is None else f"robot {r.robot} at t = {r.time:.2f} s"
+            out.append(Criterion(f"{engine}: requirement {name}", r.robustness, ">= 0", r.holds, when))
     return out
 
 
@@ -107,9 +122,13 @@ def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | Non
             props = ElementTree.SubElement(case, "properties")
             for key, value in (("actual", c.actual), ("limit", c.limit)):
                 ElementTree.SubElement(props, "property", name=key, value=_fmt(value))
-            summary = f"{c.name}: actual {_fmt(c.actual)}, limit {_fmt(c.limit)}"
+            if c.detail:
+                ElementTree.SubElement(props, "property", name="detail", value=c.detail)
+            where = f" ({c.detail})" if c.detail else ""
+            summary = f"{c.name}: actual {_fmt(c.actual)}, limit {_fmt(c.limit)}{where}"
             if not c.passed:
-                failure = ElementTree.SubElement(case, "failure", message=f"actual {_fmt(c.actual)}, limit {_fmt(c.limit)}")
+                failure = ElementTree.SubElement(case, "failure",
+                                                 message=f"actual {_fmt(c.actual)}, limit {_fmt(c.limit)}{where}")
                 failure.text = summary
             ElementTree.SubElement(case, "system-out").text = summary
     for scenario, why in (errors or {}).items():

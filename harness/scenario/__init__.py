@@ -25,6 +25,7 @@ from harness.scenario.generate import generate_landmarks, generate_obstacles
 from harness.scenario.keys import override, split_key
 from harness.scenario.parse import parse
 from harness.scenario.schema import (
+    DEFAULT_REQUIREMENTS,
     Control,
     Gains,
     LandmarkGenerator,
@@ -33,6 +34,7 @@ from harness.scenario.schema import (
     Obstacle,
     ObstacleGenerator,
     Physics,
+    Requirement,
     Robot,
     Scenario,
     Simulation,
@@ -42,8 +44,8 @@ from harness.scenario.schema import (
 )
 
 __all__ = [
-    "PRESETS", "Control", "Gains", "LandmarkGenerator", "Lbcs", "Limits", "Obstacle", "ObstacleGenerator",
-    "Physics", "Robot", "Scenario", "ScenarioError", "Simulation", "Tyre", "Validation", "Vehicle",
+    "DEFAULT_REQUIREMENTS", "PRESETS", "Control", "Gains", "LandmarkGenerator", "Lbcs", "Limits", "Obstacle", "ObstacleGenerator",
+    "Physics", "Requirement", "Robot", "Scenario", "ScenarioError", "Simulation", "Tyre", "Validation", "Vehicle",
     "generate_landmarks", "generate_obstacles", "geometry_problems", "inside_obstacles", "load",
     "load_yaml", "loads", "override", "parse", "preset_names", "read_text", "split_key",
 ]

@@ -6,6 +6,9 @@ from __future__ import annotations
 from harness.scenario.errors import ScenarioError
 from harness.scenario.parse import parse
 from harness.scenario.schema import Scenario, to_plain
+from harness.scenario.walk import split_key
+
+__all__ = ["override", "split_key"]
 
 
 def override(s: Scenario, key: str, value) -> Scenario:
@@ -38,22 +41,3 @@ def _set(data, parts: list, value) -> None:
     if isinstance(target, dict) and parts[-1] not in target:
         raise KeyError(parts[-1])
     target[parts[-1]] = value
-
-
-def split_key(key: str) -> list:
-    """``"robots[1].speed"`` -> ``["robots", 1, "speed"]``; ``ValueError`` unless every
-    index is a plain non-negative integer."""
-    parts: list = []
-    for chunk in key.split("."):
-        name, *idx = chunk.replace("]", "").split("[")
-        if name:
-            parts.append(name)
-        elif not idx or not parts:
-            raise ValueError(key)
-        for i in idx:
-            if not i.isdigit():  # no negative indices: robots[-1] would silently name the last robot
-                raise ValueError(key)
-            parts.append(int(i))
-    if not parts or not isinstance(parts[0], str):
-        raise ValueError(key)
-    return parts

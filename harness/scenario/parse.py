@@ -10,6 +10,7 @@ from harness.scenario.checks import geometry_problems, name_problems, timing_pro
 from harness.scenario.errors import ScenarioError
 from harness.scenario.generate import generate_landmarks, generate_obstacles
 from harness.scenario.limits import cost_problems, count_problem
+from harness.scenario.requirements import requirement_problems
 from harness.scenario.schema import (
     LandmarkGenerator,
     Limits,
@@ -106,7 +107,7 @@ def _generate_and_check(base: Scenario, robots: list[Robot], obstacles, landmark
     whole = dataclasses.replace(
         base, robots=tuple(robots), obstacles=tuple(obstacles or ()), landmarks=tuple(landmarks or ()),
     )
-    errors += geometry_problems(whole) + timing_problems(whole) + cost_problems(whole)
+    errors += geometry_problems(whole) + timing_problems(whole) + cost_problems(whole) + requirement_problems(whole)
     return obstacles, landmarks
 
 

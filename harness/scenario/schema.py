@@ -272,6 +272,26 @@ class Validation:
 
 
 @dataclass(frozen=True)
+class Requirement:
+    """A requirement every run is judged by: an STL formula over the run's signals and the
+    scenario's constants (docs/requirements.md), its robustness the margin by which it holds.
+    ``engines``: the engines it applies to; None, every engine that has its signals."""
+    name: str
+    formula: str
+    engines: tuple[str, ...] | None = None
+
+
+# The requirements of a scenario that names none (``requirements`` absent; an empty list
+# means none): safe on every engine, arrives within the run, tracks the kinematic path
+# where the kinematic engine ran beside (``deviation`` exists only there).
+DEFAULT_REQUIREMENTS = (
+    Requirement("safe", "always (clearance >= 0)"),
+    Requirement("arrives", "eventually[0, duration] (distance_to_target <= target_radius)"),
+    Requirement("tracks", "always (deviation <= validation.max_path_deviation)"),
+)
+
+
+@dataclass(frozen=True)
 class Limits:
     """Bounds on what one run or one study may cost, each checked before anything is
     allocated, each named in its error. A scenario that needs more raises the bound here
@@ -310,6 +330,7 @@ class Scenario:
     physics: Physics = _sub(Physics)
     control: Control = _sub(Control)
     validation: Validation = _sub(Validation)
+    requirements: tuple[Requirement, ...] = DEFAULT_REQUIREMENTS
     limits: Limits = _sub(Limits)
 
     @property

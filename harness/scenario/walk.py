@@ -190,3 +190,22 @@ def _expect(tp) -> str:
 
 def _join(path: str, key) -> str:
     return f"{path}.{key}" if path else str(key)
+
+
+def split_key(key: str) -> list:
+    """``"robots[1].speed"`` -> ``["robots", 1, "speed"]``; ``ValueError`` unless every
+    index is a plain non-negative integer."""
+    parts: list = []
+    for chunk in key.split("."):
+        name, *idx = chunk.replace("]", "").split("[")
+        if name:
+            parts.append(name)
+        elif not idx or not parts:
+            raise ValueError(key)
+        for i in idx:
+            if not i.isdigit():  # no negative indices: robots[-1] would silently name the last robot
+                raise ValueError(key)
+            parts.append(int(i))
+    if not parts or not isinstance(parts[0], str):
+        raise ValueError(key)
+    return parts

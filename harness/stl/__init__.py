@@ -1,0 +1,13 @@
+"""Signal Temporal Logic: formulas over a run's signals and their robustness.
+
+``syntax`` parses a formula's text into a tree (RTAMT's discrete-time STL: bounded and
+unbounded ``always``, ``eventually``, ``until``, boolean connectives, comparisons and
+arithmetic); ``robustness`` evaluates a tree on sampled signals with the standard
+quantitative semantics, the instant that decides the value, and the value so far. This
+room knows nothing of scenarios or engines: names mean what the caller says.
+"""
+
+from harness.stl.robustness import Robustness, evaluate, so_far
+from harness.stl.syntax import Formula, FormulaError, Node, parse
+
+__all__ = ["Formula", "FormulaError", "Node", "Robustness", "evaluate", "parse", "so_far"]
