@@ -184,6 +184,6 @@ def run(
     steps = ladder.ladder(runs)
     if steps is not None:  # the ladder table, also where kinematic or mujoco did not run
         comparison = dataclasses.replace(comparison or Comparison(robots=()), ladder=steps)
-    requirements = evaluate_requirements(s, problem.targets, runs)
+    requirements = evaluate_requirements(s, runs)
     criteria = tuple(validation.judge(s, runs) + validation.requirement_criteria(requirements))
     return RunResult(problem, runs, comparison, criteria, requirements, record=record)

@@ -34,6 +34,7 @@ TINY = {
     "robots": [{"start": [5, 5], "target": [12, 8], "speed": 1.0}],
     "landmarks": [], "obstacles": [],
     "simulation": {"duration": 4.0, "dt": 0.02},
+    "requirements": [],  # the fake runs (10 s, reaching at the end) test the sweep, not the requirements
 }
 TINY_GEN = {**TINY, "obstacles": {"generate": {"count": 1, "max_semi_axes": [1.5, 1.5]}}}
 

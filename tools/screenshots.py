@@ -44,7 +44,9 @@ def run_views(run_folder: Path) -> dict:
         table = pq.read_table(run_folder / f"{e}.parquet")
         channels += [name for name in table.column_names if name not in fixed
                      and pc.any(pc.is_finite(pc.cast(table[name], "float64"))).as_py()]
-    return default_views(s, engines, list(dict.fromkeys(channels)), has_bodies="mujoco" in engines)
+    names = list(dict.fromkeys(name for by_name in summary.get("requirements", {}).values() for name in by_name))
+    return default_views(s, engines, list(dict.fromkeys(channels)), has_bodies="mujoco" in engines,
+                         requirements=names)
 
 
 def command(rrd: Path, blueprint: Path | None, png: Path, environ) -> list[str]:

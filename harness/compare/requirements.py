@@ -23,7 +23,8 @@ from harness.scenario import Scenario
 from harness.scenario.requirements import SIGNALS, constants, engines_with, parse_formula
 from harness.scenario.schema import Requirement
 
-__all__ = ["RequirementResult", "evaluate_requirements", "robustness_so_far", "run_signals"]
+__all__ = ["RequirementResult", "applicable", "evaluate_requirements", "evaluated_names", "robustness_so_far",
+           "run_signals"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,8 @@ class RequirementResult:
         }
 
 
-def run_signals(run: EngineRun, targets: np.ndarray, names, kinematic: EngineRun | None = None) -> dict[str, np.ndarray]:
+def run_signals(run: EngineRun, targets: np.ndarray, names,
+                kinematic: EngineRun | None = None) -> dict[str, np.ndarray]:
     """The signals ``names`` of ``run`` as (T, n) arrays (``targets`` (n, 2) m);
     ``deviation`` against ``kinematic``'s run."""
     state = run.state
@@ -92,19 +94,32 @@ def _deviation(run: EngineRun, kinematic: EngineRun | None) -> np.ndarray:
                      for i in range(run.n_robots)], axis=1)
 
 
+# the signals read from a column of the rows, which a run has unless the column is all NaN
+FROM_COLUMN = {"clearance": "clearance", "slip_angle": "lateral_slip", "slip_ratio": "slip_ratio"}
+
+
 def applicable(req: Requirement, formula: stl.Formula, engine: str, runs: Mapping[str, EngineRun]) -> bool:
-    """Whether ``req`` is evaluated on ``engine``'s run among ``runs``."""
+    """Whether ``req`` is evaluated on ``engine``'s run among ``runs``: named by its
+    ``engines`` (when given), an engine that has its signals, with the kinematic run beside
+    for ``deviation`` and the columns the signals are read from."""
     if req.engines is not None and engine not in req.engines:
         return False
     if "deviation" in formula.names() and EngineKind.KINEMATIC not in runs:
         return False
-    return engine in engines_with(formula)
+    columns = runs[engine].columns
+    logged = all(c in columns and not np.isnan(columns[c]).all()
+                 for name, c in FROM_COLUMN.items() if name in formula.names())
+    return logged and engine in engines_with(formula)
 
 
-def evaluate_requirements(s: Scenario, targets: np.ndarray,
-                          runs: Mapping[str, EngineRun]) -> dict[str, dict[str, RequirementResult]]:
+def _targets(s: Scenario) -> np.ndarray:
+    return np.array([r.target for r in s.robots], dtype=float)
+
+
+def evaluate_requirements(s: Scenario, runs: Mapping[str, EngineRun]) -> dict[str, dict[str, RequirementResult]]:
     """engine -> requirement name -> its ``RequirementResult``, for every requirement of
     ``s`` on every engine of ``runs`` it applies to, in the scenario's order."""
+    targets = _targets(s)
     parsed = [(req, parse_formula(req.formula)) for req in s.requirements]
     out: dict[str, dict[str, RequirementResult]] = {}
     for engine, run in runs.items():
@@ -121,11 +136,16 @@ def evaluate_requirements(s: Scenario, targets: np.ndarray,
     return out
 
 
-def robustness_so_far(s: Scenario, targets: np.ndarray, runs: Mapping[str, EngineRun],
-                      engine: str) -> dict[str, np.ndarray]:
+def evaluated_names(s: Scenario, runs: Mapping[str, EngineRun]) -> list[str]:
+    """The names of the requirements of ``s`` that apply on at least one engine of ``runs``."""
+    return [req.name for req in s.requirements
+            if any(applicable(req, parse_formula(req.formula), e, runs) for e in runs)]
+
+
+def robustness_so_far(s: Scenario, runs: Mapping[str, EngineRun], engine: str) -> dict[str, np.ndarray]:
     """name -> (T, n) each requirement's robustness so far (``stl.so_far``) on ``engine``'s
     rows, for the requirements that apply there: the recording's channels."""
-    run = runs[engine]
+    run, targets = runs[engine], _targets(s)
     out = {}
     for req in s.requirements:
         formula = parse_formula(req.formula)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import rerun.blueprint as rrb
 
+from harness.compare.requirements import evaluated_names
 from harness.engines.results import EngineRun
 from harness.recording.paths import (
     CHANNEL_GROUPS,
@@ -15,6 +16,7 @@ from harness.recording.paths import (
     GROUP_TITLES,
     MAP_VIEW_ORIGIN,
     PLOTS,
+    REQUIREMENTS,
     SCENE,
     TIMELINE,
     WORLD,
@@ -36,10 +38,13 @@ def plot_groups(channels) -> dict[str, list[str]]:
     return groups
 
 
-def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -> dict[str, Any]:
+def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False,
+                  requirements: Sequence[str] = ()) -> dict[str, Any]:
     """The views of the stored layout by short name: ``map`` (both engines now),
-    ``trails`` (paths so far), ``scene`` (3D), ``events``, and one per plot group
-    (``plots-lyapunov``, ``plots-speeds``, ...). ``channels``: the runs' column names."""
+    ``trails`` (paths so far), ``scene`` (3D), ``events``, one per plot group
+    (``plots-lyapunov``, ``plots-speeds``, ...) and ``plots-requirements`` (one plot per
+    name of ``requirements``, each engine's robustness so far). ``channels``: the runs'
+    column names."""
     eta1, eta2 = s.workspace
     # seen from the root, through the y-mirroring transform of ``world``: y runs up
     bounds = rrb.VisualBounds2D(x_range=[-2.0, eta1 + 2.0], y_range=[-eta2 - 2.0, 2.0])
@@ -73,6 +78,10 @@ def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False) -
             plots.append(rrb.TimeSeriesView(name=f"{ch}" if group != "lyapunov" else "L_i per robot",
                                             origin=f"{PLOTS}/{group}/{ch}"))
         views[f"plots-{group}"] = rrb.Vertical(*plots, name=GROUP_TITLES.get(group, group))
+    if requirements:
+        views[f"plots-{REQUIREMENTS}"] = rrb.Vertical(
+            *[rrb.TimeSeriesView(name=f"{name}: robustness so far", origin=f"{PLOTS}/{REQUIREMENTS}/{name}")
+              for name in requirements], name=GROUP_TITLES[REQUIREMENTS])
     return views
 
 
@@ -85,7 +94,8 @@ def run_channels(runs: Mapping[str, EngineRun]) -> list[str]:
 
 def build_blueprint(s: Scenario, runs: Mapping[str, EngineRun], *, has_bodies: bool = False) -> rrb.Blueprint:
     """Map (now / trails) and 3D scene over the event log on the left; plot tabs on the right."""
-    views = default_views(s, list(runs), run_channels(runs), has_bodies=has_bodies)
+    views = default_views(s, list(runs), run_channels(runs), has_bodies=has_bodies,
+                          requirements=evaluated_names(s, runs))
     left = rrb.Vertical(
         rrb.Horizontal(rrb.Tabs(views["map"], views["trails"]), views["scene"], column_shares=[1, 1]),
         views["events"],

@@ -131,7 +131,9 @@ GROUP_TITLES = {
     "clearance": "Clearance",
     "flags": "Limits hit",
     "other": "Other",
+    "requirements": "Requirements (robustness so far)",
 }
+REQUIREMENTS = "requirements"  # the plot group of the requirements' robustness so far
 
 
 def channel_group(name: str) -> str:

@@ -14,9 +14,11 @@ from rerun.components import LineStrip2DBatch
 
 import models
 from harness.compare.comparison import Comparison
+from harness.compare.requirements import robustness_so_far
 from harness.engines.problem import Problem
 from harness.engines.results import EngineKind, EngineRun
 from harness.recording.paths import (
+    REQUIREMENTS,
     STATIC_PATHS,
     channel_group,
     events_path,
@@ -57,6 +59,7 @@ def log_run(
             # path would also move them, its pose composed with theirs
             _log_kinematic_car_3d(log, scenario, engine, run)
         _log_plots(log, scenario, engine, run)
+        _log_requirements(log, scenario, runs, engine)
         _log_events(log, engine, run)
     if body_engine is not None:  # there are bodies
         _log_bodies(log, body_engine, runs[body_engine].t, bodies, model)
@@ -238,6 +241,18 @@ def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
         n = values.shape[1]
         _series(log, plot_path(channel_group(name), name, engine), t, values,
                 [robot_color(i, engine) for i in range(n)], [f"{name} robot{i} {engine}" for i in range(n)], width)
+
+
+def _log_requirements(log: Logger, s: Scenario, runs: Mapping[str, EngineRun], engine: str) -> None:
+    """Each requirement's robustness so far per robot (``plots/requirements/<name>/<engine>``);
+    +-inf (before a window opens) as a gap."""
+    run = runs[engine]
+    width = 1.0 if engine == "kinematic" else 2.0
+    for name, values in robustness_so_far(s, runs, engine).items():
+        n = values.shape[1]
+        _series(log, plot_path(REQUIREMENTS, name, engine), np.asarray(run.t, dtype=float),
+                np.where(np.isfinite(values), values, np.nan), [robot_color(i, engine) for i in range(n)],
+                [f"{name} robot{i} {engine}" for i in range(n)], width)
 
 
 def _log_events(log: Logger, engine: str, run: EngineRun) -> None:

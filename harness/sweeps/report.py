@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.sweeps.margins import requirements_section
 from harness.sweeps.stats import fmt, fmt_m, groups, max_deviation, pct, robot_values, stats, wilson
 from harness.sweeps.traction import FRICTION_KEY, traction_section
 
@@ -164,7 +165,7 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
             lines += [f"## Pass rate over {keys[0]} and {keys[1]}", "", f"![heat map]({png})", ""]
         except Exception as err:
             lines += [f"(heat map failed: {err})", ""]
-    lines += engine_section(p, rows)
+    lines += engine_section(p, rows) + requirements_section(rows)
     if FRICTION_KEY in keys:
         t_lines, t_notes = traction_section(p, rows, keys)
         lines += t_lines
@@ -172,7 +173,8 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
     lines += _worst_section(rows, keys, worst)
     lines += ["## Files", "",
               "- `results.parquet`: one row per variant (variant_id, seed, one column per varied key, status, "
-              "passed, failure, criteria_failed, criteria as JSON, robotN_* metrics)",
+              "passed, failure, criteria_failed, criteria as JSON, robotN_* metrics, requirement_<engine>_<name> "
+              "robustness)",
               "- `parts/`: the rows as they finished, one file per chunk; `study.json`: the study's arguments", ""]
     path = out / "report.md"
     tmp = path.with_name("report.md.tmp")

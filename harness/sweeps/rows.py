@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 
 from harness.compare.comparison import Comparison
+from harness.compare.requirements import evaluate_requirements
+from harness.compare.validation import requirement_criteria
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 from harness.sweeps.config import Engines, error_text, resolve
@@ -31,7 +33,8 @@ def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict
     try:
         if "kinematic" in runs and "mujoco" in runs:
             comparison = resolve(engines.compare)(s, runs["kinematic"], runs["mujoco"])
-        criteria = resolve(engines.judge)(s, runs)
+        requirements = evaluate_requirements(s, runs)
+        criteria = list(resolve(engines.judge)(s, runs)) + requirement_criteria(requirements)
     except Exception as err:  # a comparison or judge fault is this variant's
         row["failure"] = reason or "judging raised " + error_text(err)
         _metrics(row, s, runs, None)
@@ -48,7 +51,15 @@ def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict
         row["passed"] = not failed and len(runs) == len(s.simulation.engines)
         row["status"] = "passed" if row["passed"] else "failed"
     _metrics(row, s, runs, comparison)
+    for engine, by_name in requirements.items():
+        for name, r in by_name.items():
+            row[requirement_column(engine, name)] = float(r.robustness)
     return row
+
+
+def requirement_column(engine: str, name: str) -> str:
+    """The results.parquet column of a requirement's robustness on an engine."""
+    return f"requirement_{engine.replace('-', '_')}_{name}"
 
 
 def _plain(x):
