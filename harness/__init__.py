@@ -22,8 +22,8 @@ installed package's version (from its metadata: one source, ``pyproject.toml``).
 Packages: ``scenario`` (schema, files, keys), ``engines`` (kinematic, planar, mujoco and
 what they share: problem, navigation, mapping, rows), ``compare`` (metrics, ladder,
 verdicts, report, plot), ``recording`` (rerun), ``sweeps`` (robustness studies), ``card``
-(the vehicle card); at the top ``runner`` (``run``), ``runfolder``, ``progress``, ``cli``
-and ``bench``.
+(the vehicle card), ``cli`` (the command line), ``bench`` (speed figures); at the top
+``runner`` (``run``), ``runfolder`` and ``progress``.
 """
 
 from importlib import metadata

@@ -2,7 +2,8 @@
 
 Every ``import`` statement counts, at any depth of a module (inside functions and under
 ``if TYPE_CHECKING:`` too): a direction that is forbidden at run time is forbidden for the
-type checker as well.
+type checker as well, and an import deferred into a function still ties the two modules
+together, so it closes a cycle as any other import does.
 """
 
 from __future__ import annotations
@@ -25,8 +26,6 @@ FORBIDDEN = [
     ("models", "harness"),
     ("harness.engines", "harness.sweeps"),
     ("harness.engines", "harness.cli"),
-    ("harness.engines", "harness.cliparser"),
-    ("harness.engines", "harness.cliargs"),
     ("harness.scenario", "harness.engines"),
 ]
 
@@ -61,6 +60,72 @@ def imports(path: Path, root: Path = ROOT) -> list[tuple[int, str, list[str]]]:
     return out
 
 
+def import_graph(paths: list[Path], root: Path = ROOT) -> dict[str, set[str]]:
+    """Module -> the modules among ``paths`` it imports. ``from p import n`` imports the
+    module ``p.n`` where that is one of them, else ``p``. The parent packages that Python
+    initialises before a submodule are not edges: ``harness/cli/__init__.py`` importing
+    ``harness.cli.commands``, which imports ``harness.cli.args``, is no cycle."""
+    modules = {module_name(p, root): p for p in paths}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        graph[name] = set()
+        for _, imported, names in imports(path, root):
+            submodules = {f"{imported}.{n}" for n in names} & modules.keys()
+            graph[name] |= submodules
+            if len(submodules) < len(names) or not names:  # ``import p`` or a name defined in p
+                graph[name] |= {imported} & modules.keys()
+        graph[name].discard(name)
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """One shortest cycle ``[a, b, ..., a]`` per strongly connected group of modules
+    (Tarjan's algorithm; a group of one module is no cycle)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    groups: list[set[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:  # v is the root of a group: the group is on the stack above it
+            group = set()
+            while v not in group:
+                group.add(stack.pop())
+            if len(group) > 1:
+                groups.append(group)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return [shortest_cycle(graph, group) for group in groups]
+
+
+def shortest_cycle(graph: dict[str, set[str]], group: set[str]) -> list[str]:
+    """The shortest path from the group's first module back to it, inside the group."""
+    start = min(group)
+    paths = {start: [start]}
+    frontier = [start]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for w in sorted(graph[v] & group):
+                if w == start:
+                    return paths[v] + [start]
+                if w not in paths:
+                    paths[w] = paths[v] + [w]
+                    nxt.append(w)
+        frontier = nxt
+    raise AssertionError(f"no cycle through {start}")  # a strongly connected group has one
+
+
 def within(name: str, prefix: str) -> bool:
     return name == prefix or name.startswith(prefix + ".")
 
@@ -76,6 +141,28 @@ def test_imports_parse_relative_and_nested_forms(tmp_path):
     )
     found = {name for _, name, _ in imports(pkg / "x.py", tmp_path)}
     assert found == {"typing", "harness.scenario", "models"}
+
+
+def test_import_cycles_are_found_through_function_level_imports(tmp_path):
+    # a package written here: a -> b at the top, b -> a inside a function (a cycle); the
+    # package's __init__ imports c, which imports its sibling a (no cycle); d -> e -> f -> d
+    pkg = tmp_path / "models"
+    pkg.mkdir()
+    files = {"__init__": "from models import c\n", "a": "from models.b import x\n",
+             "b": "def x():\n    from models import a\n", "c": "from models.a import y\n",
+             "d": "import models.e\n", "e": "from models import f\n", "f": "from . import d\n"}
+    for name, text in files.items():
+        (pkg / f"{name}.py").write_text(text)
+    graph = import_graph(sorted(pkg.glob("*.py")), tmp_path)
+    assert graph["models"] == {"models.c"} and graph["models.c"] == {"models.a"}
+    assert sorted(import_cycles(graph)) == [["models.a", "models.b", "models.a"],
+                                            ["models.d", "models.e", "models.f", "models.d"]]
+
+
+def test_no_import_cycle_between_modules():
+    cycles = import_cycles(import_graph(sources(*PACKAGES)))
+    assert not cycles, ("import cycles (a constant or type that two modules share belongs in the lower one):\n"
+                        + "\n".join(" -> ".join(c) for c in cycles))
 
 
 @pytest.mark.parametrize("importer, imported", FORBIDDEN)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.bench_plain import plain_controls
+from harness.bench.plain import plain_controls
 from harness.engines.problem import Problem
 from harness.scenario import load
 from lbcs.control import evaluate

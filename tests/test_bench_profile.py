@@ -7,9 +7,10 @@ import time
 
 import numpy as np
 import pytest
+from mujoco.batch import Batch
 
-from harness import bench_profile
-from harness.bench_profile import PERIOD_PARTS, Timers, period_profile, timed_engine
+from harness.bench import profile as bench_profile
+from harness.bench.profile import PERIOD_PARTS, Timers, period_profile, timed_engine
 from harness.engines import closed_loop
 from harness.engines import mujoco as mujoco_engine
 from harness.scenario import parse
@@ -57,11 +58,11 @@ def test_timed_engine_restores_what_it_wrapped_and_changes_no_result():
 
 
 def timed_and_plain(s):
-    before = (closed_loop.evaluate, closed_loop.map_controls, mujoco_engine.Batch.step)
+    before = (closed_loop.evaluate, closed_loop.map_controls, Batch.step)
     plain = mujoco_engine.run_mujoco(s)
     with timed_engine(Timers()) as timers:
         timed = mujoco_engine.run_mujoco(s)
-    assert (closed_loop.evaluate, closed_loop.map_controls, mujoco_engine.Batch.step) == before
+    assert (closed_loop.evaluate, closed_loop.map_controls, Batch.step) == before
     np.testing.assert_array_equal(timed.state, plain.state)  # bit for bit: the wrappers only time
     ticks = int(np.ceil(2.0 / 0.02 - 1e-9))  # the default 20 ms period over 2 s
     assert timers.calls["physics"] == ticks and timers.calls["controller"] == ticks + 1  # the last row too

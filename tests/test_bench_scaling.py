@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from harness import bench_scaling
-from harness.bench_scaling import LANES, MARGIN, growth, marginal_cost, scaled_scenario
+from harness.bench import scaling as bench_scaling
+from harness.bench.scaling import LANES, MARGIN, growth, marginal_cost, scaled_scenario
 from harness.scenario import inside_obstacles
 
 

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 import models
-from harness import bench_sweep
+from harness.bench import sweep as bench_sweep
 from harness.engines.mujoco import run_batch
 from harness.scenario import load, override
 

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 import harness
-from harness import bench
+from harness.bench import rows as bench
 from harness.cli import main
 from harness.scenario import parse
 
@@ -35,14 +35,16 @@ def test_the_console_script_freezes_the_collector_after_main(monkeypatch):
     """``lbcs-harness`` is ``console_main``: ``main``'s exit status, with every tracked
     object frozen after it (not before), so that the interpreter's shutdown collections
     skip them."""
-    from harness import cli
+    import harness.cli
+    from harness.cli import commands
 
     script = metadata.entry_points(group="console_scripts")["lbcs-harness"]
     assert script.value == "harness.cli:console_main"
+    assert harness.cli.console_main is commands.console_main
     calls = []
-    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 3)
-    monkeypatch.setattr(cli.gc, "freeze", lambda: calls.append("freeze"))
-    assert cli.console_main() == 3
+    monkeypatch.setattr(commands, "main", lambda: calls.append("main") or 3)
+    monkeypatch.setattr(commands.gc, "freeze", lambda: calls.append("freeze"))
+    assert commands.console_main() == 3
     assert calls == ["main", "freeze"]
 
 

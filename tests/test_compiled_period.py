@@ -26,6 +26,7 @@ from harness.compiled import period as P  # noqa: E402
 from harness.engines import mapping, rows  # noqa: E402
 from harness.engines import mujoco as mujoco_engine  # noqa: E402
 from harness.engines.compiled_loop import CompiledBatchRun  # noqa: E402
+from harness.engines.mujoco_loop import BatchRun  # noqa: E402
 from harness.engines.problem import at_rest  # noqa: E402
 from harness.scenario import load, override  # noqa: E402
 
@@ -392,7 +393,7 @@ def test_a_new_process_prunes_the_cache_folder_it_chooses_beside(tmp_path):
 def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
     """``bench --long``'s batched runs (a worker per core, each a one-thread batch) give
     the same numbers as one at a time: the per-variant kernels are independent of B."""
-    from harness.bench_sweep import full_length
+    from harness.bench.sweep import full_length
     from harness.sweeps import workers
 
     fl = full_length("paper-fig4", count=3, cores=2, duration=0.5)
@@ -403,13 +404,13 @@ def test_the_long_bench_rows_batch_as_a_study_does_and_agree_bit_for_bit():
 
 
 def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
-    from harness.bench_sweep import engine_cpu_rate
+    from harness.bench.sweep import engine_cpu_rate
 
-    before = (mujoco_engine.BatchRun.step, CompiledBatchRun.step)
+    before = (BatchRun.step, CompiledBatchRun.step)
     s = override(load("paper-fig4"), "simulation.duration", 4.0)
     mujoco_engine.run_mujoco(s)  # kernels loaded
     rate, steps, share = engine_cpu_rate([s], nthread=1)
-    assert (mujoco_engine.BatchRun.step, CompiledBatchRun.step) == before
+    assert (BatchRun.step, CompiledBatchRun.step) == before
     assert steps == 800 and rate > 0  # 200 periods of 4 steps
     short = engine_cpu_rate([override(s, "simulation.duration", 0.2)], nthread=1)[2]
     assert 0 < short < share < 1  # the start-up, the same for both, weighs more on the short run
@@ -424,8 +425,7 @@ def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
 
 
 def random_planar_car(rng, B, n):
-    from harness.engines.car import PlanarCar
-    from harness.engines.single_track import switch_speed
+    from harness.engines.car import PlanarCar, switch_speed
 
     def u(lo, hi):
         return rng.uniform(lo, hi, (B, n))
@@ -542,7 +542,7 @@ def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
 
 
 def test_bench_states_the_planar_kernels_cost_per_car():
-    from harness.bench import model_cost_rows
+    from harness.bench.rows import model_cost_rows
 
     rows = {r["name"]: r for r in model_cost_rows(load("paper-fig4"), number=3)}
     for label in ("KS", "ST"):

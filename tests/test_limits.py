@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from harness import sweeps as sw
-from harness.cliargs import unique_labels
+from harness.cli.args import unique_labels
 from harness.engines.integrators import Dopri5, IntegratorStop, step_floor
 from harness.scenario import ScenarioError, Simulation, loads, parse, split_key
 from harness.scenario.limits import run_size

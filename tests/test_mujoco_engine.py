@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from harness.compare import metrics
-from harness.engines import mujoco as mujoco_engine
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_batch, run_mujoco
+from harness.engines.mujoco_loop import BatchRun
 from harness.scenario import load, override, parse
 
 
@@ -161,14 +161,14 @@ def test_actuation_delay_holds_every_command_not_only_the_first(monkeypatch):
     only at the start: a queue of views of the one command buffer applied the newest
     command once it had filled."""
     commanded, applied = [], []
-    original = mujoco_engine.BatchRun.apply_commands
+    original = BatchRun.apply_commands
 
     def spy(self, cmd):
         original(self, cmd)
         commanded.append(self.command[0, 0].copy())
         applied.append(self.ctrl[0, self.flat_ctrl].reshape(-1, 4)[0].copy())
 
-    monkeypatch.setattr(mujoco_engine.BatchRun, "apply_commands", spy)
+    monkeypatch.setattr(BatchRun, "apply_commands", spy)
     run_mujoco(straight(physics={"actuation_delay": 0.2}, simulation={"duration": 1.5}))
     commanded, applied = np.array(commanded), np.array(applied)
     assert len(commanded) > 60 and not np.any(applied[:10])  # nothing applied before the delay

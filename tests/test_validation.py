@@ -8,7 +8,7 @@ Limits are set in the scenario's ``validation`` section to values whose neighbou
 import pytest
 
 from harness.compare import validation
-from harness.compare.ladder import RobotStep, Step
+from harness.compare.comparison import RobotStep, Step
 from harness.compare.validation import judge, table
 from harness.scenario import parse
 

@@ -1,6 +1,8 @@
-"""The twin comparison as typed, frozen values (``summary.json``: ``comparison``).
+"""The twin comparison and the fidelity ladder as typed, frozen values (``summary.json``:
+``comparison``).
 
-``metrics.compare`` builds a ``Comparison``; validation, the reports, the sweep rows
+``metrics.compare`` builds a ``Comparison``, ``ladder.ladder`` its ``Ladder`` (of
+``Step``s of ``RobotStep``s); validation, the reports, the sweep rows
 and the recording read its fields. ``to_dict`` gives the JSON form, whose keys are
 those of the run folder: the optional fields (present only when the MuJoCo run logs
 what they are computed from) are left out when None.
@@ -8,17 +10,108 @@ what they are computed from) are left out when None.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from harness.compare.ladder import Ladder
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 ALIGNMENT = (
     "path deviation: arc-length resampled paths (0.05 m), nearest-point distances both ways "
     "(max = Hausdorff); time-aligned: mujoco rows against the kinematic path interpolated at "
     "the same t, a finished run holding its last position"
 )
+DEVIATIONS = ("max_path_deviation", "mean_path_deviation", "max_time_aligned_deviation",
+              "mean_time_aligned_deviation")
+
+
+@dataclass(frozen=True)
+class RobotStep:
+    """One robot from the ``lower`` engine's run to the ``upper`` one's (m, s)."""
+
+    max_path_deviation: float
+    mean_path_deviation: float
+    max_time_aligned_deviation: float
+    mean_time_aligned_deviation: float
+    arrival_time_difference: float | None  # upper minus lower; None if either did not arrive
+    same_landmarks: bool
+    lyapunov_rises: tuple[int, int]  # (lower, upper): control steps at which L rose
+
+
+@dataclass(frozen=True)
+class Step:
+    """Two engines' runs compared, per robot and for the run (worst robot)."""
+
+    lower: str
+    upper: str
+    robots: tuple[RobotStep, ...]
+
+    @property
+    def name(self) -> str:
+        """``lower -> upper``."""
+        return f"{self.lower} -> {self.upper}"
+
+    def worst(self, key: str) -> float:
+        """The largest of ``key`` over the robots."""
+        return max(getattr(r, key) for r in self.robots)
+
+    @property
+    def arrival_time_difference(self) -> float | None:
+        """The largest |difference| over the robots; None if a robot did not arrive."""
+        diffs = [r.arrival_time_difference for r in self.robots]
+        known = [abs(d) for d in diffs if d is not None]
+        return max(known) if len(known) == len(diffs) else None
+
+    @property
+    def same_landmarks(self) -> bool:
+        """Every robot visited the same landmarks in the same order on both engines."""
+        return all(r.same_landmarks for r in self.robots)
+
+    @property
+    def lyapunov_rises(self) -> tuple[int, int]:
+        """Rises of L counted over the robots: (lower engine, upper engine)."""
+        return (sum(r.lyapunov_rises[0] for r in self.robots), sum(r.lyapunov_rises[1] for r in self.robots))
+
+    def to_dict(self) -> dict:
+        """The JSON form: ``lower``, ``upper``, the run's worst figures, per-robot figures."""
+        run: dict[str, object] = {key: self.worst(key) for key in DEVIATIONS}
+        run.update(arrival_time_difference=self.arrival_time_difference, same_landmarks=self.same_landmarks,
+                   lyapunov_rises=list(self.lyapunov_rises))
+        return {"lower": self.lower, "upper": self.upper, "run": run,
+                "robots": [{**asdict(r), "lyapunov_rises": list(r.lyapunov_rises)} for r in self.robots]}
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """``steps``: adjacent engines in ladder order; ``from_kinematic``: every engine
+    above ``kinematic`` against it (the last is the end-to-end gap)."""
+
+    engines: tuple[str, ...]
+    steps: tuple[Step, ...]
+    from_kinematic: tuple[Step, ...]
+
+    @property
+    def end_to_end(self) -> Step | None:
+        """Kinematic against the highest engine that ran, or None."""
+        return self.from_kinematic[-1] if self.from_kinematic else None
+
+    def step_sum(self, key: str, robot: int | None = None) -> float:
+        """The sum over the adjacent steps of ``key`` (a max deviation), of one robot or
+        of the run's worst robot per step: the triangle-inequality bound of the end to end."""
+        if robot is None:
+            return sum(step.worst(key) for step in self.steps)
+        return sum(getattr(step.robots[robot], key) for step in self.steps)
+
+    def to_dict(self) -> dict:
+        """The JSON form (``summary.json``: ``comparison.ladder``)."""
+        out = {"engines": list(self.engines), "steps": [s.to_dict() for s in self.steps],
+               "from_kinematic": [s.to_dict() for s in self.from_kinematic]}
+        end = self.end_to_end
+        if end is not None and len(self.steps) > 1:
+            n = len(end.robots)
+            out["step_sum"] = {
+                key: {"end_to_end": end.worst(key), "sum_of_steps": self.step_sum(key),
+                      "robots": [{"end_to_end": getattr(end.robots[i], key),
+                                  "sum_of_steps": self.step_sum(key, i)} for i in range(n)]}
+                for key in ("max_path_deviation", "max_time_aligned_deviation")}
+        return out
 
 
 def _optional():

@@ -20,108 +20,13 @@ direction; well below 1: they partly cancel, or are different parts of the path)
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
 from harness.compare import tables
+from harness.compare.comparison import DEVIATIONS, Ladder, RobotStep, Step
 from harness.compare.metrics import pair_deviations
 from harness.engines import ENGINES
 from harness.engines.results import EngineRun
 
 BASE = "kinematic"
-DEVIATIONS = ("max_path_deviation", "mean_path_deviation", "max_time_aligned_deviation",
-              "mean_time_aligned_deviation")
-
-
-@dataclass(frozen=True)
-class RobotStep:
-    """One robot from the ``lower`` engine's run to the ``upper`` one's (m, s)."""
-
-    max_path_deviation: float
-    mean_path_deviation: float
-    max_time_aligned_deviation: float
-    mean_time_aligned_deviation: float
-    arrival_time_difference: float | None  # upper minus lower; None if either did not arrive
-    same_landmarks: bool
-    lyapunov_rises: tuple[int, int]  # (lower, upper): control steps at which L rose
-
-
-@dataclass(frozen=True)
-class Step:
-    """Two engines' runs compared, per robot and for the run (worst robot)."""
-
-    lower: str
-    upper: str
-    robots: tuple[RobotStep, ...]
-
-    @property
-    def name(self) -> str:
-        """``lower -> upper``."""
-        return f"{self.lower} -> {self.upper}"
-
-    def worst(self, key: str) -> float:
-        """The largest of ``key`` over the robots."""
-        return max(getattr(r, key) for r in self.robots)
-
-    @property
-    def arrival_time_difference(self) -> float | None:
-        """The largest |difference| over the robots; None if a robot did not arrive."""
-        diffs = [r.arrival_time_difference for r in self.robots]
-        known = [abs(d) for d in diffs if d is not None]
-        return max(known) if len(known) == len(diffs) else None
-
-    @property
-    def same_landmarks(self) -> bool:
-        """Every robot visited the same landmarks in the same order on both engines."""
-        return all(r.same_landmarks for r in self.robots)
-
-    @property
-    def lyapunov_rises(self) -> tuple[int, int]:
-        """Rises of L counted over the robots: (lower engine, upper engine)."""
-        return (sum(r.lyapunov_rises[0] for r in self.robots), sum(r.lyapunov_rises[1] for r in self.robots))
-
-    def to_dict(self) -> dict:
-        """The JSON form: ``lower``, ``upper``, the run's worst figures, per-robot figures."""
-        run: dict[str, object] = {key: self.worst(key) for key in DEVIATIONS}
-        run.update(arrival_time_difference=self.arrival_time_difference, same_landmarks=self.same_landmarks,
-                   lyapunov_rises=list(self.lyapunov_rises))
-        return {"lower": self.lower, "upper": self.upper, "run": run,
-                "robots": [{**asdict(r), "lyapunov_rises": list(r.lyapunov_rises)} for r in self.robots]}
-
-
-@dataclass(frozen=True)
-class Ladder:
-    """``steps``: adjacent engines in ladder order; ``from_kinematic``: every engine
-    above ``kinematic`` against it (the last is the end-to-end gap)."""
-
-    engines: tuple[str, ...]
-    steps: tuple[Step, ...]
-    from_kinematic: tuple[Step, ...]
-
-    @property
-    def end_to_end(self) -> Step | None:
-        """Kinematic against the highest engine that ran, or None."""
-        return self.from_kinematic[-1] if self.from_kinematic else None
-
-    def step_sum(self, key: str, robot: int | None = None) -> float:
-        """The sum over the adjacent steps of ``key`` (a max deviation), of one robot or
-        of the run's worst robot per step: the triangle-inequality bound of the end to end."""
-        if robot is None:
-            return sum(step.worst(key) for step in self.steps)
-        return sum(getattr(step.robots[robot], key) for step in self.steps)
-
-    def to_dict(self) -> dict:
-        """The JSON form (``summary.json``: ``comparison.ladder``)."""
-        out = {"engines": list(self.engines), "steps": [s.to_dict() for s in self.steps],
-               "from_kinematic": [s.to_dict() for s in self.from_kinematic]}
-        end = self.end_to_end
-        if end is not None and len(self.steps) > 1:
-            n = len(end.robots)
-            out["step_sum"] = {
-                key: {"end_to_end": end.worst(key), "sum_of_steps": self.step_sum(key),
-                      "robots": [{"end_to_end": getattr(end.robots[i], key),
-                                  "sum_of_steps": self.step_sum(key, i)} for i in range(n)]}
-                for key in ("max_path_deviation", "max_time_aligned_deviation")}
-        return out
 
 
 def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
-from harness.compare.report import ellipse_polyline
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
@@ -24,6 +24,17 @@ WIDTH, HEIGHTS = 10.2, (4.0, 14.0)
 GREY, OBSTACLE_GREY, WALL_GREY = "0.3", "0.65", "0.45"
 #: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap
 LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3, 6), (-3, -13)]
+
+
+def ellipse_polyline(center, semi_axes, angle: float, n: int = 64) -> np.ndarray:
+    """(n + 1, 2) closed polyline of an elliptic obstacle, drawn from the scenario's
+    numbers (the plot and the rerun recording)."""
+    s = np.linspace(0.0, 2.0 * np.pi, n + 1)
+    a, b = semi_axes
+    local = np.stack([a * np.cos(s), b * np.sin(s)], axis=-1)
+    c, sn = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, sn], [-sn, c]])  # row vectors: p_world = p_local @ rot
+    return local @ rot + np.asarray(center, dtype=float)
 
 
 def line_style(engine: str) -> tuple[str, str]:

@@ -2,29 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from harness.compare import tables
-from harness.compare.comparison import Comparison
-from harness.compare.ladder import Ladder, markdown_table, text_table
+from harness.compare.comparison import Comparison, Ladder
+from harness.compare.ladder import markdown_table, text_table
+from harness.compare.plot import line_style
 from harness.compare.tables import cell, format_table
 from harness.compare.validation import Criterion, table
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
-
-
-def ellipse_polyline(center, semi_axes, angle: float, n: int = 64) -> np.ndarray:
-    """(n + 1, 2) closed polyline of an elliptic obstacle, drawn from the scenario's
-    numbers (the plot and the rerun recording)."""
-    s = np.linspace(0.0, 2.0 * np.pi, n + 1)
-    a, b = semi_axes
-    local = np.stack([a * np.cos(s), b * np.sin(s)], axis=-1)
-    c, sn = math.cos(angle), math.sin(angle)
-    rot = np.array([[c, sn], [-sn, c]])  # row vectors: p_world = p_local @ rot
-    return local @ rot + np.asarray(center, dtype=float)
-
 
 OUTCOME_HEADER = ["robot", "selected", "visited", "reached", "arrival (s)", "final distance (m)",
                   "min clearance (m)", "collisions"]
@@ -121,8 +106,6 @@ def text_report(s: Scenario, runs: dict[str, EngineRun], comparison: Comparison 
     if steps is not None and len(steps.engines) > 2:
         lines += ["## fidelity ladder (each step: the upper engine against the lower)", text_table(steps), ""]
     lines += [table(criteria, "## validation"), ""]
-    from harness.compare.plot import line_style
-
     styles = ", ".join(f"{name} {line_style(name)[1]}" for name in runs)
     lines.append(f"Plot: paths.png ({styles}).")
     return "\n".join(lines) + "\n"

@@ -60,7 +60,7 @@ def judge(s: Scenario, runs: dict[str, EngineRun]) -> list[Criterion]:
 
 
 def _pair_criteria(v, step) -> list[Criterion]:
-    """The deviation, arrival and landmark bounds on one pair's ``ladder.Step``; named
+    """The deviation, arrival and landmark bounds on one pair's ``comparison.Step``; named
     without a prefix for kinematic -> mujoco, with the pair's name otherwise."""
     prefix = "" if (step.lower, step.upper) == ("kinematic", "mujoco") else f"{step.name}: "
     worst = step.worst("max_path_deviation")

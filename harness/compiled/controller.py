@@ -1,7 +1,7 @@
 """L_i (9), its exact gradient, the controls (10) and the closed loop (1) as numba kernels.
 
 The formulas are those of :mod:`lbcs.control` and :mod:`lbcs.potentials` (the reference),
-written per robot and term as in ``harness/bench_plain.py``; the operations are ordered as
+written per robot and term as in ``harness/bench/plain.py``; the operations are ordered as
 the reference orders them where that is free (ellipse frames, wall offsets, the
 half-squares), so the two agree to a few float spacings away from the border of D.
 ``f_i1``, ``f_i2`` are the partials of the *total* L: the pair term of robots i and j

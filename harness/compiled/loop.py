@@ -1,9 +1,9 @@
 """One control period of the MuJoCo engine in one compiled call (``period``).
 
 The steps are the kernels of ``harness.compiled.period`` in the order of
-``harness.engines.mujoco.BatchRun.loop``; one call instead of one per step because each
-call costs about 0.3 us per array it is handed, which at one robot per variant was as
-much as the work. So the loop's state lives in a few packed arrays, rows by name (the
+``harness.engines.mujoco_loop.BatchRun.loop``; one call instead of one per step because
+each call costs about 0.3 us per array it is handed, which at one robot per variant was
+as much as the work. So the loop's state lives in a few packed arrays, rows by name (the
 ``F_*``, ``B_*``, ``I_*``, ``V_*``, ``VI_*``, ``VF_*`` constants), whose rows the
 numpy code of ``BatchRun`` sees as its own arrays (views).
 

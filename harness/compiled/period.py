@@ -1,5 +1,5 @@
 """The MuJoCo engine's control period in compiled code: the same steps, numbers and
-order as the numpy methods of ``harness.engines.mujoco.BatchRun``, which stay the
+order as the numpy methods of ``harness.engines.mujoco_loop.BatchRun``, which stay the
 reference (``tests/test_compiled_period.py`` checks them equal).
 
 A period is a handful of calls, each over every variant and robot of a batch in plain
@@ -24,7 +24,7 @@ from numba.np.numpy_support import carray
 
 from harness import compiled
 from harness.engines.mapping import HOLD_SPEED
-from harness.engines.mujoco import UPRIGHT_MIN
+from harness.engines.rows import UPRIGHT_MIN
 from lbcs.model import OMEGA, THETA, V, X, Y
 
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising

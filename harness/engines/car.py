@@ -17,6 +17,10 @@ import models
 from harness.scenario import Scenario
 
 GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity (the scenes keep it) and the ST model's
+KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
+# s: the engine switches to the kinematic model where the tyres' lateral slip settles
+# faster than this (see ``switch_speed``): an eighth of the default control period
+SETTLE_TIME = 0.0025
 
 
 @dataclass(frozen=True)
@@ -38,7 +42,7 @@ class PlanarCar:
     steer_rate: np.ndarray  # rad/s
     # N: mu F_z of the rear (driven) axle at its static load, 2 traction_torque / r
     traction_force: np.ndarray
-    # m/s: the single-track model is kinematic below this speed (single_track.switch_speed)
+    # m/s: the single-track model is kinematic below this speed (switch_speed)
     kinematic_below: np.ndarray
 
     def take(self, rows) -> PlanarCar:
@@ -51,11 +55,23 @@ class PlanarCar:
         return 0.5 * (self.rear - self.front)
 
 
+def switch_speed(friction, cornering_stiffness):
+    """Speed (m/s) below which the engine runs the kinematic model: the package's 0.1 m/s,
+    or mu g C_S SETTLE_TIME where that is higher (0.49 m/s at mu 1, C_S 20).
+
+    Below it the lateral slip relaxes at mu g C_S / |v| > 1 / SETTLE_TIME (400 /s), so it
+    sits at its steady value within a fraction of a control period, and that value is
+    small: the rear slip angle (a_y / g) / (mu C_S), with a_y = v psi' at most
+    v^2 tan(phi_max) / L = 0.27 m/s^2 at 0.49 m/s (1.4 mrad at mu 1), and neither axle
+    can saturate (a_y < mu g). Resolving those modes with RK4 would take up to ten steps
+    per millisecond of settling at the controller's crawling speeds; the kinematic model
+    gives the same path. The package's own switch (0.1 m/s) is kept for the comparison
+    with it (``PlanarCar.kinematic_below``)."""
+    return np.maximum(KINEMATIC_BELOW, friction * GRAVITY * cornering_stiffness * SETTLE_TIME)
+
 
 def planar_car(variants: list[Scenario]) -> PlanarCar:
     """The cars of ``variants`` (one compiled model per variant for the mass properties)."""
-    from harness.engines.single_track import switch_speed
-
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
     mass = []
     for v in variants:

@@ -7,9 +7,9 @@ controller at the measured pose with the reference velocities, check for failure
 the wall-time limit, find the variants that end, map sigma onto torque and steering
 (clamp events where a limit is reached), log the row, then apply the command
 (``physics.actuation_delay`` later) and step the plant. A subclass says how its plant is
-read, checked, logged, commanded and stepped (``mujoco.BatchRun``, ``planar.PlanarRun``);
-the rest is here once. ``compiled_loop.CompiledBatchRun`` runs the MuJoCo engine's
-period compiled, calling these methods for what is rare.
+read, checked, logged, commanded and stepped (``mujoco_loop.BatchRun``,
+``planar.PlanarRun``); the rest is here once. ``compiled_loop.CompiledBatchRun`` runs the
+MuJoCo engine's period compiled, calling these methods for what is rare.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The MuJoCo engine's loop with its control period compiled (``harness.compiled``).
 
-``CompiledBatchRun`` is ``harness.engines.mujoco.BatchRun`` whose period is one call of
+``CompiledBatchRun`` is ``harness.engines.mujoco_loop.BatchRun`` whose period is one call of
 ``harness.compiled.loop.period`` (the controller of ``harness.compiled.controller``,
 then the kernels of ``harness.compiled.period``): the same steps in the same order, on
 arrays allocated once. What is rare stays in the numpy methods it inherits, called when
@@ -30,7 +30,7 @@ from harness.compiled import loop as L
 from harness.compiled import period as P
 from harness.engines.closed_loop import CLAMPS, PROGRESS_PERIODS
 from harness.engines.mapping import Command
-from harness.engines.mujoco import BatchRun, failure_for
+from harness.engines.mujoco_loop import BatchRun, failure_for
 from harness.engines.problem import Problem
 from harness.engines.results import Event, EventKind
 from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_failure

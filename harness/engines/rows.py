@@ -160,6 +160,9 @@ def engine_run(
                      wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
 
 
+UPRIGHT_MIN = 0.5  # cos of 60 degrees: a MuJoCo chassis tilted further counts as flipped
+
+
 def failure_reason(state: np.ndarray, avoidance: Avoidance, t: float) -> str:
     """Why a run at ``state`` (any shape) fails at ``t`` s: a non-finite state, else the
     first violation of the domain D of (9) in ``avoidance`` (of that state), else

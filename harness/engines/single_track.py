@@ -31,7 +31,7 @@ mu C_S F_z alpha, C_S = -p_ky1 / p_dy1, mu = p_dy1). The changes:
    which the sign s and |v| above express. The controller reverses at times.
 
 Below |v| = ``car.kinematic_below`` the model is the package's kinematic single-track about
-the centre of mass: the package switches at 0.1 m/s; the engine at ``switch_speed``.
+the centre of mass: the package switches at 0.1 m/s; the engine at ``car.switch_speed``.
 """
 
 from __future__ import annotations
@@ -46,25 +46,6 @@ from lbcs.model import OMEGA, STATE_DIM, THETA, V, X, Y
 
 X_C, Y_C, STEER, SPEED, YAW, YAW_RATE, SLIP = 0, 1, 2, 3, 4, 5, 6
 DIM = 7
-KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
-# s: the engine switches to the kinematic model where the tyres' lateral slip settles
-# faster than this (see ``switch_speed``): an eighth of the default control period
-SETTLE_TIME = 0.0025
-
-
-def switch_speed(friction, cornering_stiffness):
-    """Speed (m/s) below which the engine runs the kinematic model: the package's 0.1 m/s,
-    or mu g C_S SETTLE_TIME where that is higher (0.49 m/s at mu 1, C_S 20).
-
-    Below it the lateral slip relaxes at mu g C_S / |v| > 1 / SETTLE_TIME (400 /s), so it
-    sits at its steady value within a fraction of a control period, and that value is
-    small: the rear slip angle (a_y / g) / (mu C_S), with a_y = v psi' at most
-    v^2 tan(phi_max) / L = 0.27 m/s^2 at 0.49 m/s (1.4 mrad at mu 1), and neither axle
-    can saturate (a_y < mu g). Resolving those modes with RK4 would take up to ten steps
-    per millisecond of settling at the controller's crawling speeds; the kinematic model
-    gives the same path. The package's own switch (0.1 m/s) is kept for the comparison
-    with it (``PlanarCar.kinematic_below``)."""
-    return np.maximum(KINEMATIC_BELOW, friction * GRAVITY * cornering_stiffness * SETTLE_TIME)
 
 
 def axle_loads(u_a, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:

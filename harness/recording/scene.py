@@ -9,7 +9,7 @@ import numpy as np
 import rerun as rr
 
 import models
-from harness.compare.report import ellipse_polyline
+from harness.compare.plot import ellipse_polyline
 from harness.engines.problem import Problem
 from harness.recording.paths import MAP_Y_UP_SCALE, STATIC_PATHS, TIMELINE, WORLD, plan_path
 from harness.recording.style import (

@@ -16,9 +16,10 @@ import threading
 import time
 from pathlib import Path
 
-from harness import cliargs, runfolder
-from harness.cliargs import UsageError
-from harness.cliparser import build_parser
+from harness import runfolder
+from harness.cli import args as cliargs
+from harness.cli.args import UsageError
+from harness.cli.parser import build_parser
 from harness.compare.tables import format_table
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
@@ -216,7 +217,7 @@ def cmd_characterize(args) -> int:
 
 def cmd_bench(args) -> int:
     """``bench``: the speed rows, as a table or JSON."""
-    from harness.bench import run_bench
+    from harness.bench.rows import run_bench
 
     if args.profile:
         return _bench_profile(args)
@@ -235,7 +236,7 @@ def cmd_bench(args) -> int:
 
 def _bench_profile(args) -> int:
     """``bench --profile``: where a control period and a study spend their time."""
-    from harness.bench_profile import format_profile, period_profile, study_profile
+    from harness.bench.profile import format_profile, period_profile, study_profile
 
     s = load(args.scenario)
     duration = 5.0 if args.quick else 20.0

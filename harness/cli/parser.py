@@ -7,7 +7,7 @@ import argparse
 from collections.abc import Callable, Mapping
 
 import harness
-from harness import cliargs
+from harness.cli import args as cliargs
 from harness.scenario import preset_names
 
 

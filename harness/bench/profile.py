@@ -46,7 +46,7 @@ from mujoco.batch import Batch
 
 import models
 from harness import compiled
-from harness.engines import closed_loop, rows, tyres
+from harness.engines import closed_loop, mujoco_loop, rows, tyres
 from harness.engines import kinematic as kinematic_engine
 from harness.engines import mujoco as mujoco_engine
 from harness.scenario import Scenario, load, override
@@ -202,15 +202,15 @@ def study_profile(scenario: str = "paper-fig5", variants: int = 8, duration: flo
     # physics outside the MuJoCo runs: the vehicle card that the study's report states
     physics = lambda: "physics" if outer._depth else "car card physics"  # noqa: E731
     with tempfile.TemporaryDirectory() as tmp, timed_engine(timers, physics):
-        saved = mujoco_engine.start_batch, mujoco_engine.run_batch
-        mujoco_engine.start_batch = timers.wrap("model start-up", saved[0], loop=False)
+        saved = mujoco_loop.start_batch, mujoco_engine.run_batch
+        mujoco_loop.start_batch = timers.wrap("model start-up", saved[0], loop=False)
         mujoco_engine.run_batch = outer.wrap("mujoco runs", saved[1], loop=False)
         try:
             started = time.process_time()
             sweep(load(scenario), vary, out=Path(tmp) / "study", jobs=1, chunk_size=variants)
             total = time.process_time() - started
         finally:
-            mujoco_engine.start_batch, mujoco_engine.run_batch = saved
+            mujoco_loop.start_batch, mujoco_engine.run_batch = saved
     parts = {k: timers.seconds.get(k, 0.0) for k in ("model start-up", "kinematic runs", "physics",
                                                      "car card physics")}
     parts["closed loop but physics"] = outer.seconds.get("mujoco runs", 0.0) - parts["model start-up"] - parts["physics"]

@@ -7,7 +7,7 @@ miss into exit status 1 for a machine whose targets are known).
 Rates that are compared with each other are in CPU time of this process where the
 machine may be shared (other work slows wall time, less so CPU time); what a user waits
 for (sweep speed-ups, recording share) in wall time. ``bench --profile``
-(``harness.bench_profile``) prints where a control period and a study spend their time.
+(``harness.bench.profile``) prints where a control period and a study spend their time.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from harness import compiled
-from harness.bench_scaling import growth, scaling_table
-from harness.bench_sweep import against_bare, full_length, variants_of
+from harness.bench.scaling import growth, scaling_table
+from harness.bench.sweep import against_bare, full_length, variants_of
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.engines.problem import Problem
@@ -115,9 +115,9 @@ def compiled_controller_rows(s, numpy_cost: float) -> list[dict]:
 
 
 def plain_controller_cost(s, number: int = 100) -> float:
-    """Seconds of one ``bench_plain.plain_controls`` (the term-by-term writing of the
+    """Seconds of one ``plain.plain_controls`` (the term-by-term writing of the
     controller) at the state ``controller_cost`` times."""
-    from harness.bench_plain import plain_controls
+    from harness.bench.plain import plain_controls
 
     problem = Problem.of(s)
     args = (problem.initial_state, problem.route.current(), problem.point_mask, problem.params)
@@ -127,8 +127,8 @@ def plain_controller_cost(s, number: int = 100) -> float:
 
 def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = False,
               scaling: bool = False) -> list[dict]:
-    """The bench rows; ``long`` adds the full-length sweep rows (``bench_sweep.full_length``,
-    minutes), ``scaling`` the cost table against robots and obstacles (``bench_scaling``)."""
+    """The bench rows; ``long`` adds the full-length sweep rows (``sweep.full_length``,
+    minutes), ``scaling`` the cost table against robots and obstacles (``scaling``)."""
     s = load(scenario)
     rows = warm_up(s)
     started = time.process_time()

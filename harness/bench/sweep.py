@@ -58,9 +58,9 @@ class Tape:
 def loop_classes() -> list[type]:
     """The MuJoCo engine's loop classes whose ``step`` (one period's physics call) the
     bench wraps: ``BatchRun``, then ``CompiledBatchRun`` where it is the one that runs."""
-    from harness.engines import mujoco as engine
+    from harness.engines.mujoco_loop import BatchRun
 
-    classes: list[type] = [engine.BatchRun]
+    classes: list[type] = [BatchRun]
     if compiled.available():
         from harness.engines.compiled_loop import CompiledBatchRun
 
@@ -152,7 +152,7 @@ def engine_cpu_rate(variants: list[Scenario], nthread: int, between=None) -> tup
     ratio within one run, which the machine's speed drifting between the bare and the
     engine measurements cannot move. ``between``: called as the run's ``progress``; the
     CPU time of its calls (its ``total``) is not the engine's."""
-    from harness.bench_profile import Timers
+    from harness.bench.profile import Timers
 
     saved = [(cls, cls.__dict__["step"]) for cls in loop_classes()]
     timers = Timers()  # outermost calls only: CompiledBatchRun.step may call BatchRun.step
