@@ -75,7 +75,7 @@ def requirement_criteria(results: Mapping[str, Mapping[str, RequirementResult]])
 
 
 def _pair_criteria(v, step) -> list[Criterion]:
-    """The deviation, arrival and landmark bounds on one pair's ``ladder.Step``; named
+    """The deviation, arrival and landmark bounds on one pair's ``comparison.Step``; named
     without a prefix for kinematic -> mujoco, with the pair's name otherwise."""
     prefix = "" if (step.lower, step.upper) == ("kinematic", "mujoco") else f"{step.name}: "
     worst = step.worst("max_path_deviation")
