@@ -145,8 +145,12 @@ def test_every_junit_case_carries_actual_and_limit(tmp_path):
     assert cases and all(c.find("failure") is None for c in cases)
     for case in cases:
         props = {p.get("name"): p.get("value") for p in case.iter("property")}
-        assert set(props) == {"actual", "limit"}
-        assert case.find("system-out").text == f"{case.get('name')}: actual {props['actual']}, limit {props['limit']}"
+        # a requirement's case also says which robot decides it and when
+        requirement = ": requirement " in case.get("name")
+        assert set(props) == ({"actual", "limit", "detail"} if requirement else {"actual", "limit"})
+        where = f" ({props['detail']})" if requirement else ""
+        assert case.find("system-out").text == (f"{case.get('name')}: actual {props['actual']}, "
+                                                f"limit {props['limit']}{where}")
     reached = next(c for c in cases if c.get("name") == "kinematic: robots reached target")
     assert {p.get("name"): p.get("value") for p in reached.iter("property")} == {"actual": "1", "limit": "1"}
 

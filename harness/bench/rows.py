@@ -155,7 +155,9 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))
     rows += batch_rows(s, quick)
+    started = time.process_time()
     phys = run_mujoco(phys_s)
+    phys_cpu = time.process_time() - started
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
     phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
     compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
@@ -179,12 +181,73 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row("recording cost / run time (both engines), the first recording in a process",
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
     rows.append(_row("recording size (both engines)", first.bytes / 1e6, "MB"))
+    rows += [requirements_row(phys_s, runs, phys_cpu), *rtamt_rows(phys_s, kin_same, phys_cpu)]
     rows += [*ladder_rows(phys_s, kin_same, phys), exit_row(s)]
     if long:
         rows.extend(long_rows())
     if scaling:
         rows.extend(scaling_rows(2.0 if quick else 10.0))
     return rows
+
+
+def requirements_row(s, runs, mujoco_cpu: float, repeats: int = 5) -> dict:
+    """The scenario's requirements (the three defaults on a preset) evaluated on both
+    engines' runs, against the MuJoCo run's CPU time ``mujoco_cpu`` (s; median of ``repeats``)."""
+    from harness.compare.requirements import evaluate_requirements
+
+    costs = []
+    for _ in range(repeats):
+        started = time.process_time()
+        evaluate_requirements(s, runs)
+        costs.append(time.process_time() - started)
+    cost = float(np.median(costs))
+    return _row(f"requirements: evaluation / mujoco run, {s.name} ({len(s.requirements)} requirements, both engines)",
+                100.0 * cost / mujoco_cpu,
+                f"% of CPU s ({1e3 * cost:.1f} ms against the run's {mujoco_cpu:.2f} s; median of {repeats})", "<= 5")
+
+
+def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
+    """What RTAMT (the reference STL monitor, where installed) costs for ``safe`` and
+    ``arrives`` on the kinematic run (its rows are evenly spaced, as RTAMT's discrete time
+    needs), against ``harness.stl`` on the same and against the MuJoCo run's CPU time."""
+    try:
+        import rtamt
+    except ImportError:
+        return []
+    from harness import stl
+    from harness.compare.requirements import run_signals
+
+    targets = np.array([r.target for r in s.robots])
+    sig = run_signals(kin, targets, ["clearance", "distance_to_target"])
+    texts = ["always (clearance >= 0)", f"eventually[0:{s.simulation.duration:g}] (distance_to_target <= {{r}})"]
+
+    def theirs():
+        for i, robot in enumerate(s.robots):
+            for text in texts:
+                spec = rtamt.StlDiscreteTimeSpecification()
+                for name in sig:
+                    spec.declare_var(name, "float")
+                spec.set_sampling_period(s.simulation.log_interval, "s", 0.1)
+                spec.spec = text.format(r=robot.target_radius)
+                spec.parse()
+                spec.evaluate({"time": kin.t.tolist(), **{k: v[:, i].tolist() for k, v in sig.items()}})
+
+    def ours():
+        names = {"clearance": "signal", "distance_to_target": "signal", "r": "constant"}.get
+        for i, robot in enumerate(s.robots):
+            for text in texts:
+                f = stl.parse(text.format(r="r"), names)
+                stl.evaluate(f, kin.t, {k: v[:, i] for k, v in sig.items()}, {"r": robot.target_radius})
+
+    cost = {}
+    for name, fn in (("rtamt", theirs), ("ours", ours)):
+        started = time.process_time()
+        fn()
+        cost[name] = time.process_time() - started
+    return [_row(f"requirements: RTAMT / harness.stl, safe and arrives on the kinematic run of {s.name}",
+                 cost["rtamt"] / cost["ours"], "ratio of CPU s (the same formulas, samples and values)"),
+            _row(f"requirements: RTAMT's cost / mujoco run, {s.name}, safe and arrives on one engine",
+                 100.0 * cost["rtamt"] / mujoco_cpu, "% of CPU s (why harness.stl evaluates them: above 10 %)")]
 
 
 # a ``run`` in a child process through ``main`` or the console script's ``console_main``,
