@@ -120,6 +120,8 @@ FACTS = {
     "max_path_deviation": 2.314, "mean_path_deviation": 0.2281, "arrival_time_difference": 5.28,
     "sigma1_start": -73.4, "rises_kinematic": 0, "rises_mujoco": 26, "control_periods": 8430,
     "largest_rise": 0.6412, "rises_robot": [27, 1994, 16], "rise_threshold": 2.971e-3, "rise_threshold_relative": 1e-6,
+    "requirements": {"kinematic": {"safe": (1.488, 0, 87.6), "arrives": (0.3846, 2, 166.12)},
+                     "mujoco": {"safe": (0.813, 1, 0.8), "arrives": (-0.4, 0, 168.6), "tracks": (-2.4348, 1, 21.76)}},
 }
 
 
@@ -131,6 +133,9 @@ def test_results_section_format():
     assert ("- paper-figX: L(x) rose by more than 0.00297 (1e-06 of its largest value) in 26 of 8,430 MuJoCo "
             "control periods (largest rise 0.641; per robot term L_i: 27 / 1,994 / 16), and in 0 evaluations "
             "of the kinematic run.") in lines
+    assert "| paper-figX | kinematic | 1.49 (robot 0, t = 87.6 s) | 0.38 (robot 2, t = 166.1 s) | - |" in lines
+    assert ("| paper-figX | mujoco | 0.81 (robot 1, t = 0.8 s) | -0.40 (robot 0, t = 168.6 s) "
+            "| -2.43 (robot 1, t = 21.8 s) |") in lines
     assert lines[-1] == "Measured with lbcs-harness 9.9, mujoco 4.0.1."
 
 

@@ -47,6 +47,9 @@ def facts(result) -> dict:
         "rises_robot": list(phys.info["lyapunov_rises_robot"]),
         "rise_threshold": float(phys.info["lyapunov_rise_threshold"]),
         "rise_threshold_relative": float(phys.info["lyapunov_rise_threshold_relative"]),
+        # engine -> requirement -> (robustness, robot, time): the margins of the defaults
+        "requirements": {e: {n: (r.robustness, r.robot, r.time) for n, r in by.items()}
+                         for e, by in result.requirements.items()},
     }
 
 
@@ -72,9 +75,24 @@ def render(rows: list[dict], versions: dict[str, str]) -> str:
             f"periods (largest rise {f['largest_rise']:.3g}; per robot term L_i: {per_robot}), and in "
             f"{f['rises_kinematic']} evaluations of the kinematic run."
         )
+    lines += ["", "Robustness of the default requirements (m; negative: violated by that much), the "
+              "smallest over robots, with that robot and when it is decided:", "",
+              "| preset | engine | safe | arrives | tracks |", "|---|---|---|---|---|"]
+    for f in rows:
+        for engine, by_name in f["requirements"].items():
+            cells = [_margin(by_name.get(name)) for name in ("safe", "arrives", "tracks")]
+            lines.append(f"| {f['name']} | {engine} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("Measured with " + ", ".join(f"{k} {v}" for k, v in versions.items()) + ".")
     return "\n".join(lines)
+
+
+def _margin(value) -> str:
+    """A requirement's (robustness, robot, time) as a table cell; ``-`` where it was not evaluated."""
+    if value is None:
+        return "-"
+    robustness, robot, time = value
+    return f"{robustness:.2f} (robot {robot}, t = {time:.1f} s)"
 
 
 def rewrite(text: str, section: str) -> str:
