@@ -265,15 +265,24 @@ def test_validate_gives_a_junit_case_per_requirement(tmp_path):
 
 
 def test_a_sweep_has_a_robustness_column_per_engine_and_requirement(tmp_path):
-    study = harness.sweep(parse(TINY), [("robots[0].target_radius", "0.5,3")], out=tmp_path / "sw", jobs=1)
+    # "slow": no robot faster than robot 0's target radius; the fastest goes 1.80 m/s
+    s = parse({**TINY, "requirements": [*[r.__dict__ for r in DEFAULT_REQUIREMENTS[:2]],
+                                        {"name": "slow", "formula": "always (speed <= robots[0].target_radius)"}]})
+    study = harness.sweep(s, [("robots[0].target_radius", "0.5,3")], out=tmp_path / "sw", jobs=1)
     table = pq.read_table(study.out / "results.parquet").to_pylist()
-    assert {"requirement_kinematic_safe", "requirement_kinematic_arrives"} <= set(table[0])
+    assert {"requirement_kinematic_safe", "requirement_kinematic_arrives", "requirement_kinematic_slow"} <= set(table[0])
     by_radius = {row["robots[0].target_radius"]: row for row in table}
     # the robot ends inside 0.5 m of its target: the arrival margin grows by the 2.5 m of radius
     gap = by_radius[3.0]["requirement_kinematic_arrives"] - by_radius[0.5]["requirement_kinematic_arrives"]
     assert 0 < gap <= 2.5 + 1e-9
+    fastest = 0.5 - by_radius[0.5]["requirement_kinematic_slow"]
+    assert by_radius[3.0]["requirement_kinematic_slow"] == pytest.approx(3.0 - fastest, abs=1e-12)
+    assert 1.7 < fastest < 1.9
+    assert by_radius[0.5]["status"] == "failed" and by_radius[3.0]["status"] == "passed"
     report = (study.out / "report.md").read_text()
-    assert "## Requirements" in report and "`requirement_kinematic_safe` | 2 | 2 | 100" in report
+    assert "## Requirements" in report and "`requirement_kinematic_safe` | 2 | 2 | 100.0 % |" in report
+    worst = f"{0.5 - fastest:.4g}"
+    assert "| `requirement_kinematic_slow` | 2 | 1 | 50.0 % | " in report and f"| {worst} | `" in report
 
 
 # ------------------------------------------------------------------------ recording

@@ -233,7 +233,9 @@ def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
                 spec.evaluate({"time": kin.t.tolist(), **{k: v[:, i].tolist() for k, v in sig.items()}})
 
     def ours():
-        names = {"clearance": "signal", "distance_to_target": "signal", "r": "constant"}.get
+        def names(name: str) -> stl.NameKind:
+            return "constant" if name == "r" else "signal"
+
         for i, robot in enumerate(s.robots):
             for text in texts:
                 f = stl.parse(text.format(r="r"), names)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from harness import stl
 from harness.scenario.schema import EngineKind, Requirement, Scenario
@@ -58,7 +59,7 @@ SCENARIO_CONSTANTS = {"duration": lambda s: s.simulation.duration}
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]{0,47}")  # a JUnit case, a parquet column, an entity path
 
 
-def name_kind(name: str) -> stl.syntax.NameKind:
+def name_kind(name: str) -> stl.NameKind:
     """What a name in a formula is, before a scenario is known: a signal, a constant (a
     robot's, ``duration``, or anything shaped like a key path), or unknown."""
     if name in SIGNALS:
@@ -80,7 +81,7 @@ def constant(s: Scenario, robot: int, name: str) -> float:
         return float(ROBOT_CONSTANTS[name](s.robots[robot]))
     if name in SCENARIO_CONSTANTS:
         return float(SCENARIO_CONSTANTS[name](s))
-    value = s
+    value: Any = s
     try:
         for part in split_key(name):
             value = value[part] if isinstance(part, int) else getattr(value, part)
@@ -155,6 +156,6 @@ def _expected_names(name: str) -> str:
 
 def _check_intervals(node: stl.Node, values: dict[str, float]) -> None:
     if node.interval is not None:
-        stl.robustness.bounds(node, values)
+        stl.bounds(node, values)
     for child in node.args:
         _check_intervals(child, values)

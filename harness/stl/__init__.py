@@ -7,7 +7,8 @@ quantitative semantics, the instant that decides the value, and the value so far
 room knows nothing of scenarios or engines: names mean what the caller says.
 """
 
-from harness.stl.robustness import Robustness, evaluate, so_far
-from harness.stl.syntax import Formula, FormulaError, Node, parse
+from harness.stl.robustness import Robustness, bounds, evaluate, so_far, trace
+from harness.stl.syntax import Formula, FormulaError, NameKind, Names, Node, parse
 
-__all__ = ["Formula", "FormulaError", "Node", "Robustness", "evaluate", "parse", "so_far"]
+__all__ = ["Formula", "FormulaError", "NameKind", "Names", "Node", "Robustness", "bounds", "evaluate", "parse",
+           "so_far", "trace"]

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["FormulaError", "Formula", "Node", "parse"]
+__all__ = ["Formula", "FormulaError", "NameKind", "Names", "Node", "parse"]
 
 KEYWORDS = {"always", "eventually", "until", "not", "and", "or", "implies", "abs"}
 # what a name means to the caller: a signal (a value per instant), a constant, or unknown
