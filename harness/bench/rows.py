@@ -131,10 +131,8 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     minutes), ``scaling`` the cost table against robots and obstacles (``scaling``)."""
     s = load(scenario)
     rows = warm_up(s)
-    started = time.process_time()
-    kin = run_kinematic(s)
-    rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / (time.process_time() - started),
-                     "simulated s / CPU s", ">= 200"))
+    kin, kin_cpu = _with_cpu(run_kinematic, s)
+    rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / kin_cpu, "simulated s / CPU s", ">= 200"))
     cost = controller_cost(s)
     rows.append(_row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
     rows.append(_row("controller evaluation per robot, 8 variants in one call",
@@ -155,9 +153,7 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))
     rows += batch_rows(s, quick)
-    started = time.process_time()
-    phys = run_mujoco(phys_s)
-    phys_cpu = time.process_time() - started
+    phys, phys_cpu = _with_cpu(run_mujoco, phys_s)
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
     phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
     compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
@@ -188,6 +184,13 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     if scaling:
         rows.extend(scaling_rows(2.0 if quick else 10.0))
     return rows
+
+
+def _with_cpu(fn, *args):
+    """``fn(*args)`` and the CPU seconds it took."""
+    started = time.process_time()
+    out = fn(*args)
+    return out, time.process_time() - started
 
 
 def requirements_row(s, runs, mujoco_cpu: float, repeats: int = 5) -> dict:
