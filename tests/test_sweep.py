@@ -110,7 +110,8 @@ def test_specs_parse_lists_ranges_and_distributions():
     ("physics.friction[0]", "gauss:1:2", "expected a list"),
     ("physics.friction[0]", "-1,0.5", "expected a value >= 0"),
     ("physics.nosuch", "1,2", "no such key"),
-    ("physics.friction", "1,2", "a section or a list"),
+    ("workspace", "40,50", "found a single value, expected a list [eta1, eta2]"),
+    ("physics", "1,2", "found a single value for a section"),
     ("physics.friction[0]", "normal:1:0.1", "needs --samples"),
     ("seed", "1,2", "--seeds"),
 ])

@@ -61,6 +61,36 @@ def timeout_arg(p: argparse.ArgumentParser, what: str) -> None:
                    help=f"wall-time limit of {what} (sets limits.wall_time); the run then ends as failed")
 
 
+def set_arg(p: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE`` (repeatable) for a command that loads scenarios."""
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                   help="set a scenario key, as sweep --vary names it (physics.friction[0], robots[1].speed, "
+                   "vehicle.max_speed), to a number, true/false, a word, null or a list [a, b]; one number "
+                   "for physics.friction is its sliding coefficient (repeatable, applied in order)")
+
+
+def with_settings(scenario, settings: list[str]):
+    """``scenario`` with each ``--set KEY=VALUE`` applied in order through ``override``
+    (the key paths, values and checks of ``sweep --vary``); one ``ScenarioError`` that
+    lists every bad one, each named by its argument and key."""
+    from harness.scenario import ScenarioError, override
+    from harness.scenario.keys import parse_value, split_assignment
+
+    problems = []
+    for text in settings:
+        arg = f"--set {text}" if len(text) <= 94 else f"--set {text[:91]}..."
+        try:
+            key, value = split_assignment(text, "--set", "KEY=VALUE, e.g. physics.friction=0.6", scenario.name)
+            scenario = override(scenario, key, parse_value(value))
+        except ScenarioError as err:
+            problems += [p if p.startswith("--set ") else f"{arg}: {p}" for p in err.problems]
+        except ValueError as err:  # the value's text (parse_value)
+            problems.append(f"{arg}: {key}: {err}")
+    if problems:
+        raise ScenarioError(problems, scenario.name)
+    return scenario
+
+
 def with_timeout(scenario, timeout: float | None):
     """``scenario`` with ``limits.wall_time = timeout`` (unchanged when None)."""
     from harness.scenario import override

@@ -30,7 +30,7 @@ from harness.scenario.walk import shown
 
 def cmd_check(args) -> int:
     """``check``: print the resolved scenario as YAML."""
-    scenario = load(args.scenario)
+    scenario = cliargs.with_settings(load(args.scenario), args.settings)
     sys.stdout.write(scenario.to_yaml())
     return 0
 
@@ -67,7 +67,7 @@ def cmd_run(args) -> int:
     the report printed; exit 1 when a run failed (or, with ``--check``, a criterion)."""
     from harness import run
 
-    scenario = cliargs.with_timeout(load(args.scenario), args.timeout)
+    scenario = cliargs.with_timeout(cliargs.with_settings(load(args.scenario), args.settings), args.timeout)
     if args.duration is not None:
         scenario = override(scenario, "simulation.duration", args.duration)
     out = Path(args.out) if args.out else _default_out(scenario)
@@ -89,12 +89,13 @@ def cmd_run(args) -> int:
     return 1 if args.check and not result.passed else 0
 
 
-def _load_all(refs: list[str]):
-    """Every scenario that loads, and name -> why for those that do not."""
+def _load_all(refs: list[str], settings: list[str]):
+    """Every scenario that loads (with the ``--set`` settings), and name -> why for
+    those that do not."""
     scenarios, errors = [], {}
     for ref in refs:
         try:
-            scenarios.append(load(ref))
+            scenarios.append(cliargs.with_settings(load(ref), settings))
         except ScenarioError as err:
             print(err.report(), file=sys.stderr)
             errors[ref] = err.report()
@@ -109,7 +110,7 @@ def cmd_validate(args) -> int:
 
     # every file is checked before anything runs; one that cannot be loaded is reported
     # at once, the others still run, and the JUnit file lists it as an errored case
-    scenarios, errors = _load_all(args.scenario)
+    scenarios, errors = _load_all(args.scenario, args.settings)
     scenarios = [cliargs.with_timeout(s, args.timeout) for s in scenarios]
     results, times, ok = {}, {}, True
     # a repeated name gets its own JUnit suite and run folder: name, name-2, ...
@@ -143,7 +144,7 @@ def cmd_model(args) -> int:
     """``model``: the MJCF XML of the scenario, to a file or standard output."""
     from models import to_xml
 
-    scenario = load(args.scenario)
+    scenario = cliargs.with_settings(load(args.scenario), args.settings)
     try:
         xml = to_xml(scenario)
     except (ValueError, OverflowError) as err:  # a model MuJoCo refuses
@@ -191,7 +192,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_characterize(args) -> int:
     """``characterize``: the vehicle card of one robot's car."""
-    scenario = load(args.scenario)
+    scenario = cliargs.with_settings(load(args.scenario), args.settings)
     if not 0 <= args.robot < scenario.n_robots:
         raise UsageError(f"--robot {args.robot}: the scenario has robots 0 to {scenario.n_robots - 1}")
     frictions = cliargs.card_frictions(scenario, args.friction)

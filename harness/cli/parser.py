@@ -39,6 +39,7 @@ def _add_check(sub, commands) -> None:
                        description="Validate SCENARIO and print the resolved scenario (every "
                        "default and generated item written out) as YAML.")
     _scenario_arg(p)
+    cliargs.set_arg(p)
     p.set_defaults(func=commands["check"])
 
 
@@ -64,6 +65,7 @@ def _add_run(sub, commands) -> None:
     p.add_argument("--check", action="store_true", help="exit 1 when a validation criterion fails")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     cliargs.timeout_arg(p, "each engine run")
+    cliargs.set_arg(p)
     p.set_defaults(func=commands["run"])
 
 
@@ -81,6 +83,7 @@ def _add_validate(sub, commands) -> None:
     p.add_argument("--no-record", action="store_true", help="no run.rrd in the run folders")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     cliargs.timeout_arg(p, "each engine run")
+    cliargs.set_arg(p)
     p.set_defaults(func=commands["validate"])
 
 
@@ -91,6 +94,7 @@ def _add_model(sub, commands) -> None:
                        "own viewer. The same scenario gives a byte-identical file.")
     _scenario_arg(p)
     p.add_argument("-o", "--output", help="output file (default: standard output)")
+    cliargs.set_arg(p)
     p.set_defaults(func=commands["model"])
 
 
@@ -136,6 +140,7 @@ def _add_characterize(sub, commands) -> None:
                    help="floor friction to measure at (repeatable; default: the scenario's)")
     p.add_argument("--out", help="folder for the card (default: logs/characterize/<scenario>/robot<I>)")
     p.add_argument("--json", action="store_true", help="print the card as JSON (SI units)")
+    cliargs.set_arg(p)
     p.set_defaults(func=commands["characterize"])
 
 

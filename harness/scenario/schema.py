@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field
 from enum import StrEnum
 from typing import Any, Literal
 
@@ -21,15 +21,24 @@ Pair = tuple[float, float]
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
-def _num(lo=None, hi=None, lo_open=False, hi_open=False, doc=""):
-    """Range metadata for a numeric field (checked on every element of a tuple)."""
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc}
+def _num(lo=None, hi=None, lo_open=False, hi_open=False, doc="", items=None, single=None):
+    """Range metadata for a numeric field (checked on every element of a tuple); of a list
+    of fixed length, ``items`` names its items (for messages) and ``single`` is the index
+    of the item that a single value given for the whole list plainly means (a key path
+    set to one number sets that item, ``keys.item_key``)."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc, "items": items,
+            "single": single}
 
 
 def _f(default, **rng):
     if isinstance(default, (list, dict)):
         raise TypeError("mutable default")
     return field(default=default, metadata=_num(**rng))
+
+
+def _items(*names, default=MISSING) -> Any:
+    """A list field without a range: only its items' names (``_num``)."""
+    return field(default=default, metadata=_num(items=names))
 
 
 def _sub(cls):
@@ -43,7 +52,7 @@ class Vehicle:
     track: float = _f(1.2, lo=0, lo_open=True)  # l
     # eps1 covers the wheels' overhang past the axles (wheel radius 0.3 m), eps2 half a
     # tyre width: the rigid-body car then fits inside the paper's protective disc.
-    clearance: Pair = _f((0.35, 0.2), lo=0)
+    clearance: Pair = _f((0.35, 0.2), lo=0, items=("eps1", "eps2"))
     max_speed: float = _f(10.0, lo=0, lo_open=True)  # v_max
     max_steer: float = _f(1.0472, lo=0, hi=math.pi / 2, lo_open=True, hi_open=True)
 
@@ -61,8 +70,8 @@ class Vehicle:
 @dataclass(frozen=True)
 class Robot:
     """One robot: start and target (m), heading (rad), initial speed (m/s), target radius (m)."""
-    start: Pair
-    target: Pair
+    start: Pair = _items("x", "y")
+    target: Pair = _items("x", "y")
     heading: float | None = None  # None = facing the target
     speed: float = _f(0.0)
     target_radius: float = _f(1.0, lo=0, lo_open=True)
@@ -79,8 +88,8 @@ class Robot:
 @dataclass(frozen=True)
 class Obstacle:
     """An elliptic obstacle: centre (m), semi-axes (m), angle of its first axis (rad)."""
-    center: Pair
-    semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
+    center: Pair = _items("x", "y")
+    semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True, items=("a", "b"))
     angle: float = _f(0.0)
 
 
@@ -88,8 +97,8 @@ class Obstacle:
 class ObstacleGenerator:
     """Seeded obstacles: how many, their sizes (m) and the margins they keep (m)."""
     count: int = _f(0, lo=0)
-    max_semi_axes: Pair = _f((3.0, 3.0), lo=0, lo_open=True)
-    min_semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True)
+    max_semi_axes: Pair = _f((3.0, 3.0), lo=0, lo_open=True, items=("a", "b"))
+    min_semi_axes: Pair = _f((1.0, 1.0), lo=0, lo_open=True, items=("a", "b"))
     # Documented margins: the bounding circle of an obstacle stays this far beyond r_V
     # from every start and target, and two obstacles' bounding circles this far apart
     # (room for a protective disc to pass between them).
@@ -113,7 +122,7 @@ class Gains:
     obstacles: float = _f(0.5, lo=0, lo_open=True)  # gamma
     landmarks: float = _f(0.5, lo=0, lo_open=True)  # xi
     limits: float = _f(0.05, lo=0, lo_open=True)  # kappa
-    convergence: Pair = _f((15.0, 15.0), lo=0, lo_open=True)  # delta1, delta2
+    convergence: Pair = _f((15.0, 15.0), lo=0, lo_open=True, items=("delta1", "delta2"))
 
 
 @dataclass(frozen=True)
@@ -199,16 +208,19 @@ class Physics:
     wheel_density: float = _f(500.0, lo=1.0, hi=1e5)  # kg/m^3 of the wheel volume
     # slide, spin (m), roll (m); at most 5: past any tyre on a road (about 1 dry, racing slicks
     # under 2); at 10 the vehicle card's single-track reference overflows, at 1e308 it divided by 0
-    friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0, hi=5.0)
-    solref: Pair = (0.02, 1.0)
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    # (one number given for the list is the sliding coefficient: the friction one means)
+    friction: tuple[float, float, float] = _f((1.0, 0.005, 0.0001), lo=0, hi=5.0,
+                                              items=("sliding", "torsional", "rolling"), single=0)
+    solref: Pair = _items("timeconst", "dampratio", default=(0.02, 1.0))
+    solimp: tuple[float, float, float, float, float] = _items("dmin", "dmax", "width", "midpoint", "power",
+                                                              default=(0.9, 0.95, 0.001, 0.5, 2.0))
     # N m per rear wheel; the traction limit mu F_z r is 210 N m at friction 1 for the presets' car
     max_torque: float = _f(200.0, lo=0, lo_open=True)
     drive_damping: float = _f(1.0, lo=0)  # N m s/rad back-EMF style bias on drive joints
     steer_kp: float = _f(1000.0, lo=0, lo_open=True)  # N m/rad steering position servo
     steer_rate_limit: float = _f(2.0, lo=0, lo_open=True)  # rad/s
     speculative: bool = True  # MuJoCo 4 speculative contacts: no tunnelling into walls
-    sensor_noise: tuple[float, float, float, float, float] = _f((0.0,) * 5, lo=0)
+    sensor_noise: tuple[float, float, float, float, float] = _f((0.0,) * 5, lo=0, items=("x", "y", "theta", "v", "omega"))
     actuation_delay: float = _f(0.0, lo=0)  # s, commands applied this much later
     # s; 20 ms: paper-fig4/5 give the same outcomes at 10, 20 and 40 ms (deviations within
     # 0.1 m, arrivals within 0.4 s) and the controller's cost per physics step halves
@@ -300,7 +312,7 @@ class Scenario:
     name: str
     seed: int = _f(0, lo=0)  # numpy's SeedSequence takes non-negative integers
     # at most 100 km a side: past that the metre-scale geometry (r_V, the plots) is noise
-    workspace: Pair = _f((80.0, 80.0), lo=0, hi=1e5, lo_open=True)
+    workspace: Pair = _f((80.0, 80.0), lo=0, hi=1e5, lo_open=True, items=("eta1", "eta2"))
     vehicle: Vehicle = _sub(Vehicle)
     robots: tuple[Robot, ...] = ()
     landmarks: tuple[Pair, ...] = ()

@@ -88,13 +88,14 @@ def convert(tp, value, path: str, meta: Mapping, errors: list[str]):
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            errors.append(f"{path}: found {describe(value)}, expected a list")
+            errors.append(f"{path}: found {describe(value)}, expected {a_list(meta)}")
             return None
         if len(args) == 2 and args[1] is Ellipsis:
             items = [(args[0], f"{path}[{k}]", v) for k, v in enumerate(value)]
         else:
             if len(value) != len(args):
-                errors.append(f"{path}: found {len(value)} items, expected {len(args)}")
+                errors.append(f"{path}: found {len(value)} items, expected {len(args)}"
+                              + (f" {item_names(meta)}" if meta.get("items") else ""))
                 return None
             items = [(a, f"{path}[{k}]", v) for k, (a, v) in enumerate(zip(args, value, strict=True))]
         out = [convert(a, v, p, meta, errors) for a, p, v in items]
@@ -131,6 +132,37 @@ def convert(tp, value, path: str, meta: Mapping, errors: list[str]):
         _check_range(value, path, meta, errors)
         return tp(value)
     raise TypeError(f"unsupported schema type {tp!r} at {path}")
+
+
+def item_names(meta: Mapping) -> str:
+    """``[sliding, torsional, rolling]``: the items of a list field, named in its metadata."""
+    return "[" + ", ".join(meta["items"]) + "]"
+
+
+def a_list(meta: Mapping) -> str:
+    """What a list field expects, in words: ``a list [x, y]`` where its items are named."""
+    return f"a list {item_names(meta)}" if meta.get("items") else "a list"
+
+
+def schema_field(cls, parts: list) -> dataclasses.Field | None:
+    """The field of dataclass ``cls`` that the key path ``parts`` (``split_key``) ends at;
+    None where it ends at a list's item or at no field."""
+    tp, found = cls, None
+    for part in parts:
+        if typing.get_origin(tp) in (typing.Union, types.UnionType):  # X | None: X
+            tp = next(a for a in typing.get_args(tp) if a is not type(None))
+        args = typing.get_args(tp)
+        if isinstance(part, int):  # an item: of a list of records (robots[1]), else a number
+            variadic = typing.get_origin(tp) is tuple and len(args) == 2 and args[1] is Ellipsis
+            tp, found = (args[0] if variadic else None), None
+        elif dataclasses.is_dataclass(tp):
+            found = {f.name: f for f in dataclasses.fields(tp)}.get(part)
+            if found is None:
+                return None
+            tp = _hints(tp)[part]
+        else:
+            return None
+    return found
 
 
 _EXP_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from harness.scenario import Scenario, ScenarioError, load_yaml, override, parse, read_text
-from harness.sweeps.spec import Axis, coerce, current_value, parse_axes, plan_size
+from harness.scenario.keys import current_value
+from harness.sweeps.spec import Axis, coerce, parse_axes, plan_size
 
 # Sections that the kinematic engine never reads: variants differing only there share
 # one kinematic run.

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-import yaml
 
-from harness.scenario import Scenario, ScenarioError, override, split_key
+from harness.scenario import Scenario, ScenarioError, override
+from harness.scenario.keys import current_value, item_key, parse_value, split_assignment
 from harness.scenario.limits import RAISE_HINT
 from harness.scenario.walk import describe
 
@@ -39,10 +39,7 @@ class Axis:
 
 def parse_vary(text: str) -> tuple[str, str]:
     """``"KEY=SPEC"`` (the CLI's ``--vary`` argument) -> ``(KEY, SPEC)``."""
-    key, sep, spec = text.partition("=")
-    if not sep or not key.strip() or not spec.strip():
-        raise ScenarioError([f"--vary {text}: expected KEY=SPEC, e.g. physics.friction[0]=0.2,0.5,1"], "sweep")
-    return key.strip(), spec.strip()
+    return split_assignment(text, "--vary", "KEY=SPEC, e.g. physics.friction[0]=0.2,0.5,1", "sweep")
 
 
 def _number(text: str, what: str) -> float:
@@ -101,31 +98,10 @@ def parse_spec(key: str, spec: str, most: int | None = None) -> Axis:
         raise ValueError("found an empty item, expected a list a,b,c")
     values = []
     for item in items:
-        try:
-            value = yaml.safe_load(item)
-        except yaml.YAMLError:
-            raise ValueError(f"found {item!r}, expected a number, true/false or a word") from None
-        if isinstance(value, str):
-            try:
-                value = float(value)  # YAML 1.1 reads 1e-3 as a string
-            except ValueError:
-                pass
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"found {item!r}, expected a finite number")
-        if not isinstance(value, (int, float, bool, str)):
-            raise ValueError(f"found {item!r}, expected a number, true/false or a word")
-        values.append(value)
+        values.append(parse_value(item, lists=False))
     if len(set(map(repr, values))) != len(values):
         raise ValueError("found a repeated value, expected distinct values")
     return Axis(key, spec, values=tuple(values))
-
-
-def current_value(s: Scenario, key: str):
-    """The value of key path ``key`` in the resolved scenario ``s``."""
-    target: Any = s.to_dict()
-    for part in split_key(key):
-        target = target[part]
-    return target
 
 
 def coerce(value, current):
@@ -185,10 +161,6 @@ def _axes(base: Scenario, vary, samples: int | None, problems: list[str]) -> lis
     for key, spec in vary:
         arg = f"--vary {key}={spec}"
         arg = arg if len(arg) <= 100 else arg[:97] + "..."
-        if key in seen:
-            problems.append(f"{arg}: {key} is varied twice, expected each key once")
-            continue
-        seen.add(key)
         if key in ("seed", "name"):
             problems.append(f"{arg}: {key} cannot be varied, use --seeds N for layouts")
             continue
@@ -197,15 +169,16 @@ def _axes(base: Scenario, vary, samples: int | None, problems: list[str]) -> lis
         except ValueError as err:
             problems.append(f"{arg}: {err}")
             continue
-        try:
-            current = current_value(base, key)
-        except (KeyError, IndexError, TypeError, ValueError):
-            problems.append(f"{arg}: found no such key, expected a key path of the resolved scenario "
-                            "(indices from 0) such as physics.friction[0] or robots[1].speed")
+        try:  # the key a single value sets: physics.friction varies physics.friction[0]
+            key = item_key(base, key)
+        except ScenarioError as err:
+            problems.extend(f"{arg}: {p.removeprefix(f'{key}: ')}" for p in err.problems)
             continue
-        if isinstance(current, (dict, list)):
-            problems.append(f"{arg}: {key} is a section or a list, expected a single value such as {key}[0]")
+        if key in seen:
+            problems.append(f"{arg}: {key} is varied twice, expected each key once")
             continue
+        seen.add(key)
+        current = current_value(base, key)
         if axis.dist is not None:
             if samples is None:
                 problems.append(f"{arg}: a distribution needs --samples N")
@@ -215,5 +188,5 @@ def _axes(base: Scenario, vary, samples: int | None, problems: list[str]) -> lis
                 continue
         else:
             axis = Axis(key, spec, values=tuple(coerce(v, current) for v in axis.values))
-        out.append((arg, axis))
+        out.append((arg, dataclasses.replace(axis, key=key)))
     return out
