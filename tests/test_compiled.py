@@ -214,6 +214,46 @@ def test_batched_params():
     np.testing.assert_array_equal(one.sigma, C.evaluate(state[:1], waypoint[:1], mask[:1], stack).sigma[0])
 
 
+@pytest.mark.parametrize("preset", PRESETS)
+def test_unequal_robots_equal_the_reference(preset):
+    """Every per-robot gain and size different from robot to robot (the presets' robots
+    share them): a pair term MO_ij weighs F_i beta_i + F_j beta_j and reaches r_Vi + r_Vj,
+    which equal robots cannot tell from F_j beta_i or 2 r_Vi. Unbatched, batched and as a
+    stack; the tolerances are the module's (RTOL inside D, TIGHT away from its border)."""
+    pb = problem(preset)
+    p = pb.params
+    n = p.n
+    spread = np.linspace(0.5, 2.0, n)  # 0.5x to 2x over the robots, another order per gain
+    p = p.replace(alpha=p.alpha * spread, beta=p.beta * spread[::-1] ** 2, gamma=p.gamma * np.roll(spread, 1),
+                  xi=p.xi * np.roll(spread, 2), kappa=p.kappa * spread[::-1], delta=p.delta * spread[:, None],
+                  r_v=p.r_v * np.linspace(0.7, 1.3, n), wheelbase=p.wheelbase * np.linspace(1.2, 0.8, n),
+                  v_max=p.v_max * np.linspace(0.6, 1.0, n), omega_max=p.omega_max * np.linspace(1.0, 0.7, n))
+    assert len(set(p.beta.tolist())) == n and len(set(p.r_v.tolist())) == n
+    rng = np.random.default_rng(17)
+    state = random_states(p, 2000, rng)
+    # robots near each other, so that the pair terms weigh: robot 1 within 3 r_V of robot 0
+    state[:, 1, :2] = state[:, 0, :2] + rng.uniform(-3.0, 3.0, (len(state), 2)) * p.r_v[0]
+    waypoint = np.broadcast_to(pb.route.current(), state.shape[:-1] + (2,)).copy()
+    mask = rng.random((len(state), n, p.r)) < 0.3
+    state, waypoint, mask = inside(state, waypoint, mask, p)
+    assert len(state) > 300
+    ref = control.evaluate(state, waypoint, mask, p)
+    assert_equal_inside(C.evaluate(state, waypoint, mask, p), ref, state, p, RTOL)
+    clear = np.all(ref.min_avoidance > 0.1, axis=(-1, -2))
+    assert clear.sum() > 50
+    assert_equal_inside(C.evaluate(state[clear], waypoint[clear], mask[clear], p),
+                        control.evaluate(state[clear], waypoint[clear], mask[clear], p), state[clear], p, TIGHT)
+    for k in range(10):  # unbatched (n, 5)
+        assert_equal_inside(C.evaluate(state[k], waypoint[k], mask[k], p),
+                            control.evaluate(state[k], waypoint[k], mask[k], p), state[k], p, RTOL)
+    # a stack of two variants whose robots swap their pair gains and radii
+    stack = Params.stack([p, p.replace(beta=p.beta[::-1], r_v=p.r_v[::-1])])
+    two, waypoint2, mask2 = inside(*(np.stack([a, a], axis=1) for a in (state, waypoint, mask)), stack)
+    assert len(two) > 100
+    assert_equal_inside(C.evaluate(two, waypoint2, mask2, stack), control.evaluate(two, waypoint2, mask2, stack),
+                        two, stack, RTOL)
+
+
 def outside_states(pb: Problem) -> np.ndarray:
     """(m, n, 5): the start with one thing wrong each: a wall crossed or touched, two robots
     overlapping, a robot in an ellipse or on a landmark, a speed or yaw rate at or beyond its
