@@ -147,6 +147,23 @@ def test_seeds_draw_layouts_and_grid_is_a_product():
 # ------------------------------------------------------------------------ report
 
 
+def test_quantile_bins_count_every_row_once_with_values_on_the_edges():
+    """17 distinct values (more than MAX_CATEGORIES: binned), shuffled: the eight quantile
+    bins' edges fall on the 0th, 2nd, ..., 16th smallest value exactly (linear
+    interpolation at the positions k / 8 * 16), so every edge is a row's value. The bins
+    are half-open, [a, b) then [b, c), the last closed: each row in exactly one bin."""
+    values = np.random.default_rng(2).permutation(np.arange(17) * 0.25)
+    rows = [{"id": k, "x": float(v)} for k, v in enumerate(values)]
+    out = groups(rows, "x")
+    assert [label for label, _, _ in out] == [f"[{a / 2:g}, {a / 2 + 0.5:g})" for a in range(7)] + ["[3.5, 4]"]
+    members = [sorted(r["x"] for r in rs) for _, _, rs in out]
+    assert sum(map(len, members)) == len(rows)  # counts add up to the rows
+    assert sorted(r["id"] for _, _, rs in out for r in rs) == list(range(len(rows)))  # each row once
+    assert members[:-1] == [[a / 2, a / 2 + 0.25] for a in range(7)]  # an inner edge in the upper bin only
+    assert members[-1] == [3.5, 3.75, 4.0]  # the top edge in the last bin
+    assert out[0][1] == pytest.approx(0.125)  # a bin's position: the mean of its values
+
+
 def test_wilson_against_hand_computed_values():
     # z = 1.96: 8/10 -> centre (0.8 + z^2/20) / (1 + z^2/10), half-width z/(1 + z^2/10) *
     # sqrt(0.016 + z^2/400); worked by hand to 4 decimals
