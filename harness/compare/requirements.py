@@ -20,7 +20,7 @@ from harness import stl
 from harness.compare.metrics import time_aligned_distance
 from harness.engines.results import EngineKind, EngineRun
 from harness.scenario import Scenario
-from harness.scenario.requirements import SIGNALS, constants, engines_with, parse_formula
+from harness.scenario.requirements import SIGNALS, applies_to, constants, parse_formula
 from harness.scenario.schema import Requirement
 
 __all__ = ["RequirementResult", "applicable", "evaluate_requirements", "evaluated_names", "robustness_so_far",
@@ -99,17 +99,12 @@ FROM_COLUMN = {"clearance": "clearance", "slip_angle": "lateral_slip", "slip_rat
 
 
 def applicable(req: Requirement, formula: stl.Formula, engine: str, runs: Mapping[str, EngineRun]) -> bool:
-    """Whether ``req`` is evaluated on ``engine``'s run among ``runs``: named by its
-    ``engines`` (when given), an engine that has its signals, with the kinematic run beside
-    for ``deviation`` and the columns the signals are read from."""
-    if req.engines is not None and engine not in req.engines:
-        return False
-    if "deviation" in formula.names() and EngineKind.KINEMATIC not in runs:
-        return False
+    """Whether ``req`` is evaluated on ``engine``'s run among ``runs``: as ``applies_to``
+    says, and where the columns its signals are read from were logged."""
     columns = runs[engine].columns
     logged = all(c in columns and not np.isnan(columns[c]).all()
                  for name, c in FROM_COLUMN.items() if name in formula.names())
-    return logged and engine in engines_with(formula)
+    return logged and applies_to(req, formula, engine, EngineKind.KINEMATIC in runs)
 
 
 def _targets(s: Scenario) -> np.ndarray:

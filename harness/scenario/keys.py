@@ -14,7 +14,7 @@ from harness.scenario.parse import parse
 from harness.scenario.schema import Scenario, to_plain
 from harness.scenario.walk import a_list, describe, schema_field, split_key
 
-__all__ = ["current_value", "item_key", "override", "parse_value", "split_assignment", "split_key"]
+__all__ = ["current_value", "expand_key", "item_key", "override", "parse_value", "split_assignment", "split_key"]
 
 NO_SUCH_KEY = ("found no such key, expected a key path of the resolved scenario (indices from 0) "
                "such as physics.friction[0] or robots[1].speed")
@@ -22,26 +22,42 @@ NO_SUCH_KEY = ("found no such key, expected a key path of the resolved scenario 
 
 def override(s: Scenario, key: str, value) -> Scenario:
     """A copy of ``s`` with dotted ``key`` (``physics.friction[0]``, ``robots[1].speed``)
-    set to ``value``, validated again; used by sweeps and ``--set``.
+    set to ``value``, validated again; used by sweeps, searches and ``--set``.
 
-    A single value for a list sets the item it plainly means, the others kept
-    (``item_key``: ``physics.friction`` 0.6 is the sliding coefficient). A ``vehicle.*``
-    key changes the default vehicle and every robot whose vehicle equals the old default
-    (robots with their own vehicle overrides keep them)."""
+    ``[*]`` stands for every item of a list (``robots[*].speed`` sets every robot's). A
+    single value for a list sets the item it plainly means, the others kept (``item_key``:
+    ``physics.friction`` 0.6 is the sliding coefficient). A ``vehicle.*`` key changes the
+    default vehicle and every robot whose vehicle equals the old default (robots with their
+    own vehicle overrides keep them)."""
     data = s.to_dict()
-    if not isinstance(value, (list, tuple, dict)):
-        key = _item_key(data, key, s.name)
-    try:
-        parts = split_key(key)
-        _set(data, parts, value)
-    except (KeyError, IndexError, TypeError, ValueError):
-        raise ScenarioError([f"{key}: {NO_SUCH_KEY}"], s.name) from None
-    if parts[0] == "vehicle" and len(parts) > 1:
-        old = to_plain(s.vehicle)
-        for robot in data["robots"]:
-            if robot["vehicle"] == old:
-                _set(robot, parts, value)
+    old = to_plain(s.vehicle)
+    for one in expand_key(data, key, s.name):
+        if not isinstance(value, (list, tuple, dict)):
+            one = _item_key(data, one, s.name)
+        try:
+            parts = split_key(one)
+            _set(data, parts, value)
+        except (KeyError, IndexError, TypeError, ValueError):
+            raise ScenarioError([f"{one}: {NO_SUCH_KEY}"], s.name) from None
+        if parts[0] == "vehicle" and len(parts) > 1:
+            for robot in data["robots"]:
+                if robot["vehicle"] == old:
+                    _set(robot, parts, value)
     return parse(data, s.name)
+
+
+def expand_key(data: dict, key: str, source: str = "scenario") -> list[str]:
+    """The key paths ``key`` names in the plain scenario ``data``: ``robots[*].speed`` ->
+    ``robots[0].speed``, ``robots[1].speed``, ... (``[*]``: every item of that list);
+    ``[key]`` itself when it has no ``[*]``. ``ScenarioError`` where ``[*]`` follows no list."""
+    if "[*]" not in key:
+        return [key]
+    head, tail = key.split("[*]", 1)
+    items = _value_at(data, head, source)
+    if not isinstance(items, list) or not items:
+        raise ScenarioError([f"{key}: found [*] after {head}, which holds {describe(items)}, expected a "
+                             "non-empty list"], source)
+    return [k for i in range(len(items)) for k in expand_key(data, f"{head}[{i}]{tail}", source)]
 
 
 def item_key(s: Scenario, key: str) -> str:
@@ -50,7 +66,9 @@ def item_key(s: Scenario, key: str) -> str:
     whose schema field names one (``physics.friction`` -> ``physics.friction[0]``, the
     sliding coefficient). ``ScenarioError`` naming the key otherwise: no such key, a
     section, or a list (with what its items are: ``[sliding, torsional, rolling]``)."""
-    return _item_key(s.to_dict(), key, s.name)
+    data = s.to_dict()
+    first = expand_key(data, key, s.name)[0]
+    return key + _item_key(data, first, s.name)[len(first):]  # a wildcard key keeps its [*]
 
 
 def _item_key(data: dict, key: str, source: str) -> str:
@@ -70,9 +88,10 @@ def _item_key(data: dict, key: str, source: str) -> str:
 
 
 def current_value(s: Scenario, key: str) -> Any:
-    """The value at ``key`` in the resolved scenario ``s`` as plain data; ``ScenarioError``
-    where there is no such key."""
-    return _value_at(s.to_dict(), key, s.name)
+    """The value at ``key`` in the resolved scenario ``s`` as plain data (of the first item
+    for ``[*]``); ``ScenarioError`` where there is no such key."""
+    data = s.to_dict()
+    return _value_at(data, expand_key(data, key, s.name)[0], s.name)
 
 
 def _value_at(data: dict, key: str, source: str) -> Any:

@@ -103,6 +103,17 @@ def engines_with(formula: stl.Formula) -> tuple[EngineKind, ...]:
     return tuple(e for e in ALL if all(e in sig.engines for sig in used))
 
 
+def applies_to(req: Requirement, formula: stl.Formula, engine: str, with_kinematic: bool) -> bool:
+    """Whether ``req`` (its parsed ``formula``) is evaluated on ``engine``'s run: named by
+    its ``engines`` (when given), an engine that has its signals, and the kinematic run
+    beside (``with_kinematic``) where it reads ``deviation``."""
+    if req.engines is not None and engine not in req.engines:
+        return False
+    if "deviation" in formula.names() and not with_kinematic:
+        return False
+    return engine in engines_with(formula)
+
+
 def requirement_problems(s: Scenario) -> list[str]:
     """Each requirement's name (unique, plain), formula (syntax, names, intervals) and
     engines (known, having the formula's signals), one line per problem naming its key."""

@@ -121,19 +121,9 @@ def _sweep(scenario, vary, seeds, samples, out: Path, mode, sample_seed, resume,
     write_study(out, meta)
 
     todo = [v for v in p.variants if v.variant_id not in store.rows]
-    chunks, invalid_rows, workers, nthread, first_scenario = _schedule(p, todo, engines, jobs, ray_address,
-                                                                       chunk_size)
     tally = _Tally(store, p, progress)
     tally.report()
-    if invalid_rows:
-        tally.on_rows(invalid_rows, None)
-    if chunks:
-        if ray_address:
-            run_ray(chunks, first_scenario, engines, ray_address, nthread, tally.on_rows, on_wait=tally.report,
-                    timeout=timeout)
-        else:
-            run_local(chunks, first_scenario, engines, workers, nthread, tally.on_rows, on_wait=tally.report,
-                      timeout=timeout)
+    run_variants(p, todo, engines, jobs, ray_address, chunk_size, tally.on_rows, tally.report, timeout)
     store.write_results()
     return _finish(out, p, store, {**meta, "measure_cars": engines.mujoco == Engines().mujoco}, report, tally, t0)
 
@@ -169,6 +159,23 @@ def _finish(out: Path, p: Plan, store: Store, meta: dict, report: bool, tally: _
         wall_time=time.perf_counter() - t0, results=out / "results.parquet", report=report_path,
         batched_fallbacks=tally.fallbacks, notes=notes,
     )
+
+
+def run_variants(p: Plan, todo: list, engines: Engines, jobs: int, ray_address: str | None,
+                 chunk_size: int | None, on_rows: Callable[[list[dict], Any], None],
+                 on_wait: Callable[[], None] | None = None, timeout: float | None = None) -> None:
+    """Run the variants ``todo`` of plan ``p`` in chunks (a process pool of ``jobs``, or Ray
+    at ``ray_address``), each chunk's rows to ``on_rows(rows, chunk)`` as it finishes, the
+    rows of variants the schema refused first; what a sweep and a search share."""
+    chunks, invalid_rows, workers, nthread, first_scenario = _schedule(p, todo, engines, jobs, ray_address,
+                                                                       chunk_size)
+    if invalid_rows:
+        on_rows(invalid_rows, None)
+    if chunks:
+        if ray_address:
+            run_ray(chunks, first_scenario, engines, ray_address, nthread, on_rows, on_wait=on_wait, timeout=timeout)
+        else:
+            run_local(chunks, first_scenario, engines, workers, nthread, on_rows, on_wait=on_wait, timeout=timeout)
 
 
 def _schedule(p: Plan, todo: list, engines: Engines, jobs: int, ray_address: str | None, chunk_size: int | None):

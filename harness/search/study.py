@@ -1,0 +1,94 @@
+"""The search's memory: an Optuna study in a storage (an SQLite file in the search folder
+by default, any database URL Optuna takes to share one search between processes and
+machines), the samplers by method, and what each trial holds.
+
+Each trial (a candidate) carries user attributes: ``status`` (``infeasible``,
+``screened``, or the run's outcome), ``reason``, ``engine`` (whose robustness was told),
+``robustness`` and ``screen_robustness`` (requirement -> value), ``target_run`` (it cost
+a run of the target engine), ``wall_time`` (s) and ``counterexample`` (its file). The
+study's own attribute ``definition`` is what the search is (scenario, keys, requirements,
+engines): a resumed or shared search must have the same.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+from harness.scenario import ScenarioError
+
+__all__ = ["METHODS", "open_study", "recover_lost", "sampler", "study_folder_db"]
+
+METHODS = ("cma", "tpe", "random", "sobol")
+DB_NAME = "search.db"
+
+
+def sampler(method: str, seed: int, batch: int):
+    """The Optuna sampler of ``method``: CMA-ES (a population of ``batch`` per generation),
+    TPE (multivariate, with a constant liar for the trials of a batch still running),
+    uniform random, or scrambled Sobol points; each seeded with ``seed``."""
+    import optuna
+
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    if method == "cma":
+        return optuna.samplers.CmaEsSampler(seed=seed, popsize=max(batch, 4), n_startup_trials=0,
+                                            warn_independent_sampling=False,
+                                            independent_sampler=optuna.samplers.RandomSampler(seed=seed))
+    if method == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True,
+                                          warn_independent_sampling=False)
+    if method == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if method == "sobol":
+        return optuna.samplers.QMCSampler(qmc_type="sobol", scramble=True, seed=seed,
+                                          warn_asynchronous_seeding=False, warn_independent_sampling=False)
+    raise ScenarioError([f"--method: found {method!r}, expected one of {', '.join(METHODS)}"], "falsify")
+
+
+def study_folder_db(out: Path) -> str:
+    """The default storage of a search in folder ``out``: an SQLite file in it."""
+    return f"sqlite:///{(out / DB_NAME).resolve()}"
+
+
+def definition_name(definition: dict[str, Any]) -> str:
+    """The study's name: ``falsify-`` and a hash of its definition."""
+    text = json.dumps(definition, sort_keys=True, separators=(",", ":"), default=str)
+    return "falsify-" + hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def open_study(storage: str, definition: dict[str, Any], method: str, seed: int, batch: int, *, new: bool):
+    """The study of ``definition`` in ``storage`` with the sampler of ``method``: created,
+    or loaded (``new`` False: resuming, or sharing a storage). A loaded study whose
+    definition differs is refused naming the fields that differ."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    name = definition_name(definition)
+    existing = {s.study_name for s in optuna.get_all_study_summaries(storage=storage)}
+    if new and existing:
+        raise ScenarioError([f"--out: holds a search already ({', '.join(sorted(existing))}); pass --resume to "
+                             "continue it, or choose another folder"], "falsify")
+    study = optuna.create_study(storage=storage, study_name=name, direction="minimize",
+                                sampler=sampler(method, seed, batch), load_if_exists=True)
+    old = study.user_attrs.get("definition")
+    if old is None:
+        study.set_user_attr("definition", definition)
+    elif old != definition:
+        differ = sorted(k for k in {*old, *definition} if old.get(k) != definition.get(k))
+        raise ScenarioError([f"--resume: the stored search differs in {', '.join(differ)}"], "falsify")
+    return study
+
+
+def recover_lost(study) -> int:
+    """Trials asked but never told (their process was killed) failed as ``lost`` and their
+    points asked again first: no run lost, none repeated. Returns how many."""
+    from optuna.trial import TrialState
+
+    lost = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    for t in lost:
+        study.tell(t.number, state=TrialState.FAIL)
+        study.enqueue_trial(t.params, user_attrs={"requeued_from": t.number}, skip_if_exists=False)
+    return len(lost)
