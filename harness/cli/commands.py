@@ -190,6 +190,46 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_falsify(args) -> int:
+    """``falsify``: a search for counterexamples through ``harness.falsify``; exit 1 when
+    one was found, 0 when none was within the budget."""
+    from harness.search import falsify
+
+    scenario = cliargs.with_settings(load(args.scenario), args.settings)
+    display = _display(args)
+    try:
+        outcome = falsify(scenario, args.search, requirements=args.requirement, engine=args.engine,
+                          budget=args.budget, method=args.method, seed=args.seed, batch=args.batch, out=args.out,
+                          resume=args.resume, storage=args.storage, screen=args.screen,
+                          stop_at_first=args.stop_at_first, jobs=args.jobs, ray_address=args.ray,
+                          timeout=args.timeout, record=args.record,
+                          progress=lambda p: display.show(falsify_text(p)))
+    finally:
+        display.finish()
+    best = "-" if outcome.best is None else f"{outcome.best:.4g}"
+    if outcome.falsified:
+        print(f"falsified: {len(outcome.counterexamples)} counterexample(s) in {outcome.runs} runs of {args.engine}, "
+              f"the first after {outcome.evaluations_to_first}; best robustness {best}")
+    else:
+        print(f"not falsified in {outcome.runs} runs of {args.engine}; best robustness {best}")
+    print(f"{outcome.candidates} candidates ({outcome.infeasible} infeasible); report: {outcome.out / 'report.md'}")
+    for path in outcome.counterexamples[:5]:
+        print(f"counterexample: {path}")
+    for folder in outcome.recordings:
+        print(f"recorded: {folder / 'run.rrd'}")
+    return 1 if outcome.falsified else 0
+
+
+def falsify_text(p) -> str:
+    """One progress line of a search (``FalsifyProgress``)."""
+    from harness.progress import clock_text
+
+    best = "-" if p.best is None else f"{p.best:.4g}"
+    left = "" if p.seconds_left is None else f", about {clock_text(p.seconds_left)} left"
+    return (f"falsify: {p.runs} of {p.budget} runs, best robustness {best}"
+            f"{' (falsified)' if p.falsified else ''}{left}")
+
+
 def cmd_characterize(args) -> int:
     """``characterize``: the vehicle card of one robot's car."""
     scenario = cliargs.with_settings(load(args.scenario), args.settings)
@@ -254,7 +294,7 @@ def _bench_profile(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser({"check": cmd_check, "run": cmd_run, "validate": cmd_validate, "model": cmd_model,
-                           "sweep": cmd_sweep, "characterize": cmd_characterize, "bench": cmd_bench})
+                           "sweep": cmd_sweep, "falsify": cmd_falsify, "characterize": cmd_characterize, "bench": cmd_bench})
     args = parser.parse_args(argv)
     previous = {}
     if threading.current_thread() is threading.main_thread():  # handlers can only be set there

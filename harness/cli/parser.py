@@ -127,6 +127,45 @@ def _add_sweep(sub, commands) -> None:
     p.set_defaults(func=commands["sweep"])
 
 
+def _add_falsify(sub, commands) -> None:
+    """The ``falsify`` sub-command."""
+    from harness.search import DEFAULT_METHOD, METHODS
+
+    p = sub.add_parser("falsify", help="search the parameters for a run that violates a requirement",
+                       description="Search SCENARIO over the --search ranges for a run of --engine whose "
+                       "requirements' robustness is negative (a counterexample), and for the worst one, with "
+                       "Optuna; trials.parquet, counterexamples/NNN.yaml, summary.json, report.md and "
+                       "search.png in --out. Exit 0: none found within the budget, 1: found, 2: bad input.")
+    _scenario_arg(p)
+    p.add_argument("--search", action="append", default=[], metavar="KEY=LO:HI",
+                   help="a scenario key (as sweep --vary names it; robots[*].speed: every robot's) and its range "
+                   "LO:HI, or log:LO:HI on a log scale (repeatable)")
+    p.add_argument("--out", required=True, help="search folder")
+    p.add_argument("--requirement", action="append", default=None, metavar="NAME",
+                   help="a requirement to falsify (repeatable; default: every one of the scenario's evaluated on "
+                   "the engine)")
+    p.add_argument("--engine", default="mujoco", help="the engine whose runs are judged (default mujoco)")
+    p.add_argument("--budget", type=cliargs.count(1), default=100, help="runs of that engine (default 100)")
+    p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD,
+                   help=f"Optuna's sampler (default {DEFAULT_METHOD})")
+    p.add_argument("--seed", type=cliargs.count(0), default=0, help="seed of the search")
+    p.add_argument("--batch", type=cliargs.count(1), default=8, help="candidates run together (default 8)")
+    p.add_argument("--screen", metavar="ENGINE", help="run every candidate first on this cheaper engine "
+                   "(bicycle, single-track); only the promising ones go on to --engine")
+    p.add_argument("--storage", metavar="URL", help="the study's database (default: an SQLite file in --out); "
+                   "several falsify processes given one URL share one search")
+    p.add_argument("--resume", action="store_true", help="continue the search in --out")
+    p.add_argument("--stop-at-first", action="store_true", help="stop at the first counterexample")
+    p.add_argument("--record", type=cliargs.count(0), default=0, metavar="N",
+                   help="afterwards, run the N worst candidates again with recording (DIR/recordings/)")
+    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
+    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.set_arg(p)
+    cliargs.timeout_arg(p, "each candidate's runs; a candidate that takes longer is recorded as an error")
+    p.set_defaults(func=commands["falsify"])
+
+
 def _add_characterize(sub, commands) -> None:
     """The ``characterize`` sub-command."""
     p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
@@ -176,6 +215,7 @@ def build_parser(commands: Mapping[str, Callable]) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {harness.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    for add in (_add_check, _add_run, _add_validate, _add_model, _add_sweep, _add_characterize, _add_bench):
+    for add in (_add_check, _add_run, _add_validate, _add_model, _add_sweep, _add_falsify, _add_characterize,
+                _add_bench):
         add(sub, commands)
     return parser

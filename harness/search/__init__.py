@@ -24,7 +24,7 @@ def falsify(scenario, search: Sequence[str], *, requirements: Sequence[str] | No
             budget: int = 100, method: str = DEFAULT_METHOD, seed: int = 0, out: Path | str = "falsify",
             resume: bool = False, storage: str | None = None, screen: str | None = None, batch: int = 8,
             stop_at_first: bool = False, jobs: int = 0, ray_address: str | None = None, timeout: float | None = None,
-            progress: Callable[[FalsifyProgress], None] | None = None, engines=None) -> Outcome:
+            record: int = 0, progress: Callable[[FalsifyProgress], None] | None = None, engines=None) -> Outcome:
     """Search ``scenario`` (a ``Scenario``, preset name or path) over ``search``
     (``KEY=LO:HI`` or ``KEY=log:LO:HI`` each) for a run of ``engine`` that violates one of
     ``requirements`` (default: all of the scenario's evaluated there), in at most
@@ -33,8 +33,9 @@ def falsify(scenario, search: Sequence[str], *, requirements: Sequence[str] | No
     ``out`` gets trials.parquet, counterexamples/, summary.json, report.md, search.png and,
     unless ``storage`` (a database URL to share the search) is given, the study's SQLite
     file; ``resume`` continues a search there. ``screen``: a cheaper engine that runs every
-    candidate first. Returns the ``Outcome``; ``ScenarioError`` on bad input."""
+    candidate first; ``record``: the N worst run again with recordings (``recordings/``).
+    Returns the ``Outcome``; ``ScenarioError`` on bad input."""
     s = setup(scenario, search, requirements=requirements, engine=engine, budget=budget, method=method, seed=seed,
               batch=batch, out=out, storage=storage, screen=screen, stop_at_first=stop_at_first, jobs=jobs,
               ray_address=ray_address, timeout=timeout, runner=engines)
-    return run_search(s, resume=resume, progress=progress)
+    return run_search(s, resume=resume, progress=progress, record=record)

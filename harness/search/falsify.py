@@ -14,6 +14,7 @@ budget counts runs of the target engine; a candidate the scenario's checks refus
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -24,9 +25,10 @@ from harness.scenario import Scenario, ScenarioError, load
 from harness.scenario.requirements import applies_to, parse_formula
 from harness.search import outputs
 from harness.search.evaluate import Evaluation, evaluate, objective
-from harness.search.space import SearchAxis, candidate_scenario, parse_search
+from harness.search.records import record_worst
+from harness.search.settings import Search
+from harness.search.space import candidate_scenario, parse_search
 from harness.search.study import METHODS, open_study, recover_lost, study_folder_db
-from harness.sweeps.config import Engines
 
 __all__ = ["DEFAULT_METHOD", "FalsifyProgress", "Search", "run_search", "setup"]
 
@@ -45,35 +47,6 @@ class FalsifyProgress:
     best: float | None
     falsified: bool
     seconds_left: float | None
-
-
-@dataclass
-class Search:
-    """A search's settings, checked (``setup``)."""
-
-    base: Scenario
-    axes: list[SearchAxis]
-    requirements: list[str]
-    engine: str
-    engines: tuple[str, ...]  # what a candidate runs on the target engine (kinematic too for deviation)
-    screen: str | None
-    budget: int
-    method: str
-    seed: int
-    batch: int
-    out: Path
-    storage: str
-    shared: bool  # the storage is a URL the user gave: other processes may share it
-    stop_at_first: bool = False
-    jobs: int = 0
-    ray_address: str | None = None
-    timeout: float | None = None
-    runner: Engines | None = None  # the engine functions (tests give fakes)
-
-    def definition(self) -> dict:
-        """What identifies the search in its storage."""
-        return {"scenario": self.base.to_dict(), "search": [[a.key, a.spec] for a in self.axes],
-                "requirements": self.requirements, "engine": self.engine, "screen": self.screen}
 
 
 def _requirement_names(s: Scenario, names: Sequence[str] | None, engine: str) -> list[str]:
@@ -126,8 +99,8 @@ def setup(scenario, search: Sequence[str], *, requirements: Sequence[str] | None
                   storage or study_folder_db(out), storage is not None, **options)
 
 
-def run_search(search: Search, *, resume: bool = False,
-               progress: Callable[[FalsifyProgress], None] | None = None) -> outputs.Outcome:
+def run_search(search: Search, *, resume: bool = False, progress: Callable[[FalsifyProgress], None] | None = None,
+               record: int = 0) -> outputs.Outcome:
     """The search loop: ask a batch, run it (screened first with ``search.screen``), tell
     the objectives, write the counterexamples and ``trials.parquet`` after every batch;
     until the budget of target runs is spent (or, with ``stop_at_first``, a
@@ -157,7 +130,8 @@ def run_search(search: Search, *, resume: bool = False,
             best = outputs.best_value(study)
             progress(FalsifyProgress(runs, search.budget, best, best is not None and best < 0,
                                      None if rate is None else rate * max(0, search.budget - runs)))
-    return outputs.finish(search, study, time.perf_counter() - started)
+    outcome = outputs.finish(search, study, time.perf_counter() - started)
+    return dataclasses.replace(outcome, recordings=tuple(record_worst(search, study, record)))
 
 
 def _counts(study) -> tuple[int, int]:
@@ -218,20 +192,22 @@ def _screen(search: Search, study, feasible: dict, promote_at_most: int) -> dict
         trial.set_user_attr("engine", screen)
         trial.set_user_attr("wall_time", results[vid].wall_time)
         value = values[vid]
-        study.tell(trial, value) if value is not None else study.tell(trial, state=_fail())
+        _tell_value(study, trial, value)
     return {vid: feasible[vid] for vid in promoted}
 
 
-def _fail():
+def _tell_value(study, trial, value: float | None) -> None:
+    """Tell ``trial`` its objective, or that it failed where it has none (a run not judged)."""
     from optuna.trial import TrialState
 
-    return TrialState.FAIL
+    if value is None:
+        study.tell(trial, state=TrialState.FAIL)
+    else:
+        study.tell(trial, value)
 
 
 def _with_engines(s: Scenario, engine: str) -> Scenario:
     """``s`` run on ``engine`` (and kinematic beside it, where ``s`` has it) instead."""
-    import dataclasses
-
     engines = tuple(e for e in s.simulation.engines if e == "kinematic") + (engine,)
     return dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, engines=engines))
 
@@ -246,4 +222,4 @@ def _tell(search: Search, study, trial, s: Scenario, result: Evaluation) -> None
         attrs["counterexample"] = outputs.write_counterexample(search, trial.number, s, value, result)
     for key, v in attrs.items():
         trial.set_user_attr(key, v)
-    study.tell(trial, value) if value is not None else study.tell(trial, state=_fail())
+    _tell_value(study, trial, value)

@@ -20,7 +20,7 @@ from harness.scenario import Scenario
 
 if TYPE_CHECKING:
     from harness.search.evaluate import Evaluation
-    from harness.search.falsify import Search
+    from harness.search.settings import Search
 
 __all__ = ["Outcome", "best_value", "finish", "is_counterexample", "target_rows", "trial_rows",
            "write_counterexample", "write_trials"]
@@ -46,6 +46,7 @@ class Outcome:
     out: Path
     summary: dict = field(repr=False)
     wall_time: float = 0.0
+    recordings: tuple[Path, ...] = ()  # the run folders of the worst candidates recorded
 
 
 def is_counterexample(trial) -> bool:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from harness.compare.tables import markdown_table
 
 if TYPE_CHECKING:
-    from harness.search.falsify import Search
+    from harness.search.settings import Search
 
 __all__ = ["plot_search", "report_text"]
 
