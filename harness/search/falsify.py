@@ -107,7 +107,7 @@ def run_search(search: Search, *, resume: bool = False, progress: Callable[[Fals
     counterexample is found). Then the summary, report and plot (``outputs``)."""
     search.out.mkdir(parents=True, exist_ok=True)
     study = open_study(search.storage, search.definition(), search.method, search.seed, search.batch,
-                       new=not resume and not search.shared)
+                       new=not resume, shared=search.shared)
     if resume and not search.shared:
         recover_lost(study)
     distributions = {a.key: a.distribution() for a in search.axes}

@@ -38,8 +38,7 @@ def sampler(method: str, seed: int, batch: int):
                                             warn_independent_sampling=False,
                                             independent_sampler=optuna.samplers.RandomSampler(seed=seed))
     if method == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True,
-                                          warn_independent_sampling=False)
+        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True)
     if method == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if method == "sobol":
@@ -59,18 +58,22 @@ def definition_name(definition: dict[str, Any]) -> str:
     return "falsify-" + hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def open_study(storage: str, definition: dict[str, Any], method: str, seed: int, batch: int, *, new: bool):
+def open_study(storage: str, definition: dict[str, Any], method: str, seed: int, batch: int, *, new: bool,
+               shared: bool):
     """The study of ``definition`` in ``storage`` with the sampler of ``method``: created,
-    or loaded (``new`` False: resuming, or sharing a storage). A loaded study whose
-    definition differs is refused naming the fields that differ."""
+    or loaded (``new`` False: resuming). A search folder's own storage holds one search:
+    resuming one whose definition differs is refused naming the fields that differ; a
+    ``shared`` storage may hold many, each by the name its definition hashes to."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     name = definition_name(definition)
-    existing = {s.study_name for s in optuna.get_all_study_summaries(storage=storage)}
-    if new and existing:
-        raise ScenarioError([f"--out: holds a search already ({', '.join(sorted(existing))}); pass --resume to "
+    existing = sorted(s.study_name for s in optuna.get_all_study_summaries(storage=storage))
+    if new and existing and not shared:
+        raise ScenarioError([f"--out: holds a search already ({', '.join(existing)}); pass --resume to "
                              "continue it, or choose another folder"], "falsify")
+    if existing and not shared:
+        name = existing[0]
     study = optuna.create_study(storage=storage, study_name=name, direction="minimize",
                                 sampler=sampler(method, seed, batch), load_if_exists=True)
     old = study.user_attrs.get("definition")
