@@ -57,3 +57,13 @@ def test_small_sweep_reads_back_with_pandas(tmp_path):
         (0.2, 40.0), (0.2, 200.0), (1.0, 40.0), (1.0, 200.0)]
     assert "4 variants" in out.splitlines()[-1]
     assert out.count("\n") == 1 + 1 + 4 + 1  # header, index names, a row per variant, the total
+
+
+def test_falsify_finds_and_replays_a_counterexample(tmp_path):
+    out = run_example("falsify.py", "--budget", "8", "--out", str(tmp_path / "fz"), cwd=tmp_path)
+    lines = out.strip().splitlines()
+    assert "counterexamples in 8 runs" in lines[0] and "safe violated by" in lines[0]
+    found = -float(lines[0].split("safe violated by ")[1].split()[0])
+    replayed = float(lines[1].split("robustness ")[1].split()[0])
+    assert replayed == pytest.approx(found, abs=1e-3)  # printed to 3 and 6 decimals; equal to 1e-9 unprinted
+    assert (tmp_path / "fz" / "trials.parquet").exists()

@@ -16,7 +16,7 @@ def record_worst(search: Search, study, n: int) -> list[Path]:
     """Run the ``n`` candidates of smallest objective again with recording; their folders."""
     if n <= 0:
         return []
-    from harness import run
+    from harness.runner import run
 
     rows = sorted((r for r in target_rows(trial_rows(search, study)) if r["objective"] is not None),
                   key=lambda r: r["objective"])
