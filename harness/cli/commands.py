@@ -262,7 +262,12 @@ def cmd_bench(args) -> int:
 
     if args.profile:
         return _bench_profile(args)
-    rows = run_bench(args.scenario, quick=args.quick, long=args.long, scaling=args.scaling)
+    if args.falsify:
+        from harness.bench.falsify import falsify_rows
+
+        rows = falsify_rows()
+    else:
+        rows = run_bench(args.scenario, quick=args.quick, long=args.long, scaling=args.scaling)
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -198,6 +198,8 @@ def _add_bench(sub, commands) -> None:
                    "twice each (minutes)")
     p.add_argument("--scaling", action="store_true",
                    help="also the cost against 3-24 robots and 15 or 60 obstacles on both engines (minutes)")
+    p.add_argument("--falsify", action="store_true",
+                   help="the falsification benchmark instead (minutes): three problems, each method, 10 seeds")
     p.add_argument("--profile", action="store_true",
                    help="instead of the rows: where a control period (1 and 8 variants) and a study of 8 "
                    "paper-fig5 variants spend their CPU time")

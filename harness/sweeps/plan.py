@@ -70,7 +70,7 @@ def plan_points(axes: list[Axis], mode: str, samples: int | None, sample_seed: i
     return [dict(zip([a.key for a in axes], combo, strict=True)) for combo in itertools.product(*columns)]
 
 
-def _raw_data(scenario: Scenario | str | Path | dict) -> tuple[dict, str, bool]:
+def raw_data(scenario: Scenario | str | Path | dict) -> tuple[dict, str, bool]:
     """(raw data, source name, generators kept) of the study's scenario argument."""
     if isinstance(scenario, Scenario):
         return scenario.to_dict(), scenario.name, False
@@ -102,7 +102,7 @@ def plan(scenario, vary: Sequence[tuple[str, str]] = (), seeds: int = 1, samples
     A plan over the base scenario's ``limits.variants`` is refused before any variant is
     made; ``progress(done, total)`` is called as variants are made (each costs a schema
     walk, about 30 ms for a paper preset)."""
-    raw, source, generators = _raw_data(scenario)
+    raw, source, generators = raw_data(scenario)
     if seeds < 1:
         raise ScenarioError([f"--seeds: found {seeds}, expected an integer >= 1"], "sweep")
     base = parse(raw, source)
