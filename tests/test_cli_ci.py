@@ -187,8 +187,8 @@ def test_bench_targets_are_judged():
 
 
 def test_bench_marks_rows_and_check_fails_on_a_miss(monkeypatch, capsys):
-    rows = [bench._row("fast thing", 250.0, "x", ">= 200"), bench._row("slow thing", 0.5, "ratio", ">= 0.7"),
-            bench._row("a figure", 12.0, "us")]
+    rows = [bench.row("fast thing", 250.0, "x", ">= 200"), bench.row("slow thing", 0.5, "ratio", ">= 0.7"),
+            bench.row("a figure", 12.0, "us")]
     assert [r["result"] for r in rows] == ["pass", "miss", "-"]
     monkeypatch.setattr(bench, "run_bench", lambda scenario, **options: rows)
     assert main(["bench"]) == 0

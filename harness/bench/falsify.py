@@ -76,11 +76,11 @@ def _search(problem: Problem, method: str, seed: int, folder: Path, screen: str 
 
 
 def _median_row(problem: Problem, label: str, results: list[dict]) -> dict:
-    from harness.bench.rows import _row
+    from harness.bench.rows import row
 
     found = sum(r["found"] for r in results)
     median = statistics.median(r["runs"] for r in results)
-    return _row(f"falsify {problem.name} ({len(problem.search)} keys), {label}: median MuJoCo runs to the first "
+    return row(f"falsify {problem.name} ({len(problem.search)} keys), {label}: median MuJoCo runs to the first "
                 f"counterexample", median, f"runs ({found}/{len(results)} seeds falsified, budget {problem.budget})")
 
 
@@ -88,7 +88,7 @@ def falsify_rows(methods=("random", "sobol", "tpe", "cma"), seeds: int = SEEDS) 
     """The benchmark's rows: per problem and method, the median runs to the first
     counterexample and the falsification rate; the targets against random search, with
     screening, and on the safe box."""
-    from harness.bench.rows import _row
+    from harness.bench.rows import row
 
     rows, medians = [], {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -99,18 +99,18 @@ def falsify_rows(methods=("random", "sobol", "tpe", "cma"), seeds: int = SEEDS) 
                 medians[problem.name, method] = (statistics.median(r["runs"] for r in results),
                                                  sum(r["found"] for r in results))
                 if problem.name == "safe":
-                    rows.append(_row(f"falsify safe box, {method}: false counterexamples", sum(r["found"] for r in results),
+                    rows.append(row(f"falsify safe box, {method}: false counterexamples", sum(r["found"] for r in results),
                                      f"of {seeds} searches x {problem.budget} runs", "<= 0"))
                 else:
                     rows.append(_median_row(problem, method, results))
         best = min((m for m in methods if m != "random"), key=lambda m: medians["small", m])
-        rows.append(_row(f"falsify small: best method ({best}) / random, median runs to the first",
+        rows.append(row(f"falsify small: best method ({best}) / random, median runs to the first",
                          medians["small", best][0] / medians["small", "random"][0], "ratio", "<= 0.333"))
         screened = [_search(PROBLEMS[1], best, seed, Path(tmp) / f"screen-{seed}", screen="single-track")
                     for seed in range(seeds)]
         rows.append(_median_row(PROBLEMS[1], f"{best} screened on single-track", screened))
         found = sum(r["found"] for r in screened)
-        rows.append(_row(f"falsify small: {best} / {best} screened on single-track, median MuJoCo runs to the first",
+        rows.append(row(f"falsify small: {best} / {best} screened on single-track, median MuJoCo runs to the first",
                          medians["small", best][0] / statistics.median(r["runs"] for r in screened),
                          f"ratio (falsified {medians['small', best][1]}/{seeds} and {found}/{seeds})", ">= 2"))
     return rows

@@ -51,7 +51,8 @@ def _spread(measured: dict) -> str:
     return f"median of {measured['repeats']}, {low:.3f}-{high:.3f}"
 
 
-def _row(name, value, unit, target="-"):
+def row(name, value, unit, target="-"):
+    """A bench row: ``name``, ``value`` in ``unit``, its ``target`` and whether it meets it."""
     ok = meets(value, target)
     return {"name": name, "value": float(value), "unit": unit, "target": target,
             "result": "-" if ok is None else ("pass" if ok else "miss")}
@@ -71,7 +72,7 @@ def warm_up(s) -> list[dict]:
     run_batch(variants_of(short, 2), nthread=1)  # a batch's ctrl is a strided view: its own compile
     if not compiled.available():
         return []
-    return [_row("compiled kernels: first runs in a process (1 s of both engines, cache load included)",
+    return [row("compiled kernels: first runs in a process (1 s of both engines, cache load included)",
                  time.process_time() - started, "CPU s")]
 
 
@@ -110,8 +111,8 @@ def compiled_controller_rows(s, numpy_cost: float) -> list[dict]:
     cost = compiled_controller_cost(s)
     if cost is None:
         return []
-    return [_row("controller evaluation per robot, compiled kernel (evaluate_into)", 1e6 * cost / s.n_robots, "us"),
-            _row("controller: numpy / compiled kernel", numpy_cost / cost, "ratio of s per evaluation, one variant")]
+    return [row("controller evaluation per robot, compiled kernel (evaluate_into)", 1e6 * cost / s.n_robots, "us"),
+            row("controller: numpy / compiled kernel", numpy_cost / cost, "ratio of s per evaluation, one variant")]
 
 
 def plain_controller_cost(s, number: int = 100) -> float:
@@ -132,36 +133,36 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     s = load(scenario)
     rows = warm_up(s)
     kin, kin_cpu = _with_cpu(run_kinematic, s)
-    rows.append(_row(f"kinematic engine, {s.name}", kin.t[-1] / kin_cpu, "simulated s / CPU s", ">= 200"))
+    rows.append(row(f"kinematic engine, {s.name}", kin.t[-1] / kin_cpu, "simulated s / CPU s", ">= 200"))
     cost = controller_cost(s)
-    rows.append(_row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
-    rows.append(_row("controller evaluation per robot, 8 variants in one call",
+    rows.append(row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
+    rows.append(row("controller evaluation per robot, 8 variants in one call",
                      1e6 * controller_cost(s, batch=8) / (8 * s.n_robots), "us"))
-    rows.append(_row("controller: term-by-term form / fused form (what the fused form buys)",
+    rows.append(row("controller: term-by-term form / fused form (what the fused form buys)",
                      plain_controller_cost(s) / cost, "ratio of s per evaluation, one variant"))
     rows += compiled_controller_rows(s, cost)
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
     one = against_bare([phys_s], nthread=1, repeats=REPEATS)
     period = f"{phys_s.physics.control_period * 1e3:g} ms control period"
-    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
+    rows.append(row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
                      f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare: "
                      "mj_step replaying the engine's controls)", ">= 0.85"))
-    rows.append(_row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
+    rows.append(row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
                      "ratio of CPU s in the run (its physics calls timed; no bare run to drift against)"))
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
-    rows.append(_row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
+    rows.append(row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
                      "ratio of steps per CPU s", "-"))
     rows += batch_rows(s, quick)
     phys, phys_cpu = _with_cpu(run_mujoco, phys_s)
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
     phys_other = run_mujoco(override(phys_s, "physics.tyre.model", other))
     compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
-    rows.append(_row(f"mujoco engine, compliant / rigid tyre, {s.name}",
+    rows.append(row(f"mujoco engine, compliant / rigid tyre, {s.name}",
                      (compliant.wall_time / compliant.t[-1]) / (rigid.wall_time / rigid.t[-1]),
                      "ratio of wall s per simulated s", "<= 1.5"))
     kin_same = kin if not quick else run_kinematic(phys_s)
-    rows.append(_row("kinematic engine speed-up over mujoco engine",
+    rows.append(row("kinematic engine speed-up over mujoco engine",
                      (kin_same.t[-1] / kin_same.wall_time) / (phys.t[-1] / phys.wall_time),
                      "ratio of simulated s / wall s", "> 1"))
 
@@ -171,12 +172,12 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     with tempfile.TemporaryDirectory() as tmp:  # the first pays rerun's and pyarrow's lazy imports
         first, *warm = (recording.record_run(Path(tmp) / f"bench{k}.rrd", phys_s, runs, None) for k in range(4))
     run_time = kin_same.wall_time + phys.wall_time  # warm runs, as the recordings after the first
-    rows.append(_row("recording cost / run time (both engines)",
+    rows.append(row("recording cost / run time (both engines)",
                      100.0 * float(np.median([r.seconds for r in warm])) / run_time,
                      "% of wall s (logging and writing run.rrd; median of 3, after the process's first)", "<= 5"))
-    rows.append(_row("recording cost / run time (both engines), the first recording in a process",
+    rows.append(row("recording cost / run time (both engines), the first recording in a process",
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
-    rows.append(_row("recording size (both engines)", first.bytes / 1e6, "MB"))
+    rows.append(row("recording size (both engines)", first.bytes / 1e6, "MB"))
     rows += [requirements_row(phys_s, runs, phys_cpu), *rtamt_rows(phys_s, kin_same, phys_cpu)]
     rows += [*ladder_rows(phys_s, kin_same, phys), exit_row(s)]
     if long:
@@ -204,7 +205,7 @@ def requirements_row(s, runs, mujoco_cpu: float, repeats: int = 5) -> dict:
         evaluate_requirements(s, runs)
         costs.append(time.process_time() - started)
     cost = float(np.median(costs))
-    return _row(f"requirements: evaluation / mujoco run, {s.name} ({len(s.requirements)} requirements, both engines)",
+    return row(f"requirements: evaluation / mujoco run, {s.name} ({len(s.requirements)} requirements, both engines)",
                 100.0 * cost / mujoco_cpu,
                 f"% of CPU s ({1e3 * cost:.1f} ms against the run's {mujoco_cpu:.2f} s; median of {repeats})", "<= 5")
 
@@ -249,9 +250,9 @@ def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
         started = time.process_time()
         fn()
         cost[name] = time.process_time() - started
-    return [_row(f"requirements: RTAMT / harness.stl, safe and arrives on the kinematic run of {s.name}",
+    return [row(f"requirements: RTAMT / harness.stl, safe and arrives on the kinematic run of {s.name}",
                  cost["rtamt"] / cost["ours"], "ratio of CPU s (the same formulas, samples and values)"),
-            _row(f"requirements: RTAMT's cost / mujoco run, {s.name}, safe and arrives on one engine",
+            row(f"requirements: RTAMT's cost / mujoco run, {s.name}, safe and arrives on one engine",
                  100.0 * cost["rtamt"] / mujoco_cpu, "% of CPU s (why harness.stl evaluates them: above 10 %)")]
 
 
@@ -285,7 +286,7 @@ def exit_row(s, pairs: int = 2) -> dict:
                                       capture_output=True, text=True, check=True)
                 times.append(time.monotonic() - float(done.stdout.split()[-1]))
     plain, frozen = (float(np.median(exits[how])) for how in ("plain", "frozen"))
-    return _row(f"process exit after run, {s.name} (5 s): collector as it is / frozen, as the console script exits",
+    return row(f"process exit after run, {s.name} (5 s): collector as it is / frozen, as the console script exits",
                 plain / frozen, f"ratio of wall s ({plain:.2f} / {frozen:.2f} s; medians of {pairs} alternating processes)")
 
 
@@ -297,14 +298,14 @@ def batch_rows(s, quick: bool) -> list[dict]:
     # variant pays once, takes a quarter of a 15 s variant's time
     batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
     eight = against_bare(variants_of(batch_s, 8), nthread=1, repeats=REPEATS)
-    out.append(_row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
+    out.append(row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
                      f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; {_spread(eight)}; one "
                      "MuJoCo thread, as each worker of a study with a chunk per core runs)", ">= 0.9"))
-    out.append(_row(f"batched sweep: physics / the batch's CPU time, 8 variants of {s.name}", eight["physics_share"],
+    out.append(row(f"batched sweep: physics / the batch's CPU time, 8 variants of {s.name}", eight["physics_share"],
                     "ratio of CPU s in the run, one MuJoCo thread (no bare run to drift against)"))
     cores = os.cpu_count() or 1
     threads = against_bare(variants_of(batch_s, 8), nthread=cores)
-    out.append(_row(f"batched sweep / bare mj_step, 8 variants of {s.name} in one process, {cores} threads",
+    out.append(row(f"batched sweep / bare mj_step, 8 variants of {s.name} in one process, {cores} threads",
                      threads["ratio"], f"ratio of steps per CPU s ({threads['engine']:.0f} / {threads['bare']:.0f}; "
                      "MuJoCo's threads cost CPU time to hand the work out)"))
     return out
@@ -319,7 +320,7 @@ def ladder_rows(s, kin, phys) -> list[dict]:
 
     runs = {"kinematic": kin, "bicycle": run_planar(s, "bicycle"), "single-track": run_planar(s, "single-track"),
             "mujoco": phys}
-    rows = [_row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "simulated s / wall s")
+    rows = [row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "simulated s / wall s")
             for name, run in runs.items()]
     return rows + model_cost_rows(s)
 
@@ -343,15 +344,15 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
             p = package_parameters(car1, (0, 0))
             cost = timeit.timeit(lambda c=code, x=x1[0, 0], p=p: package_rhs(c, x, 0.1, 0.2, p),
                                  number=number) / number
-            out.append(_row(f"{label} model per car: vehiclemodels, one call per car", 1e6 * cost, "us"))
+            out.append(row(f"{label} model per car: vehiclemodels, one call per car", 1e6 * cost, "us"))
         for batch in (1, 8):
             car = car1.take(np.zeros(batch, dtype=int))
             x = np.repeat(x1, batch, axis=0)
             cost = timeit.timeit(lambda m=module, x=x, car=car: m.rhs(x, 0.1, 0.2, car), number=number) / number
-            out.append(_row(f"{label} model per car: vectorised, {batch} x {s.n_robots} cars in one call",
+            out.append(row(f"{label} model per car: vectorised, {batch} x {s.n_robots} cars in one call",
                             1e6 * cost / (batch * s.n_robots), "us"))
             if compiled.available():
-                out.append(_row(f"{label} model per car: compiled, {batch} x {s.n_robots} cars in one RK4 step",
+                out.append(row(f"{label} model per car: compiled, {batch} x {s.n_robots} cars in one RK4 step",
                                 kernel_rhs_cost(engine, x, car, number), "us per right-hand side"))
     return out
 
@@ -376,9 +377,9 @@ def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:
     unit = (f"ratio of wall s, medians of {fl['rounds']} ({count} full-length {scenario} variants, {fl['cores']} cores, "
             f"workers by {fl['start_method']}, first pool {fl['first_pool_s']:.1f} s before")
     return [
-        _row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
+        row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
              f"{unit}: {fl['single_s']:.1f} / {fl['batched_s']:.1f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),
-        _row(f"sweep: batched / process pool one-at-a-time, {count} full-length {scenario}",
+        row(f"sweep: batched / process pool one-at-a-time, {count} full-length {scenario}",
              fl["pool_s"] / fl["batched_s"], f"{unit}: {fl['pool_s']:.1f} / {fl['batched_s']:.1f} s)", "-"),
     ]
 
@@ -387,12 +388,12 @@ def scaling_rows(duration: float) -> list[dict]:
     """CPU cost per simulated second against robots and obstacles, both engines, and the
     exponent of its growth with the number of robots."""
     table = scaling_table(duration)
-    rows = [_row(f"scaling: {e['engine']}, {e['robots']} robots, {e['obstacles']} obstacles", e["cpu_per_sim_s"],
+    rows = [row(f"scaling: {e['engine']}, {e['robots']} robots, {e['obstacles']} obstacles", e["cpu_per_sim_s"],
                  f"CPU s / simulated s beyond the start ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot; "
                  f"the start {1e3 * e['start_up_cpu_s']:.0f} ms"
                  + (f"; ended early: {e['failure']})" if e["failure"] else ")"))
             for e in table]
-    rows += [_row(f"scaling exponent: {g['engine']}, {g['obstacles']} obstacles, robots {g['robots'][0]} -> "
+    rows += [row(f"scaling exponent: {g['engine']}, {g['obstacles']} obstacles, robots {g['robots'][0]} -> "
                   f"{g['robots'][1]}", g["exponent"], "d log cost / d log robots (1 linear, 2 quadratic)")
              for g in growth(table)]
     return rows
