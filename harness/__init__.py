@@ -14,12 +14,14 @@ The Python API (what the ``lbcs-harness`` command line uses too)::
     study = harness.sweep("paper-fig4", [("physics.friction[0]", "0.5,1.0")], out="logs/mu")
     result.requirements["mujoco"]["safe"].robustness      # the margin by which it held
     found = harness.falsify("paper-fig4", ["physics.friction[0]=0.1:1"], out="logs/fz")
+    where = harness.envelope("paper-fig4", ["physics.friction[0]=0.1:1"], out="logs/env")
 
 Scenarios: ``load``, ``parse`` (from plain data), ``override``, ``Scenario``,
 ``ScenarioError`` (every problem of a bad scenario, each naming its key). Runs:
 ``run`` -> ``RunResult`` (an ``EngineRun`` per engine, the ``Comparison``). Studies:
 ``sweep`` -> ``SweepResult`` (``results.parquet``, ``report.md``); ``falsify`` -> an
-``Outcome`` (counterexamples, the worst candidate). ``__version__`` is the
+``Outcome`` (counterexamples, the worst candidate); ``envelope`` -> an ``EnvelopeResult``
+(each engine's critical values or boundary). ``__version__`` is the
 installed package's version (from its metadata: one source, ``pyproject.toml``).
 
 Packages: ``scenario`` (schema, files, keys), ``engines`` (kinematic, planar, mujoco and
@@ -37,7 +39,7 @@ from harness.compare.comparison import Comparison, RobotComparison
 from harness.engines.results import EngineRun
 from harness.runner import RunResult, run
 from harness.scenario import Scenario, ScenarioError, load, override, parse, preset_names
-from harness.search import falsify
+from harness.search import envelope, falsify
 from harness.sweeps import SweepResult, sweep
 
 try:
@@ -47,5 +49,5 @@ except metadata.PackageNotFoundError:  # run from a source tree that was never i
 
 __all__ = [
     "Comparison", "EngineRun", "RobotComparison", "RunResult", "Scenario", "ScenarioError", "SweepResult",
-    "__version__", "falsify", "load", "override", "parse", "preset_names", "run", "sweep",
+    "__version__", "envelope", "falsify", "load", "override", "parse", "preset_names", "run", "sweep",
 ]

@@ -220,6 +220,33 @@ def cmd_falsify(args) -> int:
     return 1 if outcome.falsified else 0
 
 
+def cmd_envelope(args) -> int:
+    """``envelope``: the safe envelope per engine through ``harness.envelope``; exit 0 when done."""
+    from harness.search.envelope_study import DEFAULT_REQUIREMENTS, envelope
+
+    scenario = cliargs.with_settings(load(args.scenario), args.settings)
+    display = _display(args)
+    display.show(f"envelope: {', '.join(args.engine)} over {', '.join(args.axis) or '-'}", new_phase=True)
+    try:
+        result = envelope(scenario, args.axis, requirements=args.requirement or DEFAULT_REQUIREMENTS,
+                          engines=args.engine, seeds=args.seeds, tol=args.tol, out=args.out, resume=args.resume,
+                          jobs=args.jobs, ray_address=args.ray, timeout=args.timeout,
+                          progress=lambda runs: display.show(f"envelope: {runs} runs"))
+    finally:
+        display.finish()
+    for engine, part in result.engines.items():
+        if "crossings" in part:
+            values = ", ".join(f"{s['median']:.4g}" for s in part["spread"] if s) or "-"
+            print(f"{engine}: {part['crossings']} crossing(s) {values} ({part['runs']} runs)")
+        else:
+            print(f"{engine}: holds on {100 * part['holds_share']:.1f} % of the box ({part['runs']} runs, "
+                  f"{100 * part['runs_share_of_grid']:.1f} % of a grid's)")
+    for engine, gap in result.data.get("gaps", {}).items():
+        print(f"kinematic holds and {engine} does not on {100 * gap['share']:.1f} % of the box")
+    print(f"report: {result.out / 'report.md'}")
+    return 0
+
+
 def falsify_text(p) -> str:
     """One progress line of a search (``FalsifyProgress``)."""
     from harness.progress import clock_text
@@ -299,7 +326,8 @@ def _bench_profile(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser({"check": cmd_check, "run": cmd_run, "validate": cmd_validate, "model": cmd_model,
-                           "sweep": cmd_sweep, "falsify": cmd_falsify, "characterize": cmd_characterize, "bench": cmd_bench})
+                           "sweep": cmd_sweep, "falsify": cmd_falsify, "envelope": cmd_envelope,
+                           "characterize": cmd_characterize, "bench": cmd_bench})
     args = parser.parse_args(argv)
     previous = {}
     if threading.current_thread() is threading.main_thread():  # handlers can only be set there

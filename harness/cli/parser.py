@@ -166,6 +166,33 @@ def _add_falsify(sub, commands) -> None:
     p.set_defaults(func=commands["falsify"])
 
 
+def _add_envelope(sub, commands) -> None:
+    """The ``envelope`` sub-command."""
+    p = sub.add_parser("envelope", help="where each engine says the requirements hold, over one or two keys",
+                       description="Trace the boundary where SCENARIO's requirements stop holding, over one or two "
+                       "--axis ranges, on each --engine: the critical values of one key, or the boundary curve of "
+                       "two, with the region where kinematic holds and another engine does not; envelope.json, "
+                       "runs.parquet, envelope.png and report.md in --out.")
+    _scenario_arg(p)
+    p.add_argument("--axis", action="append", default=[], metavar="KEY=LO:HI",
+                   help="a scenario key and its range LO:HI, or log:LO:HI (one or two; robots[*].speed: every robot's)")
+    p.add_argument("--out", required=True, help="envelope folder")
+    p.add_argument("--requirement", action="append", default=None, metavar="NAME",
+                   help="a requirement (repeatable; default: safe and arrives: a point holds when all hold)")
+    p.add_argument("--engine", type=_engines, default=("kinematic", "mujoco"),
+                   help="comma-separated engines, or ladder (default kinematic,mujoco)")
+    p.add_argument("--seeds", type=cliargs.count(1), default=1,
+                   help="layouts or noise draws per point (seed, seed+1, ...): the boundary becomes a band")
+    p.add_argument("--tol", type=float, default=0.01, help="resolution, a fraction of each axis's range (default 0.01)")
+    p.add_argument("--resume", action="store_true", help="continue the envelope in --out, running no point twice")
+    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
+    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.set_arg(p)
+    cliargs.timeout_arg(p, "each run; a run that takes longer is recorded as an error")
+    p.set_defaults(func=commands["envelope"])
+
+
 def _add_characterize(sub, commands) -> None:
     """The ``characterize`` sub-command."""
     p = sub.add_parser("characterize", help="the vehicle card of a scenario's car",
@@ -217,7 +244,7 @@ def build_parser(commands: Mapping[str, Callable]) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {harness.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    for add in (_add_check, _add_run, _add_validate, _add_model, _add_sweep, _add_falsify, _add_characterize,
-                _add_bench):
+    for add in (_add_check, _add_run, _add_validate, _add_model, _add_sweep, _add_falsify, _add_envelope,
+                _add_characterize, _add_bench):
         add(sub, commands)
     return parser

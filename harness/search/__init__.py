@@ -1,10 +1,13 @@
-"""Search over a scenario's parameters for where its requirements break (``falsify``).
+"""Search over a scenario's parameters for where its requirements break (``falsify``)
+and for the boundary of where they hold on each engine (``envelope``).
 
 Modules: ``space`` (the searched keys and ranges, a candidate's scenario), ``evaluate``
 (a batch of candidates through the sweeps' executors, robustness read from the rows),
 ``study`` (the Optuna study in its storage, the samplers), ``falsify`` (the ask / run /
 tell loop, screening on a cheaper engine), ``outputs`` (trials.parquet, counterexamples,
-summary.json), ``report`` (report.md, search.png).
+summary.json), ``report`` (report.md, search.png); the envelope: ``points`` (runs of
+points, each once, in runs.parquet), ``envelope`` (scans, brackets, lines),
+``envelope_study`` (``envelope`` itself), ``envelope_outputs`` (envelope.json, .png, .md).
 """
 
 from __future__ import annotations
@@ -12,12 +15,14 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from harness.search.envelope_study import EnvelopeResult, envelope
 from harness.search.falsify import DEFAULT_METHOD, FalsifyProgress, run_search, setup
 from harness.search.outputs import Outcome
 from harness.search.space import SearchAxis, parse_search
 from harness.search.study import METHODS
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "FalsifyProgress", "Outcome", "SearchAxis", "falsify", "parse_search"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "EnvelopeResult", "FalsifyProgress", "Outcome", "SearchAxis", "envelope",
+           "falsify", "parse_search"]
 
 
 def falsify(scenario, search: Sequence[str], *, requirements: Sequence[str] | None = None, engine: str = "mujoco",

@@ -9,7 +9,7 @@ resume can check it).
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -97,10 +97,12 @@ def _begin(out: Path, definition: dict, resume: bool) -> None:
 def envelope(scenario, axes: Sequence[str], *, requirements: Sequence[str] = DEFAULT_REQUIREMENTS,
              engines: Sequence[str] = ("kinematic", "mujoco"), seeds: int = 1, tol: float = 0.01,
              out: Path | str = "envelope", resume: bool = False, jobs: int = 0, ray_address: str | None = None,
-             timeout: float | None = None, runner: Engines | None = None) -> EnvelopeResult:
+             timeout: float | None = None, runner: Engines | None = None,
+             progress: Callable[[int], None] | None = None) -> EnvelopeResult:
     """Where the requirements (all of them: the smallest robustness) hold on each engine over
     one or two ``axes`` (``KEY=LO:HI`` or ``KEY=log:LO:HI``), to ``tol`` of each range, on
-    ``seeds`` layouts; the folder ``out`` (``resume`` continues a study there). Returns the
+    ``seeds`` layouts; the folder ``out`` (``resume`` continues a study there);
+    ``progress(runs)`` hears the runs made after each batch. Returns the
     ``EnvelopeResult``; ``ScenarioError`` on bad input."""
     if seeds < 1:
         raise ScenarioError([f"--seeds: found {seeds}, expected an integer >= 1"], "envelope")
@@ -112,7 +114,7 @@ def envelope(scenario, axes: Sequence[str], *, requirements: Sequence[str] = DEF
     deviation = any("deviation" in parse_formula(r.formula).names() for r in base.requirements
                     if r.name in requirements)
     points = PointRunner(layouts, parsed, list(requirements), [e for e in engines if e != "kinematic"] if deviation
-                         else [], out, jobs, ray_address, timeout, runner)
+                         else [], out, jobs, ray_address, timeout, runner, progress=progress)
     if resume:
         points.load()
     before = len(points.rows)

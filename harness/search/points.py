@@ -7,7 +7,7 @@ are the runs already made, so that a resumed envelope repeats none.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +46,7 @@ class PointRunner:
     ray_address: str | None = None
     timeout: float | None = None
     runner: Engines | None = None
+    progress: Callable[[int], None] | None = None  # hears the runs recorded, after each batch
     rows: list[dict] = field(default_factory=list)
     known: dict[tuple, float | None] = field(default_factory=dict)
 
@@ -90,6 +91,8 @@ class PointRunner:
                              r.wall_time, phase)
         if todo:
             write_parquet(self.out / "runs.parquet", pa.Table.from_pylist(self.rows))
+            if self.progress is not None:
+                self.progress(len(self.rows))
         return [self.value(p) for p in points]
 
     def _record(self, p: Point, value: float | None, status: str, reason: str | None, robustness: dict,
