@@ -3,10 +3,10 @@ and for the boundary of where they hold on each engine (``envelope``).
 
 Modules: ``space`` (the searched keys and ranges, a candidate's scenario), ``evaluate``
 (a batch of candidates through the sweeps' executors, robustness read from the rows),
-``study`` (the Optuna study in its storage, the samplers), ``falsify`` (the ask / run /
+``study`` (the Optuna study in its storage, the samplers), ``falsification`` (the ask / run /
 tell loop, screening on a cheaper engine), ``outputs`` (trials.parquet, counterexamples,
 summary.json), ``report`` (report.md, search.png); the envelope: ``points`` (runs of
-points, each once, in runs.parquet), ``envelope`` (scans, brackets, lines),
+points, each once, in runs.parquet), ``tracing`` (scans, brackets, lines),
 ``envelope_study`` (``envelope`` itself), ``envelope_outputs`` (envelope.json, .png, .md).
 """
 
@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from harness.search.envelope_study import EnvelopeResult, envelope
-from harness.search.falsify import DEFAULT_METHOD, FalsifyProgress, run_search, setup
+from harness.search.falsification import DEFAULT_METHOD, FalsifyProgress, run_search, setup
 from harness.search.outputs import Outcome
 from harness.search.space import SearchAxis, parse_search
 from harness.search.study import METHODS

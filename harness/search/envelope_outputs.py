@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.runfolder import atomic_write, write_json
-from harness.search.envelope import COARSE, Bracket, fine_coordinates, to_value
+from harness.search.tracing import COARSE, Bracket, fine_coordinates, to_value
 
 __all__ = ["chain", "percentiles", "summarise", "write_outputs"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from harness.runfolder import write_json
 from harness.scenario import ScenarioError, parse
 from harness.scenario.requirements import applies_to, parse_formula
-from harness.search import envelope as algo
+from harness.search import tracing as algo
 from harness.search.envelope_outputs import summarise, write_outputs
 from harness.search.points import PointRunner
 from harness.search.space import SearchAxis, parse_search

@@ -1,5 +1,5 @@
 """Runs of points of a search space on several engines and layouts, each run once: what
-the envelope asks for (``harness.search.envelope``). Every run is a row of
+the envelope asks for (``harness.search.tracing``). Every run is a row of
 ``runs.parquet`` (rewritten whole after each batch), and with ``resume`` the rows there
 are the runs already made, so that a resumed envelope repeats none.
 """

@@ -1,4 +1,4 @@
-"""A search's settings, checked once (``harness.search.falsify.setup``) and read by the
+"""A search's settings, checked once (``harness.search.falsification.setup``) and read by the
 loop, its outputs and its report."""
 
 from __future__ import annotations
