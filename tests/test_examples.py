@@ -67,3 +67,13 @@ def test_falsify_finds_and_replays_a_counterexample(tmp_path):
     replayed = float(lines[1].split("robustness ")[1].split()[0])
     assert replayed == pytest.approx(found, abs=1e-3)  # printed to 3 and 6 decimals; equal to 1e-9 unprinted
     assert (tmp_path / "fz" / "trials.parquet").exists()
+
+
+def test_envelope_gives_the_critical_friction_per_engine(tmp_path):
+    out = run_example("envelope.py", "--tol", "0.05", "--out", str(tmp_path / "env"), cwd=tmp_path)
+    lines = dict(ln.split(": ", 1) for ln in out.strip().splitlines())
+    assert lines["kinematic"].startswith("safe over the whole range")  # the kinematic model has no friction
+    assert lines["mujoco"].startswith("safe above friction")
+    mu = float(lines["mujoco"].split("friction ")[1].split()[0])
+    assert 0.1 < mu < 0.7  # the grid of the falsification benchmark: unsafe below about 0.6 at 5 m/s
+    assert (tmp_path / "env" / "envelope.png").stat().st_size > 10_000
