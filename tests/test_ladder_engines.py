@@ -191,7 +191,10 @@ def test_validation_pair_of_unknown_or_equal_engines_is_refused(pair):
 def test_actuation_delay_is_exact_and_holds_every_command(engine, monkeypatch):
     """The planar plant gets each period's command ``physics.actuation_delay`` (0.2 s, 10
     periods) later, all run long, and nothing before the delay. A queue one period long
-    or short, or one that applied the newest command once it filled, fails this."""
+    or short, or one that applied the newest command once it filled, fails this. The numpy
+    loop, whose methods the spy sees; the compiled one is held equal to it
+    (``tests/test_compiled_period.py``)."""
+    monkeypatch.setenv("LBCS_HARNESS_COMPILED", "0")
     commanded, applied = [], []
     original = planar.PlanarRun.apply_commands
 
@@ -214,7 +217,9 @@ def test_rows_hold_each_logged_period_s_command_and_the_ending_period(engine, mo
     logged every 0.1 s, and the period a run ends at is its last row even between the
     logged instants: 3.01 s at 20 ms periods ends at period 151, t = 3.02 s. Starting at
     rest at right angles to the target, so that the turn-speed floor holds in some rows
-    (11 of 32 measured on the bicycle) and the steering-rate limit in others."""
+    (11 of 32 measured on the bicycle) and the steering-rate limit in others. The numpy
+    loop, as above."""
+    monkeypatch.setenv("LBCS_HARNESS_COMPILED", "0")
     seen = {}
     original = planar.PlanarRun.record_clamps
 

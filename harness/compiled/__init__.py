@@ -38,7 +38,7 @@ def available() -> bool:
     return _HAS_NUMBA
 
 
-KERNEL_MODULES = ("controller.py", "period.py", "loop.py", "planar.py")  # the modules with @njit kernels
+KERNEL_MODULES = ("controller.py", "period.py", "rows.py", "loop.py", "planar.py", "planar_loop.py")  # the modules with @njit kernels
 
 
 _SOURCES: dict[str, bytes] = {}  # each kernel module's bytes when the cache folder was chosen

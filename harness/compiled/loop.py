@@ -18,6 +18,7 @@ import numba
 
 from harness import compiled
 from harness.compiled import period as P
+from harness.compiled import rows as R
 from harness.compiled.controller import evaluate_into
 from lbcs.model import OMEGA
 from lbcs.model import V as SPEED
@@ -56,25 +57,54 @@ def period(phase, k, at_log, row, dt, substeps, threshold, delayed, tyre_mode,
     after Python switched waypoints (``NEAR``). ``car`` (n, 2): wheel radius and rear
     track of the sensor readout; ``tyre`` (2, B, n, 4) the compliant tyre's gain and
     minimum speed; ``solref`` (B, 2) the address and row count of each model's
-    ``pair_solreffriction`` (``P.model_array_addresses``).
-
-    Over 60 lines: the steps of ``BatchRun.loop`` one after the other, so that the order
-    can be read against it; each step is a kernel of ``harness.compiled.period``."""
-    measured, control = S[S_MEASURED], S[S_CONTROL]
-    active = VB[V_ACTIVE]
+    ``pair_solreffriction`` (``P.model_array_addresses``). The steps of
+    ``BatchRun.loop`` one after the other: the sensors, ``control``, the row, the
+    actuators and the tyres."""
     result = 0
     if phase == 0:
-        result = P.sense(sd, A[:, A_ESSENTIAL:A_READOUT], noise, active, wp, F[F_REACH], measured, control,
-                         F[F_CONTACTS], F[F_UPRIGHT])
+        result = P.sense(sd, A[:, A_ESSENTIAL:A_READOUT], noise, VB[V_ACTIVE], wp, F[F_REACH], S[S_MEASURED],
+                         S[S_CONTROL], F[F_CONTACTS], F[F_UPRIGHT])
         if result & P.NEAR:
             return result
+    result |= control(k, at_log, dt, substeps, threshold, S, wp, mask, workspace, robot, obstacle, landmark, sigma,
+                      mins, out, flags, goal, mapping, F, Bl, I, VB, VI, VF, warning)
+    if result & P.LOGGED:
+        R.log_row(row, VB[V_LOGGING], sd, S[S_MEASURED], F[F_LYAP], I[I_WP_INDEX], sigma, F[F_V_REF],
+                  F[F_OMEGA_REF], out, flags, mapping, A[:, A_READOUT:A_LINVEL], car[:, 0], car[:, 1], xpos, xquat,
+                  body_index, logged, state_buf, lyap_buf, wp_buf, chan_buf, body_buf)
+    if result & P.DONE:
+        return result
+    active = VB[V_ACTIVE]
+    if not delayed:
+        P.actuate(out, mapping, F[F_TRACK], active, A[:, A_CTRL:A_PAIRS], ctrl)
+        if tyre_mode == TYRE_KERNEL:
+            P.tyre_damping(sd, A[:, A_LINVEL:A_ANGVEL], A[:, A_ANGVEL:A_QUAT], A[:, A_QUAT:A_CTRL], wheel_offset,
+                           tyre[0], tyre[1], active, damping)
+            for b in range(active.shape[0]):
+                if active[b]:
+                    P.write_damping(solref[b], A[:, A_PAIRS:A_COLUMNS], damping[b])
+    return result
+
+
+@njit
+def control(k, at_log, dt, substeps, threshold, S, wp, mask, workspace, robot, obstacle, landmark, sigma, mins,
+            out, flags, goal, mapping, F, Bl, I, VB, VI, VF, warning):
+    """The part of control period ``k`` that does not depend on the plant, in the order of
+    ``harness.engines.closed_loop.ClosedLoop.loop``, after the sensors (``S``) and before
+    the row and the plant: the controller at the measured pose with the reference
+    velocities, the checks (``P.watch``; ``warning`` (B, nwarning, 2)), the wall time, the
+    variants that end, the mapping (``out``, ``flags``), the limits reached, the time
+    above traction, which variants log a row (``VB[V_LOGGING]``, ``LOGGED``), the
+    Lyapunov rises, and the variants that end retired (``DONE`` when none is left)."""
+    measured, control = S[S_MEASURED], S[S_CONTROL]
+    active = VB[V_ACTIVE]
     B, n = F.shape[1], F.shape[2]
     for b in range(B):
         for i in range(n):
             control[b, i, SPEED], control[b, i, OMEGA] = F[F_V_REF, b, i], F[F_OMEGA_REF, b, i]
     evaluate_into(control, wp, mask, workspace, robot, obstacle, landmark, sigma, F[F_LYAP], mins)
-    result |= P.watch(measured, F[F_UPRIGHT], warning, mins, active, F[F_CONTACTS], Bl[B_IN_CONTACT],
-                      I[I_COLLISIONS], Bl[B_NEW_CONTACT], VB[V_SUSPECT])
+    result = P.watch(measured, F[F_UPRIGHT], warning, mins, active, F[F_CONTACTS], Bl[B_IN_CONTACT],
+                     I[I_COLLISIONS], Bl[B_NEW_CONTACT], VB[V_SUSPECT])
     for b in range(B):  # a suspect fails first; a variant over its wall time (V_LATE from Python) else
         VB[V_LATE, b] = VB[V_LATE, b] and active[b] and not VB[V_FAILED, b] and not VB[V_SUSPECT, b]
         if VB[V_LATE, b]:
@@ -87,15 +117,11 @@ def period(phase, k, at_log, row, dt, substeps, threshold, delayed, tyre_mode,
               F[F_DIRECTION], dt, out, flags)
     result |= P.clamps(flags, Bl[B_CLAMP_ON:B_RISING], Bl[B_RISING:B_ROWS], active)
     P.traction_time(out, F[F_TRACTION], active, dt, F[F_ABOVE])
-    logging, any_logging = VB[V_LOGGING], False
+    logging = VB[V_LOGGING]
     for b in range(B):
         logging[b] = active[b] and (at_log or ending[b])
-        any_logging = any_logging or logging[b]
-    if any_logging:
-        P.log_row(row, logging, sd, measured, F[F_LYAP], I[I_WP_INDEX], sigma, F[F_V_REF], F[F_OMEGA_REF], out,
-                  flags, mapping, A[:, A_READOUT:A_LINVEL], car[:, 0], car[:, 1], xpos, xquat, body_index,
-                  logged, state_buf, lyap_buf, wp_buf, chan_buf, body_buf)
-        result |= P.LOGGED
+        if logging[b]:
+            result |= P.LOGGED
     P.rises(F[F_LYAP], active, threshold, VF[VF_SCALE], F[F_PREVIOUS], VI[VI_COUNT], VF[VF_LARGEST],
             I[I_COUNT_ROBOT], F[F_LARGEST_ROBOT])
     if result & P.ENDING:
@@ -106,13 +132,5 @@ def period(phase, k, at_log, row, dt, substeps, threshold, delayed, tyre_mode,
                 VI[VI_STEPS, b] = k * substeps
             left = left or active[b]
         if not left:
-            return result | P.DONE
-    if not delayed:
-        P.actuate(out, mapping, F[F_TRACK], active, A[:, A_CTRL:A_PAIRS], ctrl)
-        if tyre_mode == TYRE_KERNEL:
-            P.tyre_damping(sd, A[:, A_LINVEL:A_ANGVEL], A[:, A_ANGVEL:A_QUAT], A[:, A_QUAT:A_CTRL], wheel_offset,
-                           tyre[0], tyre[1], active, damping)
-            for b in range(B):
-                if active[b]:
-                    P.write_damping(solref[b], A[:, A_PAIRS:A_COLUMNS], damping[b])
+            result |= P.DONE
     return result

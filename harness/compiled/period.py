@@ -94,11 +94,9 @@ def _yaw(w, qx, qy, qz):
 @njit
 def sense(sd, essential, noise, active, wp, reach, measured, estimate, contacts, upright):
     """The state of every car from ``sensordata`` (B, nsensordata): ``measured``
-    (B, n, 5), ``estimate`` = measured + ``noise`` (B, n, 5, a draw or zeros), collision
-    contact counts and the chassis up-axis z. Returns ``NEAR`` when an active robot's
-    estimate is within ``reach`` of its waypoint ``wp`` (B, n, 2)."""
+    (B, n, 5), collision contact counts and the chassis up-axis z, then ``estimate_near``
+    (``noise`` (B, n, 5): a draw or zeros)."""
     B, n = contacts.shape
-    flags = 0
     for b in range(B):
         for i in range(n):
             e = essential[i]
@@ -108,10 +106,20 @@ def sense(sd, essential, noise, active, wp, reach, measured, estimate, contacts,
             measured[b, i, THETA] = _yaw(w, qx, qy, qz)
             measured[b, i, V] = sd[b, e[E_V]]
             measured[b, i, OMEGA] = sd[b, e[E_OMEGA]]
-            for c in range(5):
-                estimate[b, i, c] = measured[b, i, c] + noise[b, i, c]
             contacts[b, i] = sd[b, e[E_CONTACTS_ALL]] - sd[b, e[E_CONTACTS_FLOOR]]
             upright[b, i] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return estimate_near(measured, noise, active, wp, reach, estimate)
+
+
+@njit
+def estimate_near(measured, noise, active, wp, reach, estimate):
+    """``estimate`` = ``measured`` + ``noise`` (B, n, 5); ``NEAR`` when an active robot's
+    estimate is within ``reach`` of its waypoint ``wp`` (B, n, 2)."""
+    flags = 0
+    for b in range(measured.shape[0]):
+        for i in range(measured.shape[1]):
+            for c in range(5):
+                estimate[b, i, c] = measured[b, i, c] + noise[b, i, c]
             if active[b] and math.hypot(estimate[b, i, X] - wp[b, i, 0], estimate[b, i, Y] - wp[b, i, 1]) < reach[b, i]:
                 flags |= NEAR
     return flags
@@ -272,8 +280,8 @@ def rises(now, active, threshold, scale, previous, count, largest, count_robot, 
 
 
 @njit
-def _ackermann(delta, L, track):
-    # models.geometry.ackermann: (left, right)
+def ackermann(delta, L, track):
+    """``models.geometry.ackermann``: the (left, right) wheel angles of the bicycle angle ``delta``."""
     t = math.tan(delta)
     half = 0.5 * track
     sign = -1.0 if t < 0 else 1.0
@@ -291,7 +299,7 @@ def actuate(out, mapping, track, active, ctrl_index, ctrl):
         if not active[b]:
             continue
         for i in range(ctrl_index.shape[0]):
-            left, right = _ackermann(out[b, i, 1], mapping[b, i, M_WHEELBASE], track[b, i])
+            left, right = ackermann(out[b, i, 1], mapping[b, i, M_WHEELBASE], track[b, i])
             c = ctrl_index[i]
             ctrl[b, c[0]], ctrl[b, c[1]], ctrl[b, c[2]], ctrl[b, c[3]] = out[b, i, 0], out[b, i, 0], left, right
 
@@ -315,53 +323,6 @@ def tyre_damping(sd, linvel, angvel, quat, wheel_offset, gain, min_speed, active
                 rx, ry = c * ox - s * oy, s * ox + c * oy
                 speed = math.hypot(vx - omega * ry, vy + omega * rx)
                 damping[b, i, w] = -(gain[b, i, w] / maximum(abs(speed), min_speed[b, i, w]))
-
-
-# the per-robot channels a logged row holds besides state, L_i and the waypoint, in the
-# order of the last axis of ``harness.engines.rows.BufferedRowLog.channels``
-CHANNELS = ("sigma1", "sigma2", "v_ref", "omega_cmd", "v_cmd", "steer_cmd", "steer", "steer_left", "steer_right",
-            "torque_left", "torque_right", "lateral_slip", "slip_ratio", "at_torque_limit", "at_steer_limit",
-            "at_rate_limit", "turn_floor", "turnable")
-
-
-@njit
-def log_row(row, logging, sd, measured, lyap, wp_index, sigma, st_v_ref, st_omega_ref, out, flags, mapping,
-            readout, wheel_radius, rear_track, xpos, xquat, body_index,
-            logged, state_buf, lyap_buf, wp_buf, chan_buf, body_buf):
-    """Row ``row`` of the buffers for the variants ``logging`` (B,): the state, L_i, the
-    waypoint index, ``CHANNELS`` (the full sensor readout of ``models.CarReader.read``
-    X: sensordata
-    addresses of the left and right steering angles, rear torques, rear-axle forward and
-    lateral speed, rear-left and rear-right spin."""
-    for b in range(logging.shape[0]):
-        logged[row, b] = logging[b]
-        if not logging[b]:
-            continue
-        for i in range(measured.shape[1]):
-            a = readout[i]
-            state_buf[row, b, i] = measured[b, i]
-            lyap_buf[row, b, i] = lyap[b, i]
-            wp_buf[row, b, i] = wp_index[b, i]
-            c = chan_buf[row, b, i]
-            c[0], c[1] = sigma[b, i, 0], sigma[b, i, 1]
-            c[2], c[3], c[4], c[5] = st_v_ref[b, i], st_omega_ref[b, i], out[b, i, 2], out[b, i, 1]
-            left, right = sd[b, a[0]], sd[b, a[1]]
-            c[6], c[7], c[8] = (left + right) / 2.0, left, right
-            c[9], c[10] = sd[b, a[2]], sd[b, a[3]]
-            v, omega = sd[b, a[4]], measured[b, i, OMEGA]
-            c[11] = sd[b, a[5]]
-            half = 0.5 * rear_track[i] * omega
-            slip_left = (sd[b, a[6]] * wheel_radius[i] - (v - half)) / maximum(abs(v - half), 1.0)
-            slip_right = (sd[b, a[7]] * wheel_radius[i] - (v + half)) / maximum(abs(v + half), 1.0)
-            c[12] = maximum(abs(slip_left), abs(slip_right))
-            for k in range(4):
-                c[13 + k] = 1.0 if flags[b, i, k] else 0.0
-            c[17] = abs(measured[b, i, V]) * math.tan(mapping[b, i, M_MAX_STEER]) / mapping[b, i, M_WHEELBASE]
-        for j in range(body_index.shape[0]):
-            for k in range(3):
-                body_buf[row, b, j, k] = xpos[b, body_index[j], k]
-            for k in range(4):
-                body_buf[row, b, j, 3 + k] = xquat[b, body_index[j], k]
 
 
 @intrinsic

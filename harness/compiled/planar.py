@@ -17,6 +17,7 @@ state that turns non-finite fails on the same check.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numba
@@ -24,6 +25,9 @@ import numpy as np
 
 from harness import compiled
 from harness.compiled.period import maximum
+from harness.engines.car import GRAVITY, PlanarCar
+from harness.engines.planar import RK4_REACH
+from lbcs.model import OMEGA, THETA, V, X, Y
 
 # error_model="numpy": x / 0 gives inf or NaN as in numpy instead of raising
 njit = numba.njit(cache=compiled.configure_cache(__file__), nogil=True, error_model="numpy")
@@ -106,28 +110,141 @@ def _flow(kind, x, p, out):
 
 
 @njit
+def _rk4(kind, state, p, h, count, scratch):
+    """``count`` classical RK4 steps of ``h`` of one car's ``state`` (dim,), in place, under
+    its held inputs ``p``; ``lbcs.integrate.rk4`` in its order of operations. ``scratch``
+    (5, dim): the stage state and the four slopes."""
+    y, k1, k2, k3, k4 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    dim = state.shape[0]
+    for _ in range(count):
+        _flow(kind, state, p, k1)
+        for j in range(dim):
+            y[j] = state[j] + (0.5 * h) * k1[j]
+        _flow(kind, y, p, k2)
+        for j in range(dim):
+            y[j] = state[j] + (0.5 * h) * k2[j]
+        _flow(kind, y, p, k3)
+        for j in range(dim):
+            y[j] = state[j] + (1.0 * h) * k3[j]
+        _flow(kind, y, p, k4)
+        for j in range(dim):
+            state[j] = state[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@njit
 def advance(kind, x, p, dt, counts, out):
     """Each car of variant b: ``counts[b]`` classical RK4 steps of ``dt / counts[b]`` from
-    ``x`` (B, n, dim) under its packed inputs ``p`` (B, n, k), into ``out`` (B, n, dim);
-    ``lbcs.integrate.rk4`` per car, in its order of operations."""
-    B, n, dim = x.shape
-    state, y, k1, k2, k3, k4 = (np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim),
-                                np.empty(dim))
-    for b in range(B):
-        h = dt / counts[b]
-        for i in range(n):
-            state[:] = x[b, i]
-            for _ in range(counts[b]):
-                _flow(kind, state, p[b, i], k1)
-                for j in range(dim):
-                    y[j] = state[j] + (0.5 * h) * k1[j]
-                _flow(kind, y, p[b, i], k2)
-                for j in range(dim):
-                    y[j] = state[j] + (0.5 * h) * k2[j]
-                _flow(kind, y, p[b, i], k3)
-                for j in range(dim):
-                    y[j] = state[j] + (1.0 * h) * k3[j]
-                _flow(kind, y, p[b, i], k4)
-                for j in range(dim):
-                    state[j] = state[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            out[b, i] = state
+    ``x`` (B, n, dim) under its packed inputs ``p`` (B, n, k), into ``out`` (B, n, dim)."""
+    scratch = np.empty((5, x.shape[2]))
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            out[b, i] = x[b, i]
+            _rk4(kind, out[b, i], p[b, i], dt / counts[b], counts[b], scratch)
+
+
+# --- a whole period of the plant, as ``harness.engines.planar.Plant.step`` -------------
+
+CAR_FIELDS = tuple(f.name for f in dataclasses.fields(PlanarCar))  # the columns of pack_car's array
+(C_WHEELBASE, C_FRONT, C_REAR, C_MASS, C_YAW_INERTIA, C_HEIGHT, C_EFFECTIVE_MASS, C_WHEEL_RADIUS, C_DRIVE_DAMPING,
+ C_FRICTION, C_CORNERING, C_MAX_STEER, C_STEER_RATE, C_TRACTION, C_KINEMATIC_BELOW) = range(15)
+
+
+def pack_car(car: PlanarCar) -> np.ndarray:
+    """(B, n, 15) float: per car the fields of ``car`` in ``CAR_FIELDS`` order."""
+    return np.ascontiguousarray(np.stack([getattr(car, f) for f in CAR_FIELDS], axis=-1), dtype=float)
+
+
+@njit
+def drive(torque, speed, c):
+    """``harness.engines.car.drive_acceleration`` of one car (``c``: its row of
+    ``pack_car``): (acceleration, whether the traction limit holds the force)."""
+    r, traction = c[C_WHEEL_RADIUS], c[C_TRACTION]
+    force = 2.0 * (torque - c[C_DRIVE_DAMPING] * speed / r) / r
+    return _min_max(force, -traction, traction) / c[C_EFFECTIVE_MASS], abs(force) > traction
+
+
+@njit
+def hold(kind, x, u_delta, u_a, c, p):
+    """The model's ``hold`` of one car into ``p`` (``FIELDS[kind]``): the steering rate
+    within ``bicycle.steering_rate``'s limits, the acceleration, and for the single track
+    ``single_track.hold``'s axle stiffnesses and grip limits."""
+    rate = _min_max(u_delta, -c[C_STEER_RATE], c[C_STEER_RATE])
+    delta, limit = x[K_STEER], c[C_MAX_STEER]
+    if (delta <= -limit and rate <= 0) or (delta >= limit and rate >= 0):
+        rate = 0.0
+    p[0], p[1] = rate, u_a
+    if kind == BICYCLE:
+        p[2] = c[C_WHEELBASE]
+        return
+    m, L, h = c[C_MASS], c[C_WHEELBASE], c[C_HEIGHT]
+    grip_f = c[C_FRICTION] * (m * (GRAVITY * c[C_REAR] - u_a * h) / L)  # single_track.axle_loads
+    grip_r = c[C_FRICTION] * (m * (GRAVITY * c[C_FRONT] + u_a * h) / L)
+    traction = m * u_a
+    p[2], p[3], p[4] = c[C_CORNERING] * grip_f, c[C_CORNERING] * grip_r, grip_f
+    p[5] = math.sqrt(maximum(grip_r * grip_r - traction * traction, 0.0))
+    p[6], p[7], p[8], p[9], p[10], p[11] = c[C_FRONT], c[C_REAR], c[C_KINEMATIC_BELOW], c[C_YAW_INERTIA], m, L
+
+
+@njit
+def _rate(kind, x, u_a, dt, c):
+    """One car's term of the model's ``stiffness`` (1/s): 0 on the bicycle and for a
+    single track below its switch speed all period."""
+    speed, change, below = abs(x[S_SPEED]), abs(u_a) * dt, c[C_KINEMATIC_BELOW]
+    if kind == BICYCLE or not speed + change >= below:
+        return 0.0
+    lateral = c[C_FRICTION] * GRAVITY * c[C_CORNERING] / maximum(speed - change, below)
+    return 1.25 * (lateral * maximum(1.0, c[C_MASS] * c[C_FRONT] * c[C_REAR] / c[C_YAW_INERTIA])) + 1.0
+
+
+@njit
+def step_variant(kind, x, c, applied, dt, limited, p, scratch):
+    """One control period ``dt`` of the cars of one variant, ``Plant.step``: states ``x``
+    (n, dim) in place under the steering angle and torque ``applied`` (n, 2), ``c`` (n, 15)
+    their cars; ``limited`` (n,) whether the traction limit held the drive force. ``p``
+    (n, k) and ``scratch`` (5, dim): room for the held inputs and the RK4 stages."""
+    rate = 0.0
+    for i in range(x.shape[0]):
+        u_a, limited[i] = drive(applied[i, 1], x[i, K_SPEED], c[i])
+        hold(kind, x[i], (applied[i, 0] - x[i, K_STEER]) / dt, u_a, c[i], p[i])
+        rate = maximum(rate, _rate(kind, x[i], u_a, dt, c[i]))
+    steps = math.ceil(dt * rate / RK4_REACH)
+    count = int(steps) if steps > 1.0 else 1
+    for i in range(x.shape[0]):
+        _rk4(kind, x[i], p[i], dt / count, count, scratch)
+
+
+@njit
+def step(kind, x, car, applied, dt, active, limited, p):
+    """``step_variant`` of each ``active`` variant of ``x`` (B, n, dim), ``car`` (B, n, 15)."""
+    scratch = np.empty((5, x.shape[2]))
+    for b in range(x.shape[0]):
+        if active[b]:
+            step_variant(kind, x[b], car[b], applied[b], dt, limited[b], p[b], scratch)
+
+
+@njit
+def observe(kind, x, c, out):
+    """The model's ``observe`` of one car: the harness state (5,) of ``x`` into ``out``."""
+    psi = x[K_YAW]
+    if kind == BICYCLE:
+        half = 0.5 * c[C_WHEELBASE]
+        out[X], out[Y] = x[K_XR] + half * math.cos(psi), x[K_YR] + half * math.sin(psi)
+        out[V], out[OMEGA] = x[K_SPEED], x[K_SPEED] * math.tan(x[K_STEER]) / c[C_WHEELBASE]
+    else:
+        ahead = 0.5 * (c[C_REAR] - c[C_FRONT])
+        out[X], out[Y] = x[S_XC] - ahead * math.cos(psi), x[S_YC] - ahead * math.sin(psi)
+        out[V], out[OMEGA] = x[S_SPEED] * math.cos(x[S_SLIP]), x[S_YAW_RATE]
+    out[THETA] = psi
+
+
+@njit
+def lateral_slip(kind, x, c):
+    """The model's ``lateral_slip`` of one car (m/s)."""
+    return 0.0 if kind == BICYCLE else x[S_SPEED] * math.sin(x[S_SLIP]) - c[C_REAR] * x[S_YAW_RATE]
+
+
+@njit
+def slip_ratio(kind):
+    """The model's ``slip_ratio``: 0 on the bicycle (its wheels roll), NaN on the single
+    track (it has no wheel spin)."""
+    return 0.0 if kind == BICYCLE else math.nan

@@ -237,20 +237,3 @@ def numpy_commander(mp: MappingParams):
     return lambda sigma, measured, active, st, dt: map_controls(
         sigma[..., SIGMA_V], sigma[..., SIGMA_OMEGA], measured[..., V], measured[..., OMEGA], st, mp, dt)
 
-
-def kernel_commander(mp: MappingParams):
-    """``numpy_commander`` through ``harness.compiled.period.command`` on the same
-    ``MappingState`` (advanced in place), which leaves the commands of inactive variants
-    at 0 (the loop uses none of them)."""
-    from harness.compiled import period
-
-    packed = period.pack_mapping(mp)
-
-    def command(sigma, measured, active, st: MappingState, dt: float) -> Command:
-        out, flags = np.zeros(mp.wheelbase.shape + (3,)), np.zeros(mp.wheelbase.shape + (4,), dtype=bool)
-        period.command(sigma, measured, active, packed, st.v_ref, st.omega_ref, st.steer, st.integral, st.direction,
-                       dt, out, flags)
-        return Command(torque=out[..., 0], steer=out[..., 1], v_cmd=out[..., 2], at_torque_limit=flags[..., 0],
-                       at_steer_limit=flags[..., 1], at_rate_limit=flags[..., 2], floor_active=flags[..., 3])
-
-    return command

@@ -28,7 +28,8 @@ from numba.core.registry import CPUDispatcher
 from harness.compiled import controller as compiled_controller
 from harness.compiled import loop as L
 from harness.compiled import period as P
-from harness.engines.closed_loop import CLAMPS, PROGRESS_PERIODS
+from harness.compiled import rows as R
+from harness.engines.closed_loop import CLAMPS, PROGRESS_PERIODS, ClosedLoop
 from harness.engines.mapping import Command
 from harness.engines.mujoco import BatchRun, failure_for
 from harness.engines.problem import Problem
@@ -39,7 +40,69 @@ from lbcs.control import evaluate
 STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
-class CompiledBatchRun(BatchRun):
+class PackedLoop(ClosedLoop):
+    """What the compiled loops share beside their kernels: the events a kernel flags,
+    recorded from the packed arrays (``pack_loop_state``). A subclass sets ``F``, ``Bl``,
+    ``V`` and ``S`` (the measured and the controller's state) and says ``reason``."""
+
+    F: np.ndarray
+    Bl: np.ndarray
+    V: np.ndarray
+    S: np.ndarray
+
+    def record(self, t: float, flags: int) -> None:
+        """The events of this period, in ``ClosedLoop.loop``'s order: new contacts,
+        failures (``reason``, from the numpy controller), wall time, limits reached."""
+        if flags & P.NEW_CONTACT:
+            for b, i in np.argwhere(self.Bl[L.B_NEW_CONTACT]):
+                self.events[b].append(Event(t, int(i), EventKind.COLLISION,
+                                            f"robot {i} touched something other than the floor"))
+        if flags & P.SUSPECT:
+            ctrl_state = self.S[L.S_CONTROL]
+            ev = evaluate(ctrl_state, self.wp, self.mask, self.params)
+            for b in np.flatnonzero(self.V[L.V_SUSPECT]).tolist():
+                self.fail(b, t, self.reason(b, t, ev))
+        if flags & P.LATE:
+            for b in np.flatnonzero(self.V[L.V_LATE]).tolist():
+                self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
+            self.V[L.V_LATE] = False
+        if flags & P.CLAMP_RISING:
+            for c, b, i in np.argwhere(self.Bl[L.B_RISING:]):
+                self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {CLAMPS[c]} limit reached"))
+
+    def reason(self, b: int, t: float, ev) -> str:
+        """Why variant ``b`` fails at ``t``; ``ev`` the numpy controller's evaluation."""
+        raise NotImplementedError
+
+
+def pack_loop_state(run: ClosedLoop, B: int, n: int) -> tuple[np.ndarray, ...]:
+    """``run``'s arrays into the packed rows of ``harness.compiled.loop``, (F, Bl, I, V,
+    VI, VF); the numpy methods keep working on their names, now views of those rows."""
+    F, Bl = np.zeros((L.F_ROWS, B, n)), np.zeros((L.B_ROWS, B, n), dtype=bool)
+    I, V = np.zeros((L.I_ROWS, B, n), dtype=np.int64), np.zeros((L.V_ROWS, B), dtype=bool)
+    VI, VF = np.zeros((3, B), dtype=np.int64), np.zeros((3, B))
+    st, r = run.mapping, run.rises
+    for row, owner, name in (
+        (L.F_V_REF, st, "v_ref"), (L.F_OMEGA_REF, st, "omega_ref"), (L.F_STEER, st, "steer"),
+        (L.F_INTEGRAL, st, "integral"), (L.F_DIRECTION, st, "direction"), (L.F_REACH, run, "reach"),
+        (L.F_RADIUS, run, "radius"), (L.F_TRACTION, run, "traction"), (L.F_ABOVE, run, "above_traction"),
+        (L.F_TRACK, run, "track"), (L.F_PREVIOUS, r, "previous"), (L.F_LARGEST_ROBOT, r, "largest_robot"),
+    ):
+        F[row] = getattr(owner, name)
+        setattr(owner, name, F[row])
+    for pack, row, owner, name in (
+        (I, L.I_WP_INDEX, run, "wp_index"), (I, L.I_COUNT_ROBOT, r, "count_robot"),
+        (V, L.V_ACTIVE, run, "active"), (V, L.V_FAILED, run, "failed"), (VI, L.VI_STEPS, run, "steps"),
+        (VI, L.VI_DURATION, run, "duration_ticks"), (VI, L.VI_COUNT, r, "count"),
+        (VF, L.VF_SCALE, r, "scale"), (VF, L.VF_LARGEST, r, "largest"),
+    ):
+        pack[row] = getattr(owner, name)
+        setattr(owner, name, pack[row])
+    VF[L.VF_REST_SPEED] = run.rest_speed[:, 0]
+    return F, Bl, I, V, VI, VF
+
+
+class CompiledBatchRun(PackedLoop, BatchRun):
     """``BatchRun`` whose control period runs in one compiled call."""
 
     compiled = True
@@ -64,7 +127,7 @@ class CompiledBatchRun(BatchRun):
         self.damping = np.zeros((B, n, 4))
         self.solref = P.model_array_addresses(self.tyres.solreffriction)  # the models outlive the loop
         capacity = int(np.count_nonzero(self.log_at)) + 2 + B
-        self.log = log = BufferedRowLog(capacity, B, n, P.CHANNELS, len(self.body_index))
+        self.log = log = BufferedRowLog(capacity, B, n, R.CHANNELS, len(self.body_index))
         self.arrays: tuple = (
             self.sensordata, self.A, self.noise_draw, self.S, self.wp, self.mask,
             *compiled_controller.pack(self.params, B), self.sigma, self.mins, self.out, self.flags,
@@ -75,31 +138,11 @@ class CompiledBatchRun(BatchRun):
             log.logged_rows, log.state, log.lyapunov, log.waypoint, log.channels, log.bodies)
 
     def pack_state(self, B: int, n: int) -> None:
-        """The loop's arrays into the packed rows of ``harness.compiled.loop``; the numpy
-        methods keep working on their names, now views of those rows."""
-        F, Bl = np.zeros((L.F_ROWS, B, n)), np.zeros((L.B_ROWS, B, n), dtype=bool)
-        I, V = np.zeros((L.I_ROWS, B, n), dtype=np.int64), np.zeros((L.V_ROWS, B), dtype=bool)
-        VI, VF = np.zeros((3, B), dtype=np.int64), np.zeros((3, B))
-        st, r = self.mapping, self.rises
-        for row, owner, name in (
-            (L.F_V_REF, st, "v_ref"), (L.F_OMEGA_REF, st, "omega_ref"), (L.F_STEER, st, "steer"),
-            (L.F_INTEGRAL, st, "integral"), (L.F_DIRECTION, st, "direction"), (L.F_REACH, self, "reach"),
-            (L.F_RADIUS, self, "radius"), (L.F_TRACTION, self, "traction"), (L.F_ABOVE, self, "above_traction"),
-            (L.F_TRACK, self, "track"), (L.F_PREVIOUS, r, "previous"), (L.F_LARGEST_ROBOT, r, "largest_robot"),
-        ):
-            F[row] = getattr(owner, name)
-            setattr(owner, name, F[row])
-        for pack, row, owner, name in (
-            (Bl, L.B_IN_CONTACT, self, "in_contact"), (I, L.I_COLLISIONS, self, "collisions"),
-            (I, L.I_WP_INDEX, self, "wp_index"), (I, L.I_COUNT_ROBOT, r, "count_robot"),
-            (V, L.V_ACTIVE, self, "active"), (V, L.V_FAILED, self, "failed"), (VI, L.VI_STEPS, self, "steps"),
-            (VI, L.VI_DURATION, self, "duration_ticks"), (VI, L.VI_COUNT, r, "count"),
-            (VF, L.VF_SCALE, r, "scale"), (VF, L.VF_LARGEST, r, "largest"),
-        ):
-            pack[row] = getattr(owner, name)
-            setattr(owner, name, pack[row])
-        VF[L.VF_REST_SPEED] = self.rest_speed[:, 0]
-        self.F, self.Bl, self.I, self.V, self.VI, self.VF = F, Bl, I, V, VI, VF
+        """``pack_loop_state``, and the contacts' arrays of the MuJoCo car."""
+        self.F, self.Bl, self.I, self.V, self.VI, self.VF = pack_loop_state(self, B, n)
+        for pack, row, name in ((self.Bl, L.B_IN_CONTACT, "in_contact"), (self.I, L.I_COLLISIONS, "collisions")):
+            pack[row] = getattr(self, name)
+            setattr(self, name, pack[row])
 
     def loop(self, progress, started: float) -> None:
         """One control period per pass until every variant has ended, as ``BatchRun.loop``."""
@@ -152,25 +195,10 @@ class CompiledBatchRun(BatchRun):
             except SimulationError as err:
                 self.simulation_error(t, err)
 
-    def record(self, t: float, flags: int) -> None:
-        """The events of this period, in ``BatchRun.loop``'s order: new contacts,
-        failures (with the numpy controller's reason), wall time, limits reached."""
-        if flags & P.NEW_CONTACT:
-            for b, i in np.argwhere(self.Bl[L.B_NEW_CONTACT]):
-                self.events[b].append(Event(t, int(i), EventKind.COLLISION,
-                                            f"robot {i} touched something other than the floor"))
-        if flags & P.SUSPECT:
-            ctrl_state = self.S[L.S_CONTROL]
-            ev = evaluate(ctrl_state, self.wp, self.mask, self.params)
-            for b in np.flatnonzero(self.V[L.V_SUSPECT]).tolist():
-                self.fail(b, t, failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch))
-        if flags & P.LATE:
-            for b in np.flatnonzero(self.V[L.V_LATE]).tolist():
-                self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
-            self.V[L.V_LATE] = False
-        if flags & P.CLAMP_RISING:
-            for c, b, i in np.argwhere(self.Bl[L.B_RISING:]):
-                self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {CLAMPS[c]} limit reached"))
+    def reason(self, b: int, t: float, ev) -> str:
+        """Why variant ``b`` fails at ``t`` (``mujoco.failure_for``), ``ev`` the numpy
+        controller's evaluation."""
+        return failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch)
 
     def command_now(self) -> Command:
         """This period's command as a ``Command`` (for the delay queue of ``apply_commands``)."""

@@ -46,7 +46,6 @@ navigation, checks, rows, events) stays numpy; the MuJoCo engine's loop has it c
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,7 +57,7 @@ import models
 from harness import compiled
 from harness.engines import bicycle, single_track
 from harness.engines.car import PlanarCar, drive_acceleration, planar_car
-from harness.engines.closed_loop import ClosedLoop, kernel_commander
+from harness.engines.closed_loop import ClosedLoop
 from harness.engines.mapping import Command, MappingState
 from harness.engines.mujoco import layout_key
 from harness.engines.problem import Problem
@@ -77,7 +76,7 @@ class Plant:
 
     engine: str
     model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, STEER, SPEED
-    compiled: bool = False  # a period's RK4 steps in harness.compiled.planar, else numpy's
+    compiled: bool = False  # the period in harness.compiled.planar.step, else numpy's (the reference)
 
     def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
         """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
@@ -90,9 +89,11 @@ class Plant:
         if self.compiled:
             from harness.compiled import planar as kernels
 
-            kind, out = kernels.KINDS[self.engine], np.empty_like(x)
-            kernels.advance(kind, x, kernels.pack(kind, m.hold(x, u_delta, u_a, car), car), dt, counts, out)
-            return out, limited
+            kind, out, held = kernels.KINDS[self.engine], x.copy(), np.zeros(x.shape[:2], dtype=bool)
+            room = np.empty(x.shape[:2] + (len(kernels.FIELDS[kind]),))
+            kernels.step(kind, out, kernels.pack_car(car), np.ascontiguousarray(np.stack([steer_to, torque], axis=-1)),
+                         dt, np.ones(len(x), dtype=bool), held, room)
+            return out, held
         if (counts == counts[0]).all():
             return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited
         out = np.empty_like(x)
@@ -119,19 +120,15 @@ PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-tr
 
 class PlanarRun(ClosedLoop):
     """B variants on a planar ``plant``: ``ClosedLoop`` with the model's state for
-    sensors, the domain for failures, and RK4 for the plant. With ``plant.compiled``
-    the controller and the mapping are the MuJoCo engine's kernels too."""
+    sensors, the domain for failures, and RK4 for the plant; the numpy reference of
+    ``compiled_planar.CompiledPlanarRun``."""
 
     def __init__(self, problems: list[Problem], plant: Plant):
         variants = [p.scenario for p in problems]
         car = planar_car(variants)
         geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
         super().__init__(problems, geo, 0.5 * car.traction_force * car.wheel_radius)  # mu F_z r per rear wheel
-        self.plant, self.car, self.compiled = plant, car, plant.compiled
-        if plant.compiled:
-            from harness.compiled.controller import evaluate as compiled_evaluate
-
-            self.evaluate, self.map_controls = compiled_evaluate, kernel_commander(self.mp)
+        self.plant, self.car = plant, car
         B, n = len(problems), problems[0].n_robots
         self.x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
         measured = plant.model.observe(self.x, car)
@@ -149,8 +146,14 @@ class PlanarRun(ClosedLoop):
         the Lyapunov domain (there are no contacts: an obstacle is the domain's boundary)."""
         suspect = self.active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(suspect).tolist():
-            self.fail(b, t, failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t))
+            self.fail(b, t, self.failure_for(b, t, measured, ev))
         self.failed |= suspect
+
+    @staticmethod
+    def failure_for(b: int, t: float, measured, ev) -> str:
+        """Why variant ``b`` fails at ``t``: ``failure_reason`` of its ``measured`` state
+        (B, n, 5) and of the avoidance values of ``ev`` (numpy's evaluation)."""
+        return failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
 
     def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
@@ -206,7 +209,11 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     problems = [Problem.of(v) for v in variants]
     if len({layout_key(p.scenario) for p in problems}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
-    plant = dataclasses.replace(PLANTS[engine], compiled=compiled.available())
-    run = PlanarRun(problems, plant)
+    if compiled.available():
+        from harness.engines.compiled_planar import CompiledPlanarRun
+
+        run: PlanarRun = CompiledPlanarRun(problems, PLANTS[engine])
+    else:
+        run = PlanarRun(problems, PLANTS[engine])
     run.loop(progress, started)
     return run.runs(engine, time.perf_counter() - started)

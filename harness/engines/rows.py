@@ -96,10 +96,10 @@ class BatchRowLog:
 
 class BufferedRowLog(BatchRowLog):
     """A ``BatchRowLog`` whose instants a compiled kernel writes into arrays allocated
-    once (``harness.compiled.period.log_row``): ``capacity`` instants of B runs of n
-    robots, per-robot ``channels`` by name and the poses of ``nbody`` bodies (position and
-    quaternion, split into ``body_pos`` and ``body_quat``). ``rows`` gives the same names,
-    shapes and dtypes as ``BatchRowLog.rows``."""
+    once (``harness.compiled.rows``): ``capacity`` instants of B runs of n robots,
+    per-robot ``channels`` by name and the poses of ``nbody`` bodies (position and
+    quaternion, split into ``body_pos`` and ``body_quat``; none where ``nbody`` is 0).
+    ``rows`` gives the same names, shapes and dtypes as ``BatchRowLog.rows``."""
 
     def __init__(self, capacity: int, B: int, n: int, channels: tuple[str, ...], nbody: int):
         super().__init__()
@@ -118,8 +118,9 @@ class BufferedRowLog(BatchRowLog):
                "waypoint": self.waypoint[idx, b].astype(int)}
         chans = self.channels[idx, b]
         out.update((name, np.ascontiguousarray(chans[..., c])) for c, name in enumerate(self.names))
-        bodies = self.bodies[idx, b]
-        out["body_pos"], out["body_quat"] = bodies[..., :3], bodies[..., 3:]
+        if self.bodies.shape[2]:  # the planar engines log none
+            bodies = self.bodies[idx, b]
+            out["body_pos"], out["body_quat"] = bodies[..., :3], bodies[..., 3:]
         return np.array(self.t)[idx], out
 
 
