@@ -1,20 +1,28 @@
 """The compiled control period (``harness.compiled.period``, ``harness.engines.compiled_loop``)
-and the planar engines' plant kernel (``harness.compiled.planar``) against the numpy
-reference they replace: kernel by kernel on inputs that reach every branch, then the
-whole loops.
+and the planar engines' compiled plant and loop (``harness.compiled.planar``,
+``harness.compiled.planar_loop``, ``harness.engines.compiled_planar``) against the numpy
+reference they replace: kernel by kernel on inputs that reach every branch, then whole
+runs, alone and in batches of variants that differ.
 
 Tolerances: the kernels call the C library's tan, atan, atan2 and hypot where numpy may
 use its own vectorised ones (SVML on AVX-512 machines), which differ by an ulp or two;
 a single kernel is therefore equal to 1e-14 relative (a few ulps), not bit for bit, and
 its flags are equal. Over a closed loop those ulps pass through the contacts; 10 s of
 paper-fig4 measured 1.3e-14 m in the state and 3.8e-12 N m in the torques: the loop is
-checked to 1e-9 (state) and 1e-7 (every channel), a thousand times that. The planar
-plant's period of up to 40 RK4 steps goes through the same ulps without contacts: checked
-to 1e-12 relative; 60 s of paper-fig4 measured 3e-14 m (bicycle) and 3e-13 m
-(single-track) in the state.
+checked to 1e-9 (state) and 1e-7 (every channel), a thousand times that.
+
+The planar plant's period (up to 40 RK4 steps) goes through the same ulps without
+contacts: checked to 1e-12 relative, its readouts to 1e-14. Nor do contacts amplify them
+over a planar run: the whole of paper-fig4 (168 s) measured 4e-14 m (bicycle) and
+2.5e-13 m (single-track) in the state and 1.6e-11 N m in the torques, 8 s on ice
+2e-11 m, the largest seen; the planar runs are checked with the MuJoCo loop's
+``assert_runs_agree``, 50 times that and more. Events, endings, failure reasons and
+waypoints are equal throughout.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -84,6 +92,33 @@ def test_mapping_kernel_equals_map_controls_on_every_branch():
         for name in ("v_ref", "omega_ref", "steer", "integral", "direction"):
             close(getattr(mine, name), getattr(ref, name))
     assert seen.all(), "every flag both on and off somewhere"
+
+
+def test_full_lock_is_the_steering_limit_itself_in_both_mappings():
+    """Under the turn-speed floor below its cap the wanted angle is +-phi_max exactly, not
+    atan(tan(phi_max)), which lands an ulp either side (numpy's and the C library's
+    apart): the command is the limit and the clamp's flag stays off, in numpy and in the
+    kernel, for 400 limits and yaw rates, turning and driving both ways."""
+    rng = np.random.default_rng(8)
+    B, n, dt = 20, 20, 0.02
+    mp = dataclasses.replace(random_mapping(rng, B, n), turn_floor=np.ones((B, n), dtype=bool),
+                             turn_speed_cap=np.full((B, n), 50.0), steer_rate=np.full((B, n), 1e3))
+    assert (np.arctan(np.tan(mp.max_steer)) != mp.max_steer).any()  # the ulp that made the flag a coin toss
+    v0 = rng.choice([0.01, -0.01], (B, n))  # the floor's direction, held below HOLD_SPEED
+    w0 = rng.uniform(0.2, 2.0, (B, n)) * rng.choice([1.0, -1.0], (B, n))
+    measured = np.zeros((B, n, 5))
+    measured[..., 3], measured[..., 4] = v0, w0
+    sigma = np.zeros((B, n, 2))
+    ref, mine = mapping.MappingState.start(v0, w0), mapping.MappingState.start(v0, w0)
+    cmd = mapping.map_controls(sigma[..., 0], sigma[..., 1], v0, w0, ref, mp, dt)
+    out, flags = np.zeros((B, n, 3)), np.zeros((B, n, 4), dtype=bool)
+    P.command(sigma, measured, np.ones(B, dtype=bool), P.pack_mapping(mp), mine.v_ref, mine.omega_ref, mine.steer,
+              mine.integral, mine.direction, dt, out, flags)
+    lock = np.sign(w0) * np.sign(v0) * mp.max_steer
+    assert cmd.floor_active.all() and flags[..., 3].all()
+    np.testing.assert_array_equal(cmd.steer, lock)
+    np.testing.assert_array_equal(out[..., 1], lock)
+    assert not cmd.at_steer_limit.any() and not flags[..., 1].any()
 
 
 def test_mapping_kernel_leaves_inactive_variants_alone():
@@ -420,7 +455,14 @@ def test_engine_cpu_rate_times_the_physics_and_restores_the_loop():
     assert 0 < apart < share
 
 
-# --- the planar engines' plants (harness.compiled.planar) -------------------------------
+# --- the planar engines' plants and loops (harness.compiled.planar, planar_loop) ------------
+
+
+def over(s, values: dict):
+    """``s`` with each key path of ``values`` overridden."""
+    for key, value in values.items():
+        s = override(s, key, value)
+    return s
 
 
 def random_planar_car(rng, B, n):
@@ -445,7 +487,6 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     branch: cars below and above the kinematic switch (in one variant), reversing, each
     axle's lateral force saturated and not, the steering at its limit, variants that take
     different numbers of RK4 steps."""
-    import dataclasses
 
     from harness.engines import single_track as st
     from harness.engines.car import drive_acceleration
@@ -475,7 +516,8 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     kernel_x, kernel_limited = dataclasses.replace(plant, compiled=True).step(x, steer_to, torque, car, dt)
     close(kernel_x, numpy_x, rtol=1e-12, atol=1e-13)
     np.testing.assert_array_equal(kernel_limited, numpy_limited)
-    assert np.isfinite(numpy_x).all()
+    assert np.isfinite(numpy_x).all() and numpy_limited.any() and not numpy_limited.all()
+    assert_inactive_variants_stay(engine, x, steer_to, torque, car, dt)
     if engine == "single-track":  # the branches were reached
         u_a, _ = drive_acceleration(torque, x[..., st.SPEED], car)
         speed = np.abs(x[..., st.SPEED])
@@ -491,6 +533,39 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
         for saturated in (front_sat, rear_sat):
             assert (saturated & ~slow).any() and (~saturated & ~slow).any()
         assert held.grip_f[2, 0] < 0 and not slow[2, 0]
+
+
+def assert_inactive_variants_stay(engine, x, steer_to, torque, car, dt):
+    """``K.step`` moves the active variants only, and leaves their traction flags alone."""
+    from harness.compiled import planar as K
+
+    kind, moved, limited = K.KINDS[engine], x.copy(), np.zeros(x.shape[:2], dtype=bool)
+    active = np.arange(len(x)) % 3 != 1
+    K.step(kind, moved, K.pack_car(car), np.ascontiguousarray(np.stack([steer_to, torque], axis=-1)), dt, active,
+           limited, np.empty(x.shape[:2] + (len(K.FIELDS[kind]),)))
+    np.testing.assert_array_equal(moved[~active], x[~active])
+    assert not limited[~active].any() and (moved[active] != x[active]).any()
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_readout_kernels_equal_the_models(engine):
+    """``observe``, ``lateral_slip`` and ``slip_ratio`` of every car against the model's own,
+    on random states of random cars (reversing, slipping, steered both ways)."""
+    from harness.compiled import planar as K
+    from harness.engines.planar import PLANTS
+
+    rng = np.random.default_rng(5)
+    B, n = 5, 3
+    car, model, kind = random_planar_car(rng, B, n), PLANTS[engine].model, K.KINDS[engine]
+    x = rng.uniform(-3.0, 3.0, (B, n, model.DIM))
+    packed, seen = K.pack_car(car), np.empty((B, n, 5))
+    for b in range(B):
+        for i in range(n):
+            K.observe(kind, x[b, i], packed[b, i], seen[b, i])
+    close(seen, model.observe(x, car))
+    slips = [[K.lateral_slip(kind, x[b, i], packed[b, i]) for i in range(n)] for b in range(B)]
+    close(np.array(slips), model.lateral_slip(x, car))
+    close(np.full((B, n), K.slip_ratio(kind)), model.slip_ratio(x, car))
 
 
 def assert_clamp_events_cover_the_logged_rises(run):
@@ -520,25 +595,73 @@ def planar_runs_both(variants, engine, monkeypatch):
 
 
 @pytest.mark.parametrize("engine", ["bicycle", "single-track"])
-def test_planar_loops_with_kernels_equal_the_numpy_loops(engine, monkeypatch):
-    """The planar engines' loops with the compiled plant and controller against numpy's:
-    paper-fig4, then a batch with noise, delay, another friction, a variant ending early and
-    one on ice. On single-track (as on MuJoCo) robot 1, starting at 5 m/s beside obstacle 12,
-    leaves the domain at 0.78 s with mu 0.4 and at 0.66 s on ice (mu 0.05): failures too."""
-    base = override(load("paper-fig4"), "simulation.duration", 10.0)
-    numpy_runs, kernel_runs = planar_runs_both([base], engine, monkeypatch)
-    assert kernel_runs[0].info["compiled"] and not numpy_runs[0].info["compiled"]
-    assert_runs_agree(numpy_runs[0], kernel_runs[0])
-    assert_clamp_events_cover_the_logged_rises(kernel_runs[0])
-    noisy = override(override(base, "physics.sensor_noise", [0.02, 0.02, 0.01, 0.05, 0.02]), "seed", 4)
-    batch = [override(noisy, "physics.actuation_delay", 0.06), override(base, "physics.friction", [0.4, 0.005, 0.0001]),
-             override(base, "simulation.duration", 3.0), override(base, "physics.friction", [0.05, 0.005, 0.0001])]
-    numpy_runs, kernel_runs = planar_runs_both(batch, engine, monkeypatch)
+def test_planar_loop_equals_the_numpy_loop_on_the_whole_of_paper_fig4(engine, monkeypatch):
+    """168 s: every waypoint switch (a call stopped at NEAR and resumed), the limits reached
+    (each a call's end), the rows, and the ending at rest in the targets."""
+    numpy_run, kernel_run = (runs[0] for runs in planar_runs_both([load("paper-fig4")], engine, monkeypatch))
+    assert kernel_run.info["compiled"] and not numpy_run.info["compiled"]
+    assert_runs_agree(numpy_run, kernel_run)
+    assert_clamp_events_cover_the_logged_rises(kernel_run)
+    assert all(r.reached_target for r in kernel_run.robots) and kernel_run.t[-1] < 300.0
+    assert sum(e.kind == "waypoint" for e in kernel_run.events) > 3
+
+
+# variants of one layout that differ in every way a batch allows: per-robot cars and
+# speeds, gains, friction and torque, noise (each its own seed) and delay (each its own),
+# the tyre, and durations; on single-track variants 1, 3, 4, 6 and 7 leave the domain
+# (at 4.74, 0.78, 4.0, 0.66, 0.42 s), on the bicycle variant 7 (0.46 s), beside the rest
+UNLIKE = (
+    {"robots[0].vehicle.wheelbase": 1.3, "robots[1].vehicle.max_steer": 0.7, "robots[2].vehicle.clearance": [0.45, 0.25],
+     "robots[0].speed": 3.0, "robots[2].speed": 6.0},
+    {"physics.sensor_noise": [0.02, 0.02, 0.01, 0.05, 0.02], "seed": 4, "physics.actuation_delay": 0.06},
+    {"physics.sensor_noise": [0.05, 0.03, 0.02, 0.1, 0.05], "seed": 9, "physics.actuation_delay": 0.1},
+    {"physics.friction": [0.4, 0.005, 0.0001], "physics.max_torque": 80.0},
+    {"lbcs.gains.robots": 0.8, "lbcs.gains.convergence": [10.0, 20.0], "control.speed_kp": 6.0},
+    {"physics.tyre.cornering_stiffness": 12.0, "simulation.duration": 3.01},
+    {"physics.friction": [0.05, 0.005, 0.0001]},
+    {"physics.max_torque": 400.0, "robots[1].speed": 8.0, "physics.friction": [0.15, 0.005, 0.0001]},
+)
+
+
+@pytest.mark.parametrize("engine", ["bicycle", "single-track"])
+def test_planar_loop_equals_the_numpy_loop_on_a_batch_of_unlike_variants(engine, monkeypatch):
+    """8 s of each ``UNLIKE`` variant in one batch: each variant's run equals numpy's,
+    those that fail end alone (with numpy's reason, at its period) and the rest go on; a
+    run ending between two logged instants (3.01 s: period 151) has its last row there."""
+    base = override(load("paper-fig4"), "simulation.duration", 8.0)
+    numpy_runs, kernel_runs = planar_runs_both([over(base, v) for v in UNLIKE], engine, monkeypatch)
     for a, b in zip(numpy_runs, kernel_runs, strict=True):
         assert_runs_agree(a, b)
-    if engine == "single-track":  # a failing variant ends alone, and the rest go on
-        assert kernel_runs[-1].failure is not None and kernel_runs[-1].t[-1] < 1.0
-        assert kernel_runs[2].failure is None and kernel_runs[2].t[-1] == pytest.approx(3.0)
+    failed = [b for b, run in enumerate(kernel_runs) if run.failure is not None]
+    assert failed == ([1, 3, 4, 6, 7] if engine == "single-track" else [7])
+    assert all(kernel_runs[b].t[-1] < 5.0 for b in failed)
+    assert kernel_runs[0].t[-1] == kernel_runs[2].t[-1] == pytest.approx(8.0)
+    assert kernel_runs[5].t[-1] == pytest.approx(3.02, abs=1e-12)
+
+
+def test_planar_loop_fails_a_variant_over_its_wall_time_beside_one_that_goes_on(monkeypatch):
+    """A wall-time limit no run can keep ends its variant at the first check, t = 0, in
+    both loops alike; the variant beside it, without a limit, runs its 2 s."""
+    base = override(load("paper-fig4"), "simulation.duration", 2.0)
+    late = override(base, "limits.wall_time", 1e-6)
+    for engine in ("bicycle", "single-track"):
+        numpy_runs, kernel_runs = planar_runs_both([base, late], engine, monkeypatch)
+        for a, b in zip(numpy_runs, kernel_runs, strict=True):
+            assert_runs_agree(a, b)
+        assert kernel_runs[0].failure is None and kernel_runs[0].t[-1] == pytest.approx(2.0)
+        assert kernel_runs[1].failure.startswith("timed out") and kernel_runs[1].t[-1] == 0.0
+
+
+def test_planar_loop_reports_progress_when_the_numpy_loop_does(monkeypatch):
+    """``progress(t)`` every ``PROGRESS_PERIODS`` periods, at the same instants."""
+    from harness.engines.planar import run_batch
+
+    s = override(load("paper-fig4"), "simulation.duration", 16.0)
+    seen: dict[str, list[float]] = {"0": [], "1": []}
+    for flag, times in seen.items():
+        monkeypatch.setenv("LBCS_HARNESS_COMPILED", flag)
+        run_batch([s], "single-track", progress=times.append)
+    assert seen["1"] == seen["0"] == pytest.approx([5.0, 10.0, 15.0])
 
 
 def test_bench_states_the_planar_kernels_cost_per_car():

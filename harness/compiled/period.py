@@ -204,13 +204,16 @@ def command(sigma, measured, active, mapping, st_v_ref, st_omega_ref, st_steer, 
             if abs(v_ref) >= HOLD_SPEED:
                 st_direction[b, i] = np.sign(v_ref)
             L, phi_max = p[M_WHEELBASE], p[M_MAX_STEER]
-            floor_speed = min(L * abs(w_ref) / math.tan(phi_max), p[M_TURN_SPEED_CAP])
+            lock_speed = L * abs(w_ref) / math.tan(phi_max)
+            floor_speed = min(lock_speed, p[M_TURN_SPEED_CAP])
             floor = (p[M_TURN_FLOOR] != 0.0 and abs(w_ref) > abs(v_ref) * math.tan(phi_max) / L
                      and abs(v_ref) < floor_speed)
             v_cmd = st_direction[b, i] * floor_speed if floor else v_ref
             wanted = 0.0 if w_ref == 0.0 else math.atan(L * w_ref / v_cmd)  # +-pi/2 at v_cmd = 0
             if math.isnan(wanted):
                 wanted = np.sign(w_ref) * phi_max
+            if floor and lock_speed <= p[M_TURN_SPEED_CAP]:  # full lock, exactly
+                wanted = np.sign(w_ref) * st_direction[b, i] * phi_max
             at_steer = abs(wanted) > phi_max
             wanted = _clip(wanted, -phi_max, phi_max)
             step = p[M_STEER_RATE] * dt

@@ -18,7 +18,8 @@ docs/mapping.md). So:
    slow full-lock turn. Its direction is v*'s sign, held (hysteresis) while
    |v*| < 0.05 m/s.
 3. **Steering** from the front-steer geometry, phi = atan(L omega* / v_cmd); as
-   v_cmd -> 0 this tends to +-pi/2 and is clamped to +-phi_max; with omega* = 0 it is 0.
+   v_cmd -> 0 this tends to +-pi/2 and is clamped to +-phi_max; with omega* = 0 it is 0;
+   at the floor's speed L |omega*| / tan(phi_max) it is +-phi_max exactly (full lock).
    Then the steering-rate limit (rad/s) on the commanded angle.
 4. **Torque** per rear wheel from the desired acceleration: feed-forward
    m_eff r a* / 2 (a* = sigma_1 while the floor is off, 0 while it holds the speed)
@@ -106,7 +107,8 @@ def map_controls(sigma1, sigma2, v_measured, omega_measured, st: MappingState, p
     st.direction = np.where(np.abs(v_ref) >= HOLD_SPEED, np.sign(v_ref), st.direction)
 
     # turn-speed floor: a yaw rate the car cannot turn at |v*| raises the speed
-    floor_speed = np.minimum(p.wheelbase * np.abs(omega_ref) / np.tan(p.max_steer), p.turn_speed_cap)
+    lock_speed = p.wheelbase * np.abs(omega_ref) / np.tan(p.max_steer)  # where omega* takes full lock
+    floor_speed = np.minimum(lock_speed, p.turn_speed_cap)
     floor_active = p.turn_floor & (np.abs(omega_ref) > turnable_yaw_rate(v_ref, p.wheelbase, p.max_steer))
     floor_active &= np.abs(v_ref) < floor_speed
     v_cmd = np.where(floor_active, st.direction * floor_speed, v_ref)
@@ -115,6 +117,10 @@ def map_controls(sigma1, sigma2, v_measured, omega_measured, st: MappingState, p
     with np.errstate(divide="ignore", invalid="ignore"):
         wanted = np.where(omega_ref == 0.0, 0.0, np.arctan(p.wheelbase * omega_ref / v_cmd))
     wanted = np.where(np.isnan(wanted), np.sign(omega_ref) * p.max_steer, wanted)
+    # at the floor's full-lock speed the angle is the limit itself, not atan(tan(phi_max)):
+    # that is phi_max give or take an ulp, which libraries round apart (the flag a coin toss)
+    full_lock = floor_active & (lock_speed <= p.turn_speed_cap)
+    wanted = np.where(full_lock, np.sign(omega_ref) * st.direction * p.max_steer, wanted)
     at_steer = np.abs(wanted) > p.max_steer
     wanted = np.clip(wanted, -p.max_steer, p.max_steer)
     step = p.steer_rate * dt
