@@ -179,7 +179,7 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(_row("recording cost / run time (both engines), the first recording in a process",
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
     rows.append(_row("recording size (both engines)", first.bytes / 1e6, "MB"))
-    rows += [*ladder_rows(phys_s, kin_same, phys), exit_row(s)]
+    rows += [*ladder_rows(phys_s, kin_same, phys), *screening_rows(s, quick), exit_row(s)]
     if long:
         rows.extend(long_rows())
     if scaling:
@@ -254,6 +254,26 @@ def ladder_rows(s, kin, phys) -> list[dict]:
     rows = [_row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "simulated s / wall s")
             for name, run in runs.items()]
     return rows + model_cost_rows(s)
+
+
+def screening_rows(s, quick: bool = False) -> list[dict]:
+    """Each planar engine's simulated s per CPU s over the MuJoCo engine's, on ``s`` alone
+    and per variant in one batch (``bench_screening``): the screening rungs' target, 5."""
+    from harness.bench_screening import BATCH, screening_cases, screening_ratios
+
+    cases = screening_cases(s, quick)
+    ratios = screening_ratios(cases)
+    where = {"one": f"{s.name}, one run" + (" of 30 s" if quick else ""),
+             "batch": f"per variant, {BATCH} torque variants of {s.name} ({cases['batch'][0].simulation.duration:g} s)"
+                      " in one call"}
+    rows = []
+    for engine in ratios["one"]:
+        for case, label in where.items():
+            values = ratios[case][engine]
+            rows.append(_row(f"screening: {engine} / mujoco engine, {label}", float(np.median(values)),
+                             f"ratio of simulated s per CPU s (median of {len(values)} in turns, "
+                             f"{min(values):.1f}-{max(values):.1f}; MuJoCo on one thread)", ">= 5"))
+    return rows
 
 
 def model_cost_rows(s, number: int = 200) -> list[dict]:

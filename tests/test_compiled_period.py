@@ -487,7 +487,6 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     branch: cars below and above the kinematic switch (in one variant), reversing, each
     axle's lateral force saturated and not, the steering at its limit, variants that take
     different numbers of RK4 steps."""
-
     from harness.engines import single_track as st
     from harness.engines.car import drive_acceleration
     from harness.engines.planar import PLANTS, RK4_REACH

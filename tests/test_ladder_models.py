@@ -252,3 +252,28 @@ def test_single_track_saturation_against_the_package_drift_model(speed, steer, s
     mu_g = mu * 9.81
     assert ours == pytest.approx(mu_g, rel=1e-6)  # saturated: both axles at mu F_z
     assert (1.0 - std_within) * mu_g < std <= mu_g * (1.0 + 1e-3)
+
+
+def test_planar_car_of_a_batch_equals_each_variant_s_own():
+    """``planar_car`` compiles a model only where a variant's car bodies differ from one
+    before it: variants that differ in torque, friction, noise share the mass properties,
+    and those that differ in a car's size, density or start pose get their own, exactly as
+    each variant alone gets them."""
+    import dataclasses
+
+    from harness.engines.car import planar_car
+    from harness.scenario import load, override
+
+    base = load("paper-fig4")
+    variants = [base, override(base, "physics.max_torque", 150.0), override(base, "physics.friction[0]", 0.5),
+                override(base, "robots[1].vehicle.wheelbase", 1.3), override(base, "physics.chassis_density", 150.0),
+                override(base, "robots[2].heading", 0.5), override(base, "robots[0].start", [12.0, 15.0])]
+    together = planar_car(variants)
+    for b, v in enumerate(variants):
+        alone = planar_car([v])
+        for f in dataclasses.fields(together):
+            np.testing.assert_array_equal(getattr(together, f.name)[b], getattr(alone, f.name)[0], err_msg=f.name)
+    assert together.mass[3, 1] != together.mass[0, 1] and together.mass[4, 0] != together.mass[0, 0]
+    # a start heading moves the yaw inertia by 1e-13 (the rotation into the car frame): the
+    # pose belongs to what a car is built from
+    assert together.yaw_inertia[5, 2] != together.yaw_inertia[0, 2]

@@ -53,14 +53,20 @@ class PlanarCar:
 
 
 def planar_car(variants: list[Scenario]) -> PlanarCar:
-    """The cars of ``variants`` (one compiled model per variant for the mass properties)."""
+    """The cars of ``variants``; their mass properties from a compiled model of each
+    variant whose car bodies differ from those before it (``bodies``): a study's variants
+    that differ in friction, torque or noise share them, and a compile takes 16 ms, a
+    batch of 8 planar runs of a minute of paper-fig4 0.1 s."""
     from harness.engines.single_track import switch_speed
 
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-    mass = []
-    for v in variants:
-        compiled = models.build_model(v)
-        mass.append([models.car_mass(compiled, i) for i in range(v.n_robots)])
+    mass, known = [], {}
+    for v, gs in zip(variants, geo, strict=True):
+        cars = bodies(v, gs)
+        if cars not in known:
+            compiled = models.build_model(v)
+            known[cars] = [models.car_mass(compiled, i) for i in range(v.n_robots)]
+        mass.append(known[cars])
 
     def per(fn):
         return np.array([[fn(v, g, m) for g, m in zip(gs, ms, strict=True)]
@@ -83,6 +89,14 @@ def planar_car(variants: list[Scenario]) -> PlanarCar:
         traction_force=per(lambda v, g, m: 2.0 * g.traction_torque(v.physics.friction[0]) / g.wheel_radius),
         kinematic_below=per(lambda v, g, m: switch_speed(v.physics.friction[0], v.physics.tyre.cornering_stiffness)),
     )
+
+
+def bodies(s: Scenario, geo: list) -> tuple:
+    """What the car bodies of ``s`` (``geo``: its robots' ``models.car_geometry``) are
+    built from in ``models.build_spec``: each car's sizes, densities and start pose."""
+    return tuple((g.wheelbase, g.track, g.wheel_radius, g.wheel_width, g.chassis_size, g.chassis_z, g.kingpin_radius,
+                  tuple(r.start), r.initial_heading) for g, r in zip(geo, s.robots, strict=True)) + (
+        s.physics.chassis_density, s.physics.wheel_density)
 
 
 def drive_acceleration(torque, speed, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:
