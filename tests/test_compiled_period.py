@@ -485,8 +485,8 @@ def random_planar_car(rng, B, n):
 def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     """One period of ``Plant.step``, numpy against the kernel, from states that reach every
     branch: cars below and above the kinematic switch (in one variant), reversing, each
-    axle's lateral force saturated and not, the steering at its limit, variants that take
-    different numbers of RK4 steps."""
+    axle's lateral force saturated and not, the steering at its limit pushed out and pulled
+    back in, variants that take different numbers of RK4 steps."""
     from harness.engines import single_track as st
     from harness.engines.car import drive_acceleration
     from harness.engines.planar import PLANTS, RK4_REACH
@@ -505,10 +505,12 @@ def test_planar_kernel_equals_the_numpy_steps_on_every_branch(engine):
     steer = x[..., plant.model.STEER]
     steer[:] = rng.uniform(-1, 1, (B, n)) * car.max_steer
     steer[0, 0], steer[1, 1] = car.max_steer[0, 0], -car.max_steer[1, 1]  # at the limit, pushed out below
+    steer[3, 2], steer[4, 3] = car.max_steer[3, 2], -car.max_steer[4, 3]  # at the limit, pulled back in below
     if engine == "single-track":
         x[..., st.SLIP] = rng.uniform(-0.3, 0.3, (B, n))
     steer_to = steer + rng.uniform(-0.2, 0.2, (B, n))
     steer_to[0, 0], steer_to[1, 1] = car.max_steer[0, 0] + 0.1, -car.max_steer[1, 1] - 0.1
+    steer_to[3, 2], steer_to[4, 3] = car.max_steer[3, 2] - 0.1, -car.max_steer[4, 3] + 0.1
     torque = rng.uniform(-80.0, 80.0, (B, n))
     car.height[2, 0], torque[2, 0] = 12.0, 500.0  # a car this tall lifts its front axle: grip_f < 0
     numpy_x, numpy_limited = plant.step(x, steer_to, torque, car, dt)
