@@ -9,7 +9,9 @@ numpy code of ``BatchRun`` sees as its own arrays (views).
 
 ``period`` returns the flags of ``harness.compiled.period``: ``NEAR`` (phase 0 stops
 there: Python switches the waypoints and calls phase 1), events to record, ``LOGGED``
-(a row was written at ``row``), ``ENDING`` and ``DONE`` (no variant left).
+(a row was written at ``row``), ``ENDING`` and ``DONE`` (no variant left). Its middle,
+``control`` (from the controller to the variants that end), is the planar engines' too
+(``harness.compiled.planar_loop``), on the same packed arrays.
 """
 
 from __future__ import annotations

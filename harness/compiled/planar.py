@@ -1,18 +1,20 @@
-"""The planar engines' plants in compiled code: a control period's RK4 steps of the
-``bicycle`` (KS) and ``single-track`` (ST) models, the numbers and order of
-``harness.engines.planar.Plant`` with ``harness.engines.bicycle.flow`` and
-``harness.engines.single_track.flow``, which stay the reference
-(``tests/test_compiled_period.py`` checks them equal).
+"""The planar engines' plants in compiled code: a control period of the ``bicycle`` (KS)
+and ``single-track`` (ST) models (``step_variant``: the drive acceleration, the inputs
+held over the period, the number of RK4 steps and the steps) and their readouts
+(``observe``, the slips), the numbers and order of ``harness.engines.planar.Plant`` and
+of the models' ``hold``, ``flow``, ``stiffness`` and ``observe``, which stay the reference
+(``tests/test_compiled_period.py`` checks them equal). ``harness.compiled.planar_loop``
+runs them inside the closed loop.
 
-At one variant of three cars a period's plant is 4-40 numpy calls of the flow, each some
+At one variant of three cars a period's plant was 4-40 numpy calls of the flow, each some
 30 array operations of a few microseconds: 0.74 s of bicycle's 3.9 s and 5.5 s of
 single-track's 8.6 s on paper-fig4 (profiled). Here every car's steps run in one loop.
 
-The inputs held over the period (``hold``: the constrained steering rate, the
-acceleration, the axle stiffnesses and grip limits) stay numpy, once per period, as in the
-reference; :func:`pack` lays them and the car out per car as :data:`BICYCLE_FIELDS` or
-:data:`SINGLE_TRACK_FIELDS`. ``maximum`` and ``_min_max`` keep NaN as numpy does, so a
-state that turns non-finite fails on the same check.
+Per car the held inputs are laid out as :data:`BICYCLE_FIELDS` or
+:data:`SINGLE_TRACK_FIELDS` (``hold`` writes them, :func:`pack` from numpy's ``Held`` for
+``advance``), the car as :data:`CAR_FIELDS` (:func:`pack_car`). ``maximum`` and
+``_min_max`` keep NaN as numpy does, so a state that turns non-finite fails on the same
+check.
 """
 
 from __future__ import annotations

@@ -5,12 +5,15 @@ A period is the MuJoCo engine's (``harness.compiled.loop.control``: controller, 
 endings, mapping, limits, rises) between the planar plant's own steps: the model's state
 read as the harness state (``harness.compiled.planar.observe``), the row, the command
 through the actuation delay, and the RK4 steps of ``harness.compiled.planar.step_variant``.
-One call per period cost about 15 us of calling for a few us of work at three cars, so a
-call runs periods until one whose flags Python has to act on: ``NEAR`` (it stops there,
-after the sensors: Python switches the waypoints and resumes that period at phase 1),
-``SUSPECT``, ``LATE`` or ``CLAMP_RISING`` (it stops after that period: Python records the
-events), ``DONE``, or the end of its block of periods (the sensor noise is drawn in
-Python a block at a time, and the progress and wall-time checks fall between blocks).
+A planar period takes a few us at three cars (paper-fig4: 4.5 us on bicycle, 6.2 on
+single-track, in this loop), less than calling a kernel per period and the Python
+between the calls would (the MuJoCo engine's call of its period costs some 7 us of
+dispatch alone, ``compiled_loop.period_entry``), so a call runs periods until one whose
+flags Python has to act on: ``NEAR`` (it stops there, after the sensors: Python switches
+the waypoints and resumes that period at phase 1), ``SUSPECT``, ``LATE`` or
+``CLAMP_RISING`` (it stops after that period: Python records the events), ``DONE``, or
+the end of its block of periods (the sensor noise is drawn in Python a block at a time,
+and the progress and wall-time checks fall between blocks).
 Rows go into ``harness.engines.rows.BufferedRowLog``'s buffers with their periods in
 ``row_period``.
 """

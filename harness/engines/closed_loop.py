@@ -9,7 +9,8 @@ the wall-time limit, find the variants that end, map sigma onto torque and steer
 (``physics.actuation_delay`` later) and step the plant. A subclass says how its plant is
 read, checked, logged, commanded and stepped (``mujoco.BatchRun``, ``planar.PlanarRun``);
 the rest is here once. ``compiled_loop.CompiledBatchRun`` runs the MuJoCo engine's
-period compiled, calling these methods for what is rare.
+period compiled and ``compiled_planar.CompiledPlanarRun`` the planar engines' periods,
+many per call; both call these methods for what is rare.
 """
 
 from __future__ import annotations

@@ -34,14 +34,21 @@ from a batch of a few variants the vectorised ones are. The compiled kernels
 (``harness.compiled.planar``) beat both: 0.13 us per car and right-hand side for ST at
 one variant, against the package's 7.3 us and the vectorised 17.8 us in the same bench.
 
-With numba (``harness.compiled.available``) the controller and the mapping are the MuJoCo
-engine's kernels, and a period's RK4 steps of every car run in one call
-(``harness.compiled.planar``); numpy stays the reference they are tested equal to
-(``tests/test_compiled_period.py``: 60 s of paper-fig4 agree to 3e-14 m on bicycle,
-3e-13 m on single-track), and ``info["compiled"]`` says which ran. paper-fig4 (168 s
-simulated), CPU s, medians of 4 alternating runs in one process: bicycle 2.35 numpy
-against 1.30 compiled, single-track 6.98 against 1.57. The rest of the period (sensing,
-navigation, checks, rows, events) stays numpy; the MuJoCo engine's loop has it compiled.
+With numba (``harness.compiled.available``) the whole loop runs compiled
+(``compiled_planar.CompiledPlanarRun``, ``harness.compiled.planar_loop``): the MuJoCo
+engine's kernels from the controller to the rows, the plant's period of
+``harness.compiled.planar``, and many periods per call, until a waypoint switch, a
+failure, a limit reached or the end of a block of 250 periods (the Python around each
+period's kernels had cost more than they did). numpy stays the reference it is tested
+equal to (``tests/test_compiled_period.py``: the whole of paper-fig4 agrees to 4e-14 m on
+bicycle, 2.5e-13 m on single-track), and ``info["compiled"]`` says which ran.
+paper-fig4 (168 s simulated), CPU s, medians of 4 alternating runs in one process on a
+loaded 2-core machine: bicycle 2.81 numpy against 0.087 compiled, single-track 7.71
+against 0.105, the compiled MuJoCo engine 1.33: the planar engines simulate 1900 and
+1600 s per CPU s, 15 and 13 times the MuJoCo engine (10-12 us per period, the start and
+the rows included, against the MuJoCo engine's 160), where one call per period gave 128
+and 101 (0.9 and 0.7 times). ``bench``'s screening rows measure it, also per variant in
+batches.
 """
 
 from __future__ import annotations
