@@ -59,19 +59,22 @@ def _row(name, value, unit, target="-"):
 
 def warm_up(s) -> list[dict]:
     """Load (or compile) the compiled kernels before anything is timed: one second of
-    ``s`` on both engines and in a batch of two. Where numba is installed, a row with the CPU seconds that
-    took: what every new process pays once (a few tenths of a second from numba's
-    on-disk cache, seconds on the first run after an install)."""
+    ``s`` on each engine, and on MuJoCo in a batch of two. Where numba is installed, a row
+    with the CPU seconds that took: what every new process pays once (a few tenths of a
+    second from numba's on-disk cache, seconds on the first run after an install)."""
     from harness import compiled
+    from harness.engines.planar import run_planar
 
     started = time.process_time()
     short = override(s, "simulation.duration", 1.0)
     run_kinematic(short)
     run_mujoco(short)
     run_batch(variants_of(short, 2), nthread=1)  # a batch's ctrl is a strided view: its own compile
+    for engine in ("bicycle", "single-track"):
+        run_planar(short, engine)
     if not compiled.available():
         return []
-    return [_row("compiled kernels: first runs in a process (1 s of both engines, cache load included)",
+    return [_row("compiled kernels: first runs in a process (1 s of each engine, cache load included)",
                  time.process_time() - started, "CPU s")]
 
 
