@@ -7,7 +7,9 @@ arrays allocated once. What is rare stays in the numpy methods it inherits, call
 the kernel flags it: waypoint switches, the events of new contacts and clamps, failures
 (their reasons from the numpy controller), actuation delay, mixed tyre models.
 ``run_batch`` uses it when ``harness.compiled.available()``; the numbers agree with the
-numpy loop to round-off (``tests/test_compiled_period.py``).
+numpy loop to round-off (``tests/test_compiled_period.py``). The packed state
+(``pack_loop_state``) and the recording of flagged events (``PackedLoop``) are the planar
+engines' compiled loop's too (``harness.engines.compiled_planar``).
 
 No Python thread may run beside this loop: each physics call hands the GIL back, and
 taking it again from a busy thread waits out the interpreter's switch interval (5 ms).

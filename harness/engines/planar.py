@@ -46,9 +46,9 @@ paper-fig4 (168 s simulated), CPU s, medians of 4 alternating runs in one proces
 loaded 2-core machine: bicycle 2.81 numpy against 0.087 compiled, single-track 7.71
 against 0.105, the compiled MuJoCo engine 1.33: the planar engines simulate 1900 and
 1600 s per CPU s, 15 and 13 times the MuJoCo engine (10-12 us per period, the start and
-the rows included, against the MuJoCo engine's 160), where one call per period gave 128
-and 101 (0.9 and 0.7 times). ``bench``'s screening rows measure it, also per variant in
-batches.
+the rows included, against the MuJoCo engine's 160), where a numpy period around the
+compiled plant gave 128 and 101 (0.9 and 0.7 times). ``bench``'s screening rows measure
+it, also per variant in batches.
 """
 
 from __future__ import annotations
@@ -89,18 +89,12 @@ class Plant:
         """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
         states and (B, n) whether the traction limit held the drive force. Each variant
         takes the steps its own state needs, so a batch gives each variant's numbers alone."""
+        if self.compiled:
+            return self._kernel_step(x, steer_to, torque, car, dt)
         m = self.model
         u_delta = (steer_to - x[..., m.STEER]) / dt
         u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
         counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(np.int64)
-        if self.compiled:
-            from harness.compiled import planar as kernels
-
-            kind, out, held = kernels.KINDS[self.engine], x.copy(), np.zeros(x.shape[:2], dtype=bool)
-            room = np.empty(x.shape[:2] + (len(kernels.FIELDS[kind]),))
-            kernels.step(kind, out, kernels.pack_car(car), np.ascontiguousarray(np.stack([steer_to, torque], axis=-1)),
-                         dt, np.ones(len(x), dtype=bool), held, room)
-            return out, held
         if (counts == counts[0]).all():
             return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited
         out = np.empty_like(x)
@@ -108,6 +102,16 @@ class Plant:
             rows = np.flatnonzero(counts == n)
             out[rows] = self._advance(x[rows], u_delta[rows], u_a[rows], car.take(rows), dt, int(n))
         return out, limited
+
+    def _kernel_step(self, x, steer_to, torque, car: PlanarCar, dt: float):
+        """``step`` through ``harness.compiled.planar.step`` (what the compiled loop runs)."""
+        from harness.compiled import planar as kernels
+
+        kind, out, held = kernels.KINDS[self.engine], x.copy(), np.zeros(x.shape[:2], dtype=bool)
+        room = np.empty(x.shape[:2] + (len(kernels.FIELDS[kind]),))
+        kernels.step(kind, out, kernels.pack_car(car), np.ascontiguousarray(np.stack([steer_to, torque], axis=-1)),
+                     dt, np.ones(len(x), dtype=bool), held, room)
+        return out, held
 
     def _advance(self, x, u_delta, u_a, car: PlanarCar, dt: float, n: int):
         """``n`` RK4 steps of dt / n under inputs held over the period."""
