@@ -25,6 +25,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.bench.table import row
+
 __all__ = ["PROBLEMS", "Problem", "falsify_rows"]
 
 
@@ -76,8 +78,6 @@ def _search(problem: Problem, method: str, seed: int, folder: Path, screen: str 
 
 
 def _median_row(problem: Problem, label: str, results: list[dict]) -> dict:
-    from harness.bench.rows import row
-
     found = sum(r["found"] for r in results)
     median = statistics.median(r["runs"] for r in results)
     return row(f"falsify {problem.name} ({len(problem.search)} keys), {label}: median MuJoCo runs to the first "
@@ -88,8 +88,6 @@ def falsify_rows(methods=("random", "sobol", "tpe", "cma"), seeds: int = SEEDS) 
     """The benchmark's rows: per problem and method, the median runs to the first
     counterexample and the falsification rate; the targets against random search, with
     screening, and on the safe box."""
-    from harness.bench.rows import row
-
     rows, medians = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         for problem in PROBLEMS:

@@ -21,27 +21,17 @@ from pathlib import Path
 import numpy as np
 
 from harness import compiled
+from harness.bench.requirements import requirement_rows
 from harness.bench.scaling import growth, scaling_table
+from harness.bench.screening import screening_rows
 from harness.bench.sweep import against_bare, full_length, variants_of
+from harness.bench.table import row
 from harness.engines.kinematic import run_kinematic
 from harness.engines.mujoco import run_batch, run_mujoco
 from harness.engines.problem import Problem
 from harness.scenario import load, override
 from lbcs.control import evaluate
 from lbcs.params import Params
-
-_COMPARE = {">=": float.__ge__, "<=": float.__le__, ">": float.__gt__, "<": float.__lt__}
-
-
-def meets(value: float, target: str) -> bool | None:
-    """Whether ``value`` meets ``target`` (``">= 200"``, ``"< 5"``); None when there is none."""
-    op, _, bound = target.strip().partition(" ")
-    if op not in _COMPARE:
-        if target.strip() in ("", "-"):
-            return None
-        raise ValueError(f"bench target {target!r}: expected an operator (>=, <=, >, <) and a number")
-    return _COMPARE[op](float(value), float(bound))
-
 
 REPEATS = 3  # measurements of each target ratio against bare mj_step; the median is the row's value
 
@@ -51,28 +41,24 @@ def _spread(measured: dict) -> str:
     return f"median of {measured['repeats']}, {low:.3f}-{high:.3f}"
 
 
-def row(name, value, unit, target="-"):
-    """A bench row: ``name``, ``value`` in ``unit``, its ``target`` and whether it meets it."""
-    ok = meets(value, target)
-    return {"name": name, "value": float(value), "unit": unit, "target": target,
-            "result": "-" if ok is None else ("pass" if ok else "miss")}
-
-
 def warm_up(s) -> list[dict]:
     """Load (or compile) the compiled kernels before anything is timed: one second of
-    ``s`` on both engines and in a batch of two. Where numba is installed, a row with the CPU seconds that
-    took: what every new process pays once (a few tenths of a second from numba's
-    on-disk cache, seconds on the first run after an install)."""
+    ``s`` on each engine, and on MuJoCo in a batch of two. Where numba is installed, a row
+    with the CPU seconds that took: what every new process pays once (a few tenths of a
+    second from numba's on-disk cache, seconds on the first run after an install)."""
     from harness import compiled
+    from harness.engines.planar import run_planar
 
     started = time.process_time()
     short = override(s, "simulation.duration", 1.0)
     run_kinematic(short)
     run_mujoco(short)
     run_batch(variants_of(short, 2), nthread=1)  # a batch's ctrl is a strided view: its own compile
+    for engine in ("bicycle", "single-track"):
+        run_planar(short, engine)
     if not compiled.available():
         return []
-    return [row("compiled kernels: first runs in a process (1 s of both engines, cache load included)",
+    return [row("compiled kernels: first runs in a process (1 s of each engine, cache load included)",
                  time.process_time() - started, "CPU s")]
 
 
@@ -178,8 +164,8 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     rows.append(row("recording cost / run time (both engines), the first recording in a process",
                      100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
     rows.append(row("recording size (both engines)", first.bytes / 1e6, "MB"))
-    rows += [requirements_row(phys_s, runs, phys_cpu), *rtamt_rows(phys_s, kin_same, phys_cpu)]
-    rows += [*ladder_rows(phys_s, kin_same, phys), exit_row(s)]
+    rows += requirement_rows(phys_s, kin_same, runs, phys_cpu)
+    rows += [*ladder_rows(phys_s, kin_same, phys), *screening_rows(s, quick), exit_row(s)]
     if long:
         rows.extend(long_rows())
     if scaling:
@@ -192,68 +178,6 @@ def _with_cpu(fn, *args):
     started = time.process_time()
     out = fn(*args)
     return out, time.process_time() - started
-
-
-def requirements_row(s, runs, mujoco_cpu: float, repeats: int = 5) -> dict:
-    """The scenario's requirements (the three defaults on a preset) evaluated on both
-    engines' runs, against the MuJoCo run's CPU time ``mujoco_cpu`` (s; median of ``repeats``)."""
-    from harness.compare.requirements import evaluate_requirements
-
-    costs = []
-    for _ in range(repeats):
-        started = time.process_time()
-        evaluate_requirements(s, runs)
-        costs.append(time.process_time() - started)
-    cost = float(np.median(costs))
-    return row(f"requirements: evaluation / mujoco run, {s.name} ({len(s.requirements)} requirements, both engines)",
-                100.0 * cost / mujoco_cpu,
-                f"% of CPU s ({1e3 * cost:.1f} ms against the run's {mujoco_cpu:.2f} s; median of {repeats})", "<= 5")
-
-
-def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
-    """What RTAMT (the reference STL monitor, where installed) costs for ``safe`` and
-    ``arrives`` on the kinematic run (its rows are evenly spaced, as RTAMT's discrete time
-    needs), against ``harness.stl`` on the same and against the MuJoCo run's CPU time."""
-    try:
-        import rtamt
-    except ImportError:
-        return []
-    from harness import stl
-    from harness.compare.requirements import run_signals
-
-    targets = np.array([r.target for r in s.robots])
-    sig = run_signals(kin, targets, ["clearance", "distance_to_target"])
-    texts = ["always (clearance >= 0)", f"eventually[0:{s.simulation.duration:g}] (distance_to_target <= {{r}})"]
-
-    def theirs():
-        for i, robot in enumerate(s.robots):
-            for text in texts:
-                spec = rtamt.StlDiscreteTimeSpecification()
-                for name in sig:
-                    spec.declare_var(name, "float")
-                spec.set_sampling_period(s.simulation.log_interval, "s", 0.1)
-                spec.spec = text.format(r=robot.target_radius)
-                spec.parse()
-                spec.evaluate({"time": kin.t.tolist(), **{k: v[:, i].tolist() for k, v in sig.items()}})
-
-    def ours():
-        def names(name: str) -> stl.NameKind:
-            return "constant" if name == "r" else "signal"
-
-        for i, robot in enumerate(s.robots):
-            for text in texts:
-                f = stl.parse(text.format(r="r"), names)
-                stl.evaluate(f, kin.t, {k: v[:, i] for k, v in sig.items()}, {"r": robot.target_radius})
-
-    cost = {}
-    for name, fn in (("rtamt", theirs), ("ours", ours)):
-        started = time.process_time()
-        fn()
-        cost[name] = time.process_time() - started
-    return [row(f"requirements: RTAMT / harness.stl, safe and arrives on the kinematic run of {s.name}",
-                 cost["rtamt"] / cost["ours"], "ratio of CPU s (the same formulas, samples and values)"),
-            row(f"requirements: RTAMT's cost / mujoco run, {s.name}, safe and arrives on one engine",
-                 100.0 * cost["rtamt"] / mujoco_cpu, "% of CPU s (why harness.stl evaluates them: above 10 %)")]
 
 
 # a ``run`` in a child process through ``main`` or the console script's ``console_main``,

@@ -17,6 +17,9 @@ import models
 from harness.scenario import Scenario
 
 GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity (the scenes keep it) and the ST model's
+# the planar plants' RK4: h * (largest rate) at most this (RK4's real stability bound is 2.79);
+# the numpy plant (engines.planar) and its kernel (compiled.planar) share it
+RK4_REACH = 2.5
 KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
 # s: the engine switches to the kinematic model where the tyres' lateral slip settles
 # faster than this (see ``switch_speed``): an eighth of the default control period
@@ -71,12 +74,18 @@ def switch_speed(friction, cornering_stiffness):
 
 
 def planar_car(variants: list[Scenario]) -> PlanarCar:
-    """The cars of ``variants`` (one compiled model per variant for the mass properties)."""
+    """The cars of ``variants``; their mass properties from a compiled model of each
+    variant whose car bodies differ from those before it (``bodies``): a study's variants
+    that differ in friction, torque or noise share them, and a compile takes 16 ms, a
+    batch of 8 planar runs of a minute of paper-fig4 0.1 s."""
     geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-    mass = []
-    for v in variants:
-        compiled = models.build_model(v)
-        mass.append([models.car_mass(compiled, i) for i in range(v.n_robots)])
+    mass, known = [], {}
+    for v, gs in zip(variants, geo, strict=True):
+        cars = bodies(v, gs)
+        if cars not in known:
+            compiled = models.build_model(v)
+            known[cars] = [models.car_mass(compiled, i) for i in range(v.n_robots)]
+        mass.append(known[cars])
 
     def per(fn):
         return np.array([[fn(v, g, m) for g, m in zip(gs, ms, strict=True)]
@@ -99,6 +108,14 @@ def planar_car(variants: list[Scenario]) -> PlanarCar:
         traction_force=per(lambda v, g, m: 2.0 * g.traction_torque(v.physics.friction[0]) / g.wheel_radius),
         kinematic_below=per(lambda v, g, m: switch_speed(v.physics.friction[0], v.physics.tyre.cornering_stiffness)),
     )
+
+
+def bodies(s: Scenario, geo: list) -> tuple:
+    """What the car bodies of ``s`` (``geo``: its robots' ``models.car_geometry``) are
+    built from in ``models.build_spec``: each car's sizes, densities and start pose."""
+    return tuple((g.wheelbase, g.track, g.wheel_radius, g.wheel_width, g.chassis_size, g.chassis_z, g.kingpin_radius,
+                  tuple(r.start), r.initial_heading) for g, r in zip(geo, s.robots, strict=True)) + (
+        s.physics.chassis_density, s.physics.wheel_density)
 
 
 def drive_acceleration(torque, speed, car: PlanarCar) -> tuple[np.ndarray, np.ndarray]:

@@ -34,162 +34,36 @@ from a batch of a few variants the vectorised ones are. The compiled kernels
 (``harness.compiled.planar``) beat both: 0.13 us per car and right-hand side for ST at
 one variant, against the package's 7.3 us and the vectorised 17.8 us in the same bench.
 
-With numba (``harness.compiled.available``) the controller and the mapping are the MuJoCo
-engine's kernels, and a period's RK4 steps of every car run in one call
-(``harness.compiled.planar``); numpy stays the reference they are tested equal to
-(``tests/test_compiled_period.py``: 60 s of paper-fig4 agree to 3e-14 m on bicycle,
-3e-13 m on single-track), and ``info["compiled"]`` says which ran. paper-fig4 (168 s
-simulated), CPU s, medians of 4 alternating runs in one process: bicycle 2.35 numpy
-against 1.30 compiled, single-track 6.98 against 1.57. The rest of the period (sensing,
-navigation, checks, rows, events) stays numpy; the MuJoCo engine's loop has it compiled.
+With numba (``harness.compiled.available``) the whole loop runs compiled
+(``compiled_planar.CompiledPlanarRun``, ``harness.compiled.planar_loop``): the MuJoCo
+engine's kernels from the controller to the rows, the plant's period of
+``harness.compiled.planar``, and many periods per call, until a waypoint switch, a
+failure, a limit reached or the end of a block of 250 periods (the Python around each
+period's kernels had cost more than they did). numpy stays the reference it is tested
+equal to (``tests/test_compiled_period.py``: the whole of paper-fig4 agrees to 4e-14 m on
+bicycle, 2.5e-13 m on single-track), and ``info["compiled"]`` says which ran.
+paper-fig4 (168 s simulated), CPU s, medians of 4 alternating runs in one process on a
+loaded 2-core machine: bicycle 2.81 numpy against 0.087 compiled, single-track 7.71
+against 0.105, the compiled MuJoCo engine 1.33: the planar engines simulate 1900 and
+1600 s per CPU s, 15 and 13 times the MuJoCo engine (10-12 us per period, the start and
+the rows included, against the MuJoCo engine's 160), where a numpy period around the
+compiled plant gave 128 and 101 (0.9 and 0.7 times). ``bench``'s screening rows measure
+it, also per variant in batches.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
-from types import ModuleType
 
-import numpy as np
-
-import models
 from harness import compiled
-from harness.engines import bicycle, single_track
-from harness.engines.car import PlanarCar, drive_acceleration, planar_car
-from harness.engines.closed_loop import ClosedLoop, kernel_commander
-from harness.engines.mapping import Command, MappingState
 from harness.engines.mujoco import layout_key
+from harness.engines.planar_loop import PLANTS, PlanarRun, Plant
 from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
-from harness.engines.rows import failure_reason
 from harness.scenario import Scenario
-from lbcs.integrate import rk4_defined
-from lbcs.model import OMEGA, V
 
-RK4_REACH = 2.5  # h * (largest rate) at most this: RK4's real stability bound is 2.79
-
-
-@dataclass(frozen=True)
-class Plant:
-    """A planar model as the loop uses it (``bicycle`` or ``single_track``)."""
-
-    engine: str
-    model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, STEER, SPEED
-    compiled: bool = False  # a period's RK4 steps in harness.compiled.planar, else numpy's
-
-    def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
-        """Advance states ``x`` (B, n, dim) by one control period ``dt``; returns the new
-        states and (B, n) whether the traction limit held the drive force. Each variant
-        takes the steps its own state needs, so a batch gives each variant's numbers alone."""
-        m = self.model
-        u_delta = (steer_to - x[..., m.STEER]) / dt
-        u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
-        counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(np.int64)
-        if self.compiled:
-            from harness.compiled import planar as kernels
-
-            kind, out = kernels.KINDS[self.engine], np.empty_like(x)
-            kernels.advance(kind, x, kernels.pack(kind, m.hold(x, u_delta, u_a, car), car), dt, counts, out)
-            return out, limited
-        if (counts == counts[0]).all():
-            return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited
-        out = np.empty_like(x)
-        for n in np.unique(counts):
-            rows = np.flatnonzero(counts == n)
-            out[rows] = self._advance(x[rows], u_delta[rows], u_a[rows], car.take(rows), dt, int(n))
-        return out, limited
-
-    def _advance(self, x, u_delta, u_a, car: PlanarCar, dt: float, n: int):
-        """``n`` RK4 steps of dt / n under inputs held over the period."""
-        m, h = self.model, dt / n
-        held = m.hold(x, u_delta, u_a, car)
-
-        def f(y):
-            return m.flow(y, held, car)
-
-        for _ in range(n):
-            x = rk4_defined(x, h, f(x), f)
-        return x
-
-
-PLANTS = {"bicycle": Plant("bicycle", bicycle), "single-track": Plant("single-track", single_track)}
-
-
-class PlanarRun(ClosedLoop):
-    """B variants on a planar ``plant``: ``ClosedLoop`` with the model's state for
-    sensors, the domain for failures, and RK4 for the plant. With ``plant.compiled``
-    the controller and the mapping are the MuJoCo engine's kernels too."""
-
-    def __init__(self, problems: list[Problem], plant: Plant):
-        variants = [p.scenario for p in problems]
-        car = planar_car(variants)
-        geo = [[models.car_geometry(v, i) for i in range(v.n_robots)] for v in variants]
-        super().__init__(problems, geo, 0.5 * car.traction_force * car.wheel_radius)  # mu F_z r per rear wheel
-        self.plant, self.car, self.compiled = plant, car, plant.compiled
-        if plant.compiled:
-            from harness.compiled.controller import evaluate as compiled_evaluate
-
-            self.evaluate, self.map_controls = compiled_evaluate, kernel_commander(self.mp)
-        B, n = len(problems), problems[0].n_robots
-        self.x = plant.model.start(np.stack([p.initial_state for p in problems]), car)
-        measured = plant.model.observe(self.x, car)
-        self.mapping = MappingState.start(measured[..., V], measured[..., OMEGA])
-        self.applied = np.zeros((B, n, 2))  # steering angle, torque in force
-        self.held = np.zeros((B, n), dtype=bool)  # whether the traction limit held the drive force
-
-    def read_sensors(self) -> tuple[np.ndarray, np.ndarray]:
-        """The model's state as measured (B, n, 5) and its estimate."""
-        measured = self.plant.model.observe(self.x, self.car)
-        return measured, self.with_noise(measured)
-
-    def check_failures(self, t: float, measured, ev) -> None:
-        """Variants to end as failed: non-finite state, or the controller's state outside
-        the Lyapunov domain (there are no contacts: an obstacle is the domain's boundary)."""
-        suspect = self.active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
-        for b in np.flatnonzero(suspect).tolist():
-            self.fail(b, t, failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t))
-        self.failed |= suspect
-
-    def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
-        """A row per active variant at the logged instants, and the last row of those ending."""
-        logging = self.logging_now(k, ending)
-        if logging is None:
-            return
-        model, x = self.plant.model, self.x
-        steer = x[..., model.STEER]
-        left, right = models.ackermann(steer, self.mp.wheelbase, self.track)
-        self.log.add(
-            logging, t, measured, ev.lyapunov, self.wp_index, **self.control_columns(measured, ev, cmd),
-            steer=steer, steer_left=left, steer_right=right,
-            torque_left=self.applied[..., 1], torque_right=self.applied[..., 1],
-            lateral_slip=model.lateral_slip(x, self.car), slip_ratio=model.slip_ratio(x, self.car),
-            at_traction_limit=self.held,
-        )
-
-    def apply_commands(self, cmd: Command) -> None:
-        """Steering angle and torque held from now on, ``physics.actuation_delay`` later."""
-        command = np.stack([cmd.steer, cmd.torque], axis=-1)
-        if not self.delayed:
-            self.applied[self.ids] = command[self.ids]
-            return
-        for b in self.ids:
-            now = self.delayed_command(b, command[b])
-            if now is not None:
-                self.applied[b] = now
-
-    def step(self, t: float) -> None:
-        """One control period of every car (``Plant.step``); the ended variants' states stay."""
-        with np.errstate(all="ignore"):  # a failed variant may hold non-finite numbers
-            x_new, self.held = self.plant.step(self.x, self.applied[..., 0], self.applied[..., 1], self.car, self.dt)
-        self.x = np.where(self.active[:, None, None], x_new, self.x)
-
-    def runs(self, engine: str, wall: float) -> list[EngineRun]:
-        """Each variant's ``EngineRun``; the wall time is shared out evenly."""
-        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.failure[b],
-                                wall_time=wall / len(self.problems), info=self.info(b))
-                for b, p in enumerate(self.problems)]
+__all__ = ["PLANTS", "PlanarRun", "Plant", "run_batch", "run_planar"]
 
 
 def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
@@ -206,7 +80,11 @@ def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None
     problems = [Problem.of(v) for v in variants]
     if len({layout_key(p.scenario) for p in problems}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
-    plant = dataclasses.replace(PLANTS[engine], compiled=compiled.available())
-    run = PlanarRun(problems, plant)
+    if compiled.available():
+        from harness.engines.compiled_planar import CompiledPlanarRun
+
+        run: PlanarRun = CompiledPlanarRun(problems, PLANTS[engine])
+    else:
+        run = PlanarRun(problems, PLANTS[engine])
     run.loop(progress, started)
     return run.runs(engine, time.perf_counter() - started)
