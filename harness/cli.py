@@ -173,10 +173,10 @@ def cmd_sweep(args) -> int:
                        progress=progress, planning=progress.planning, timeout=args.timeout)
     finally:
         progress.finish()
-    judged = result.passed + result.failed + result.errors
-    print(f"{result.total} variants ({result.ran} run now): "
-          f"{status_counts(result.passed, result.failed, result.errors, result.invalid)}; "
-          f"pass rate {result.passed}/{judged} (invalid variants are not judged)")
+    counts = status_counts(result.passed, result.failed, result.errors, result.invalid, result.violated,
+                           result.timeout)
+    print(f"{result.total} variants ({result.ran} run now): {counts}; "
+          f"pass rate {result.passed}/{result.judged} (invalid variants are not judged)")
     for note in result.notes:
         print(note)
     print(f"results: {result.results}")

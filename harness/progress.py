@@ -121,14 +121,16 @@ def sweep_text(status) -> str:
         left = "estimating time left"
     else:
         left = f"about {clock_text(status.eta)} left"
-    counts = status_counts(status.passed, status.failed, status.error, status.invalid)
+    counts = status_counts(status.passed, status.failed, status.error, status.invalid, status.violated,
+                           status.timeout)
     return f"{status.done}/{status.total} variants ({counts}); {clock_text(status.elapsed)} elapsed, {left}"
 
 
-def status_counts(passed: int, failed: int, error: int, invalid: int) -> str:
-    """``passed 3, failed 1, error 0, invalid 0``: the status words of results.parquet,
-    used alike by the progress line and the study's summary."""
-    return f"passed {passed}, failed {failed}, error {error}, invalid {invalid}"
+def status_counts(passed: int, failed: int, error: int, invalid: int, violated: int = 0, timeout: int = 0) -> str:
+    """``passed 3, failed 1, violated 2, error 0, timeout 0, invalid 0``: the status words
+    of results.parquet, used alike by the progress line and the study's summary."""
+    return (f"passed {passed}, failed {failed}, violated {violated}, error {error}, timeout {timeout}, "
+            f"invalid {invalid}")
 
 
 class SweepProgress:

@@ -16,7 +16,7 @@ from harness.compare import ladder, metrics, plot, report, validation
 from harness.compare.comparison import Comparison
 from harness.engines import ENGINES, run_engine
 from harness.engines.problem import Problem
-from harness.engines.results import EngineKind, EngineRun
+from harness.engines.results import EngineKind, EngineRun, Outcome
 from harness.scenario import Scenario, load
 
 #: the phases reported after the engines, in order: by ``run`` (the first), by ``write``
@@ -43,9 +43,19 @@ class RunResult:
         return self.problem.scenario
 
     @property
+    def status(self) -> Outcome:
+        """The outcome class of the runs together (``validation.run_status``): passed,
+        failed, violated, error or timeout."""
+        return validation.run_status(self.runs, self.criteria)
+
+    def engine_status(self, engine: str) -> Outcome:
+        """The outcome class of ``engine``'s run (``validation.engine_status``)."""
+        return validation.engine_status(engine, self.runs[engine], self.criteria)
+
+    @property
     def passed(self) -> bool:
-        """Every validation criterion passed."""
-        return all(c.passed for c in self.criteria)
+        """The runs passed: every criterion holds, and no run ended early or left the domain."""
+        return self.status is Outcome.PASSED
 
     def cars(self) -> list[dict] | None:
         """The cars as a run folder states them (``harness.card.stated``), when MuJoCo ran."""
@@ -62,7 +72,9 @@ class RunResult:
         return {
             "resolved_scenario": self.scenario.to_dict(),
             **({"cars": cars} if cars is not None else {}),
-            "engines": {name: run.summary() for name, run in self.runs.items()},
+            "status": str(self.status),
+            "engines": {name: {"status": str(self.engine_status(name)), **run.summary()}
+                        for name, run in self.runs.items()},
             "comparison": self.comparison.to_dict() if self.comparison is not None else None,
             "validation": {
                 "passed": self.passed,

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from harness.engines.results import EngineRun, RobotOutcome, Visit
+from harness.engines.results import DomainExit, EndReason, EngineRun, RobotOutcome, RunEnd, Visit
 
 
 def outcome(reached=True, arrival=10.0, final=0.2, clearance=1.0, collisions=0, visited=()) -> RobotOutcome:
@@ -21,9 +21,16 @@ def outcome(reached=True, arrival=10.0, final=0.2, clearance=1.0, collisions=0, 
     )
 
 
-def run(engine: str, t, xy, robots=None, v=None, omega=None, columns=None, info=None, failure=None) -> EngineRun:
+def left_domain(t: float, constraint: str = "obstacles[0]", robot: int = 0, clearance: float = 0.1) -> RunEnd:
+    """The end of a run whose robot ``robot`` entered ``constraint``'s margin at ``t`` s."""
+    return RunEnd(EndReason.LEFT_DOMAIN, t, f"left the Lyapunov domain at t = {t:.3f} s: {constraint} of robot {robot}",
+                  exit=DomainExit(robot, t, constraint, -0.01, clearance))
+
+
+def run(engine: str, t, xy, robots=None, v=None, omega=None, columns=None, info=None, end=None) -> EngineRun:
     """An ``EngineRun`` with rows at ``t`` (T,), positions ``xy`` (T, n, 2) (or (T, 2) for one
-    robot), speeds ``v`` and yaw rates ``omega`` (T, n) (zero by default)."""
+    robot), speeds ``v`` and yaw rates ``omega`` (T, n) (zero by default); ``end`` what
+    ended it (default: it ran to its duration)."""
     t = np.asarray(t, dtype=float)
     xy = np.asarray(xy, dtype=float)
     if xy.ndim == 2:
@@ -39,7 +46,7 @@ def run(engine: str, t, xy, robots=None, v=None, omega=None, columns=None, info=
         engine=engine, t=t, state=state, lyapunov=np.zeros((len(t), n)), waypoint=-np.ones((len(t), n), dtype=int),
         robots=list(robots) if robots is not None else [outcome() for _ in range(n)],
         columns={k: np.asarray(c, dtype=float).reshape(len(t), n) for k, c in (columns or {}).items()},
-        info=dict(info or {}), failure=failure,
+        info=dict(info or {}), end=end,
     )
 
 
@@ -51,4 +58,4 @@ def line(t, start, velocity) -> np.ndarray:
 @pytest.fixture
 def fake() -> SimpleNamespace:
     """``fake.outcome``, ``fake.run`` and ``fake.line`` of this module."""
-    return SimpleNamespace(outcome=outcome, run=run, line=line)
+    return SimpleNamespace(outcome=outcome, run=run, line=line, left_domain=left_domain)

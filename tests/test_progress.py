@@ -76,13 +76,15 @@ def test_run_progress_shows_phases_and_where_each_engine_ended():
 
 def test_sweep_line_uses_the_status_words_and_says_when_it_cannot_estimate():
     start = SweepStatus(done=0, total=4, passed=0, failed=0, error=0, invalid=0, elapsed=45.0, eta=None)
-    assert sweep_text(start) == ("0/4 variants (passed 0, failed 0, error 0, invalid 0); 45 s elapsed, "
-                                 "estimating time left")
-    mid = SweepStatus(done=3, total=8, passed=1, failed=1, error=1, invalid=0, elapsed=120.0, eta=200.0)
-    assert sweep_text(mid) == "3/8 variants (passed 1, failed 1, error 1, invalid 0); 2.0 min elapsed, about 3.3 min left"
+    assert sweep_text(start) == ("0/4 variants (passed 0, failed 0, violated 0, error 0, timeout 0, invalid 0); "
+                                 "45 s elapsed, estimating time left")
+    mid = SweepStatus(done=6, total=9, passed=1, failed=1, error=1, invalid=0, elapsed=120.0, eta=200.0, violated=2,
+                      timeout=1)
+    assert sweep_text(mid) == ("6/9 variants (passed 1, failed 1, violated 2, error 1, timeout 1, invalid 0); "
+                               "2.0 min elapsed, about 3.3 min left")
     end = SweepStatus(done=8, total=8, passed=5, failed=1, error=1, invalid=1, elapsed=300.0, eta=0.0)
     assert sweep_text(end).endswith("5.0 min elapsed, done")
-    assert status_counts(5, 1, 1, 1) == "passed 5, failed 1, error 1, invalid 1"
+    assert status_counts(5, 1, 1, 1, 3, 2) == "passed 5, failed 1, violated 3, error 1, timeout 2, invalid 1"
 
 
 def test_sweep_progress_shows_its_first_update_at_once():

@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from harness import sweeps as sw
-from harness.engines.results import EngineRun, RobotOutcome
+from harness.engines.results import EndReason, EngineRun, RobotOutcome, RunEnd
 from harness.scenario import ScenarioError, parse
 from harness.sweeps.report import groups, stats, wilson
 
@@ -41,7 +41,7 @@ TINY_GEN = {**TINY, "obstacles": {"generate": {"count": 1, "max_semi_axes": [1.5
 # ------------------------------------------------------------------ fake engines
 
 
-def _line_run(s, engine: str, offset: float, reached: bool, failure=None) -> EngineRun:
+def _line_run(s, engine: str, offset: float, reached: bool, end=None) -> EngineRun:
     r = s.robots[0]
     t = np.linspace(0.0, 10.0, 51)
     a, b = np.array(r.start), np.array(r.target)
@@ -55,7 +55,7 @@ def _line_run(s, engine: str, offset: float, reached: bool, failure=None) -> Eng
     outcome = RobotOutcome(selected_landmarks=[], reached_target=reached, arrival_time=10.0 if reached else None,
                            final_distance=0.1 if reached else 3.0, min_clearance=1.0, collisions=0)
     return EngineRun(engine=engine, t=t, state=state, lyapunov=np.zeros((len(t), 1)),
-                     waypoint=-np.ones((len(t), 1), dtype=int), robots=[outcome], failure=failure)
+                     waypoint=-np.ones((len(t), 1), dtype=int), robots=[outcome], end=end)
 
 
 def fake_kinematic(s):
@@ -72,7 +72,8 @@ def run_mujoco(s):
     if s.physics.max_torque == 13.0:
         raise FloatingPointError("deliberately unstable variant")
     if s.physics.timestep > 0.05:
-        return _line_run(s, "mujoco", 0.0, False, failure="state turned non-finite at t = 0.1 s")
+        return _line_run(s, "mujoco", 0.0, False,
+                         end=RunEnd(EndReason.NON_FINITE, 0.1, "state turned non-finite at t = 0.1 s"))
     mu = s.physics.friction[0]
     return _line_run(s, "mujoco", 0.1 / mu, reached=mu >= 0.3 - 1e-12)
 
@@ -400,10 +401,13 @@ def test_friction_sweep_of_the_ladder_with_and_without_the_traction_limit(tmp_pa
     per_engine = report.split("## Per engine", 1)[1].split("\n## ", 1)[0]
     table = [line.split(" | ") for line in per_engine.splitlines() if line.startswith("| ")][1:]
     assert [cells[0].strip("| ") for cells in table] == ["kinematic", "bicycle", "single-track", "mujoco"]
-    assert all(cells[1].endswith("/6") for cells in table)  # 3 robots x 2 variants found for every engine
-    assert all(float(cells[3].strip(" |")) > 0 for cells in table[1:])  # each against the kinematic run
+    # classes passed / failed / violated / error / timeout: 2 variants each
+    assert all(sum(int(k) for k in cells[1].split(" / ")) == 2 for cells in table)
+    assert all(cells[2].endswith("/6") for cells in table)  # 3 robots x 2 variants found for every engine
+    assert all(cells[3] == "2/2" for cells in table)  # 2 s runs all run to their end
+    assert all(float(cells[5].strip(" |")) > 0 for cells in table[1:])  # each against the kinematic run
     section = report.split("### control.traction_limit", 1)[1].split("\n#", 1)[0]
-    cells = {line.split(" | ")[0].strip("| "): line.split(" | ")[7] for line in section.splitlines()
+    cells = {line.split(" | ")[0].strip("| "): line.split(" | ")[12] for line in section.splitlines()
              if line.startswith(("| False", "| True"))}
     assert float(cells["False"]) > 0.5 and cells["True"] == "0"
     traction = report.split("## Friction and the traction limit", 1)[1].split("\n## ", 1)[0]

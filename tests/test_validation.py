@@ -25,12 +25,12 @@ def scenario(**validation):
     })
 
 
-def runs(fake, mujoco_robots=None, kinematic_robots=None, failure=None):
+def runs(fake, mujoco_robots=None, kinematic_robots=None, end=None):
     t = [0.0, 1.0]
     xy = [[[0.0, 0.0], [0.0, 5.0]], [[1.0, 0.0], [1.0, 5.0]]]
     return {
         "kinematic": fake.run("kinematic", t, xy, robots=kinematic_robots or [fake.outcome(), fake.outcome()]),
-        "mujoco": fake.run("mujoco", t, xy, robots=mujoco_robots or [fake.outcome(), fake.outcome()], failure=failure),
+        "mujoco": fake.run("mujoco", t, xy, robots=mujoco_robots or [fake.outcome(), fake.outcome()], end=end),
     }
 
 
@@ -130,9 +130,10 @@ def test_reached_criterion(fake, engine, judged):
 
 
 def test_failure_criterion(fake, judged):
-    criteria = judged(failure="left the Lyapunov domain at t = 1.000 s")
+    criteria = judged(end=fake.left_domain(1.0))
     c = verdict(criteria, "mujoco: no failure")
-    assert not c.passed and c.actual == "left the Lyapunov domain at t = 1.000 s"
+    assert not c.passed and c.actual == "left the Lyapunov domain at t = 1.000 s: obstacles[0] of robot 0"
+    assert c.outcome == "violated"
     assert verdict(criteria, "kinematic: no failure").passed
 
 

@@ -9,22 +9,26 @@ failure reason on any engine.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from xml.etree import ElementTree
 
 from harness.compare.ladder import compare_pair
 from harness.compare.tables import format_table
-from harness.engines.results import EngineKind, EngineRun
+from harness.engines.results import EngineKind, EngineRun, Outcome
 from harness.scenario import Scenario
 
 
 @dataclass(frozen=True)
 class Criterion:
-    """One validation criterion: its name, the run's value, the limit and the verdict."""
+    """One validation criterion: its name, the run's value, the limit and the verdict;
+    ``outcome`` the class of the engine run it reports on where that run ended early
+    (violated, error, timeout: JUnit writes an error case for the latter two)."""
     name: str
     actual: object
     limit: object
     passed: bool
+    outcome: Outcome | None = None
 
     def row(self) -> tuple[str, str, str, str]:
         """(name, actual, limit, pass/FAIL) as text, for a table."""
@@ -42,7 +46,8 @@ def judge(s: Scenario, runs: dict[str, EngineRun]) -> list[Criterion]:
     v = s.validation
     out: list[Criterion] = []
     for name, run in runs.items():
-        out.append(Criterion(f"{name}: no failure", run.failure or "none", "none", run.failure is None))
+        out.append(Criterion(f"{name}: no failure", run.failure or "none", "none", run.failure is None,
+                             run.end.outcome if run.failure is not None and run.end is not None else None))
         if v.require_reached:
             reached = sum(r.reached_target for r in run.robots)
             out.append(Criterion(f"{name}: robots reached target", reached, len(run.robots),
@@ -57,6 +62,36 @@ def judge(s: Scenario, runs: dict[str, EngineRun]) -> list[Criterion]:
         if lower in runs and upper in runs:
             out += _pair_criteria(v, compare_pair(runs[lower], runs[upper]))
     return out
+
+
+#: an outcome class's rank when runs are combined: the first that applies names the whole
+SEVERITY = (Outcome.ERROR, Outcome.TIMEOUT, Outcome.VIOLATED)
+
+
+def engine_status(engine: str, run: EngineRun, criteria: Iterable[Criterion]) -> Outcome:
+    """The outcome class of one engine's run: that of its end where it ended early (or went
+    on after a safety exit), else passed when every criterion of this engine (named
+    ``<engine>: ...``) holds, failed otherwise."""
+    if run.status is not None:
+        return run.status
+    own = [c for c in criteria if c.name.startswith(f"{engine}: ")]
+    return Outcome.PASSED if all(c.passed for c in own) else Outcome.FAILED
+
+
+def run_status(runs: Mapping[str, EngineRun], criteria: Iterable[Criterion], raised: bool = False,
+               complete: bool = True) -> Outcome:
+    """The outcome class of a scenario's runs together: error when something ``raised``
+    (or an engine's run is an error), else the worst early end of ``SEVERITY`` (error,
+    timeout, violated), else passed when every criterion holds and every engine ran
+    (``complete``), failed otherwise. Judged on how the runs ended and the criteria'
+    verdicts, never on a criterion's name."""
+    if raised:
+        return Outcome.ERROR
+    ends = {r.status for r in runs.values()}
+    for outcome in SEVERITY:
+        if outcome in ends:
+            return outcome
+    return Outcome.PASSED if complete and all(c.passed for c in criteria) else Outcome.FAILED
 
 
 def _pair_criteria(v, step) -> list[Criterion]:
@@ -87,20 +122,27 @@ def table(criteria: list[Criterion], title: str = "") -> str:
     return format_table(["criterion", "actual", "limit", "result"], [list(c.row()) for c in criteria], title)
 
 
+#: the classes JUnit reports as errors (the software, the numerics, a time limit), not failures
+_JUNIT_ERRORS = (Outcome.ERROR, Outcome.TIMEOUT)
+
+
 def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | None = None,
               errors: dict[str, str] | None = None) -> str:
     """JUnit XML: one test suite per scenario, one test case per criterion, each carrying
-    its actual value and limit (as properties and as output, passed or not); a scenario
+    its actual value and limit (as properties and as output, passed or not): a failed
+    criterion is a failure, but an engine run that ended as an error or a timeout is an
+    error case, and a ``violated`` one a failure whose message is its class and reason; a scenario
     that could not run (``errors``: name -> why, such as a file the loader refused) is a
     suite with one errored test case, so a CI reporter lists it. Every name, attribute and
     text is made XML-safe (``xml_safe``): a file name with a control character still gives
     a file that parses."""
     suites = ElementTree.Element("testsuites", name="lbcs-harness validate")
     for scenario, criteria in results.items():
-        failures = sum(not c.passed for c in criteria)
+        errored = sum(not c.passed and c.outcome in _JUNIT_ERRORS for c in criteria)
+        failures = sum(not c.passed for c in criteria) - errored
         suite = ElementTree.SubElement(
             suites, "testsuite", name=scenario, tests=str(len(criteria)), failures=str(failures),
-            errors="0", time=f"{(times or {}).get(scenario, 0.0):.3f}",
+            errors=str(errored), time=f"{(times or {}).get(scenario, 0.0):.3f}",
         )
         for c in criteria:
             case = ElementTree.SubElement(suite, "testcase", classname=scenario, name=c.name)
@@ -109,8 +151,10 @@ def junit_xml(results: dict[str, list[Criterion]], times: dict[str, float] | Non
                 ElementTree.SubElement(props, "property", name=key, value=_fmt(value))
             summary = f"{c.name}: actual {_fmt(c.actual)}, limit {_fmt(c.limit)}"
             if not c.passed:
-                failure = ElementTree.SubElement(case, "failure", message=f"actual {_fmt(c.actual)}, limit {_fmt(c.limit)}")
-                failure.text = summary
+                tag = "error" if c.outcome in _JUNIT_ERRORS else "failure"
+                message = (f"{c.outcome}: {_fmt(c.actual)}" if c.outcome is not None
+                           else f"actual {_fmt(c.actual)}, limit {_fmt(c.limit)}")
+                ElementTree.SubElement(case, tag, message=message).text = summary
             ElementTree.SubElement(case, "system-out").text = summary
     for scenario, why in (errors or {}).items():
         suite = ElementTree.SubElement(suites, "testsuite", name=scenario, tests="1", failures="0", errors="1",

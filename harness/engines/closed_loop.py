@@ -29,8 +29,8 @@ from harness.engines.mapping import (
 )
 from harness.engines.navigation import Navigator
 from harness.engines.problem import Problem, at_rest
-from harness.engines.results import Event, EventKind
-from harness.engines.rows import BatchRowLog, LyapunovRises, logged_periods, wall_budget, wall_time_failure
+from harness.engines.results import Event, EventKind, RunEnd
+from harness.engines.rows import BatchRowLog, LyapunovRises, logged_periods, wall_budget, wall_time_end
 from lbcs.control import evaluate
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, STATE_DIM, V
 from lbcs.params import Params
@@ -81,7 +81,7 @@ class ClosedLoop:
         self.log = BatchRowLog()
         self.rises = LyapunovRises(n, B)
         self.events: list[list[Event]] = [[] for _ in range(B)]
-        self.failure: list[str | None] = [None] * B
+        self.ends: list[RunEnd | None] = [None] * B  # what ended each variant early
         self.clamp_on = (np.zeros((B, n), dtype=bool),) * len(CLAMPS)
         self.active, self.failed = np.ones(B, dtype=bool), np.zeros(B, dtype=bool)
         self.steps = np.zeros(B, dtype=int)
@@ -149,13 +149,13 @@ class ClosedLoop:
         (B,)) fail: ``limits.wall_time``."""
         late = self.active & ~self.failed & over
         for b in np.flatnonzero(late).tolist():
-            self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
+            self.fail(b, t, wall_time_end(self.problems[b].scenario.limits.wall_time, t))
         self.failed |= late
 
-    def fail(self, b: int, t: float, reason: str) -> None:
-        """Variant ``b`` ends as failed at ``t`` s: its reason and a failure event."""
-        self.failure[b] = reason
-        self.events[b].append(Event(t, None, EventKind.FAILURE, reason))
+    def fail(self, b: int, t: float, end: RunEnd) -> None:
+        """Variant ``b`` ends early at ``t`` s: its ``end`` and a failure event."""
+        self.ends[b] = end
+        self.events[b].append(Event(t, None, EventKind.FAILURE, end.message or str(end.reason)))
 
     def ending(self, k: int, measured: np.ndarray) -> np.ndarray:
         """(B,) variants that end at this period: failed, at their duration, or (at the

@@ -33,7 +33,7 @@ from harness.engines.mapping import Command
 from harness.engines.mujoco import BatchRun, failure_for
 from harness.engines.problem import Problem
 from harness.engines.results import Event, EventKind
-from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_failure
+from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_end
 from lbcs.control import evaluate
 
 STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
@@ -163,10 +163,11 @@ class CompiledBatchRun(BatchRun):
             ctrl_state = self.S[L.S_CONTROL]
             ev = evaluate(ctrl_state, self.wp, self.mask, self.params)
             for b in np.flatnonzero(self.V[L.V_SUSPECT]).tolist():
-                self.fail(b, t, failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch))
+                self.fail(b, t, failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch,
+                                            self.problems[b].params))
         if flags & P.LATE:
             for b in np.flatnonzero(self.V[L.V_LATE]).tolist():
-                self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
+                self.fail(b, t, wall_time_end(self.problems[b].scenario.limits.wall_time, t))
             self.V[L.V_LATE] = False
         if flags & P.CLAMP_RISING:
             for c, b, i in np.argwhere(self.Bl[L.B_RISING:]):

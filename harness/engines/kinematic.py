@@ -44,8 +44,8 @@ from harness.compiled import available as compiled_available
 from harness.engines.integrators import BISECTIONS, INTEGRATORS, SAMPLES, IntegratorStop
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.problem import Problem, at_rest
-from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import LyapunovRises, engine_run, failure_reason, wall_deadline, wall_time_failure
+from harness.engines.results import EndReason, EngineKind, EngineRun, Event, EventKind, RunEnd
+from harness.engines.rows import LyapunovRises, engine_run, run_end, wall_deadline, wall_time_end
 from harness.scenario import Scenario
 from lbcs.control import evaluate, flow
 from lbcs.model import OMEGA, SIGMA_OMEGA, SIGMA_V, V
@@ -181,7 +181,7 @@ class _Run:
         self.finder = _Events(self.nav, problem.targets, problem.target_radius, speed_bound)
         self.rises = LyapunovRises(problem.n_robots)
         self.events: list[Event] = []
-        self.failure: str | None = None
+        self.end: RunEnd | None = None  # set when the run ends early
         self.rows: list[tuple] = []  # (t, state (n, 5), waypoints, point mask, waypoint index)
         self.t, self.y = 0.0, np.array(problem.initial_state)[None]  # (1, n, 5): a batch of one
         self.tick, self.row = 1, 1  # next rest check at tick * dt, next row at row * log_interval
@@ -198,7 +198,7 @@ class _Run:
                        x[:, 0, :, V])
 
     def fail(self, state: np.ndarray) -> None:
-        self.failure = failure_reason(state, self.field.evaluation(state).avoidance, self.t)
+        self.end = run_end(state[0], self.field.evaluation(state).avoidance, self.t, self.problem.params)
 
     def loop(self, progress, deadline: float | None = None) -> None:
         """Step until rest, the duration or a failure (``deadline``: the
@@ -216,12 +216,12 @@ class _Run:
             if self.t >= sim.duration:
                 return
             if deadline is not None and time.perf_counter() > deadline:
-                self.failure = wall_time_failure(self.problem.scenario.limits.wall_time, self.t)
+                self.end = wall_time_end(self.problem.scenario.limits.wall_time, self.t)
                 return
             try:
                 result = integrator.step(self.t, self.y, k1, sim.duration - self.t)
             except IntegratorStop as stop:
-                self.failure = str(stop)
+                self.end = RunEnd(EndReason.INTEGRATOR, self.t, str(stop))
                 return
             if result[0] is None:  # no step stays in D
                 return self.fail(result[1])
@@ -285,8 +285,8 @@ class _Run:
 
     def finish(self, started: float) -> EngineRun:
         """The logged rows with the controller's channels, evaluated in one batched call."""
-        if self.failure is not None:
-            self.events.append(Event(self.t, None, EventKind.FAILURE, self.failure))
+        if self.end is not None:
+            self.events.append(Event(self.t, None, EventKind.FAILURE, self.end.message or str(self.end.reason)))
         if self.t - self.rows[-1][0] > 1e-9:  # not already the last row (a multiple of log_interval)
             self.log(self.t, self.y)
         sim = self.sim
@@ -299,4 +299,4 @@ class _Run:
                    "omega_cmd": state[..., OMEGA]}
         return engine_run(EngineKind.KINEMATIC, self.problem, self.nav, t.astype(float), state.astype(float),
                           np.asarray(lyapunov, dtype=float), index.astype(int), columns, self.events,
-                          self.failure, wall_time=time.perf_counter() - started, info=info)
+                          self.end, wall_time=time.perf_counter() - started, info=info)

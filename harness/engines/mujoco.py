@@ -51,8 +51,8 @@ from harness import compiled
 from harness.engines.closed_loop import ClosedLoop
 from harness.engines.mapping import MappingState
 from harness.engines.problem import Problem
-from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import failure_reason
+from harness.engines.results import EndReason, EngineKind, EngineRun, Event, EventKind, RunEnd
+from harness.engines.rows import run_end
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
 
@@ -76,7 +76,7 @@ def run_mujoco(s: Problem | Scenario, progress=None) -> EngineRun:
 
 def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress=None) -> list[EngineRun]:
     """Run variants of one layout together (``nthread`` MuJoCo threads, 0: one per
-    core); a variant that fails ends alone, with its reason in ``EngineRun.failure``."""
+    core); a variant that fails ends alone, with its reason in ``EngineRun.end``."""
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
     keys = {layout_key(p.scenario) for p in problems}
@@ -155,7 +155,7 @@ class BatchRun(ClosedLoop):
         )
         if suspect.any():
             for b in np.flatnonzero(suspect).tolist():
-                self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch))
+                self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch, self.problems[b].params))
             self.failed |= suspect
 
     def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
@@ -200,7 +200,8 @@ class BatchRun(ClosedLoop):
     def simulation_error(self, t: float, err: SimulationError) -> None:
         """The variants MuJoCo failed to step end as failed, with MuJoCo's words."""
         for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
-            self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
+            self.fail(b, t, RunEnd(EndReason.SIMULATOR, t,
+                                   f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}"))
             self.failed[b] = True
 
     def runs(self, wall: float) -> list[EngineRun]:
@@ -211,7 +212,7 @@ class BatchRun(ClosedLoop):
             _, logged = self.log.rows(b)
             pos, quat = logged["body_pos"], logged["body_quat"]  # (T, nbody, 3), (T, nbody, 4)
             out.append(self.log.to_run(
-                b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
+                b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.ends[b],
                 collisions=self.collisions[b], exclude=("body_pos", "body_quat"), wall_time=wall / len(self.problems),
                 info=info, bodies={name: (np.ascontiguousarray(pos[:, j]), np.ascontiguousarray(quat[:, j]))
                                    for j, name in enumerate(self.body_ids)}, model=self.models[b],
@@ -256,16 +257,17 @@ def _car_bodies(model: mujoco.MjModel, n: int) -> dict[str, int]:
     return out
 
 
-def failure_for(b: int, t: float, measured, upright, ev, batch) -> str:
-    """The reason variant ``b`` has to end now (called only when one of the checks fires):
-    a non-finite state first, then a flipped car, a MuJoCo warning, the domain."""
+def failure_for(b: int, t: float, measured, upright, ev, batch, params) -> RunEnd:
+    """Why variant ``b`` (of unbatched ``params``) has to end now (called only when one of
+    the checks fires): a non-finite state first, then a flipped car, a MuJoCo warning,
+    the domain."""
     if np.all(np.isfinite(measured[b])):
         flipped = np.flatnonzero(upright[b] < UPRIGHT_MIN)
         if flipped.size:
-            return (f"robot {int(flipped[0])} flipped at t = {t:.3f} s "
-                    f"(chassis up axis z = {upright[b, flipped[0]]:.2f})")
+            return RunEnd(EndReason.TILTED, t, f"robot {int(flipped[0])} flipped at t = {t:.3f} s "
+                                               f"(chassis up axis z = {upright[b, flipped[0]]:.2f})")
         counts = batch.warning[b, :, 1]
         if np.any(counts > 0):
             w = int(np.flatnonzero(counts)[0])
-            return f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s"
-    return failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
+            return RunEnd(EndReason.SIMULATOR, t, f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s")
+    return run_end(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t, params)

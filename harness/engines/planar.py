@@ -63,7 +63,7 @@ from harness.engines.mapping import Command, MappingState
 from harness.engines.mujoco import layout_key
 from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
-from harness.engines.rows import failure_reason
+from harness.engines.rows import run_end
 from harness.scenario import Scenario
 from lbcs.integrate import rk4_defined
 from lbcs.model import OMEGA, V
@@ -149,7 +149,8 @@ class PlanarRun(ClosedLoop):
         the Lyapunov domain (there are no contacts: an obstacle is the domain's boundary)."""
         suspect = self.active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(suspect).tolist():
-            self.fail(b, t, failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t))
+            self.fail(b, t, run_end(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t,
+                                    self.problems[b].params))
         self.failed |= suspect
 
     def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
@@ -187,7 +188,7 @@ class PlanarRun(ClosedLoop):
 
     def runs(self, engine: str, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
-        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.failure[b],
+        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.ends[b],
                                 wall_time=wall / len(self.problems), info=self.info(b))
                 for b, p in enumerate(self.problems)]
 
@@ -201,7 +202,7 @@ def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
 def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None) -> list[EngineRun]:
     """Variants of one layout (``mujoco.layout_key``) together on ``engine``, with the
     compiled plant, controller and mapping where ``harness.compiled.available()``. A
-    variant that fails ends alone, with its reason in ``EngineRun.failure``."""
+    variant that fails ends alone, with its reason in ``EngineRun.end``."""
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
     if len({layout_key(p.scenario) for p in problems}) != 1:

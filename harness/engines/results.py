@@ -17,7 +17,8 @@ import numpy as np
 
 from harness.scenario.schema import EngineKind  # the engines' names are the scenario's words
 
-__all__ = ["COLUMNS", "EngineKind", "EngineRun", "Event", "EventKind", "RobotOutcome", "Visit"]
+__all__ = ["COLUMNS", "DomainExit", "EndReason", "EngineKind", "EngineRun", "Event", "EventKind", "ExitKind", "Outcome",
+           "RobotOutcome", "RunEnd", "Visit"]
 
 # The per-robot channels of every engine's ``<engine>.parquet``, after t, robot, the state,
 # lyapunov and waypoint; NaN where an engine has no such quantity (the kinematic robot has
@@ -36,6 +37,122 @@ class EventKind(StrEnum):
     COLLISION = "collision"  # a car touched something other than the floor (mujoco)
     CLAMP = "clamp"  # an actuator limit was reached (mujoco)
     FAILURE = "failure"  # the run ended as failed (``EngineRun.failure`` says why)
+
+
+class Outcome(StrEnum):
+    """The outcome class of an engine run and of a study's variant (``status``):
+    docs/metrics.md defines each."""
+
+    PASSED = "passed"  # ran to its end, every criterion holds
+    FAILED = "failed"  # ran to its end, a criterion fails
+    VIOLATED = "violated"  # ended early by the dynamics: the domain of L left, a chassis tilted
+    ERROR = "error"  # the software or the numerics: an exception, a non-finite state, a simulator fault
+    TIMEOUT = "timeout"  # limits.wall_time (--timeout) reached
+    INVALID = "invalid"  # the variant's scenario is refused (sweeps only)
+
+
+class EndReason(StrEnum):
+    """What ended an engine run (``RunEnd.reason``); ``END_OUTCOMES`` gives its class."""
+
+    REST = "rest"  # every robot rests in its target
+    DURATION = "duration"  # simulation.duration reached
+    LEFT_DOMAIN = "left_domain"  # a protective disc entered a wall's, an obstacle's or another robot's margin
+    LEFT_LIMITS = "left_limits"  # a limit term (5a)/(5b) went negative: speed or yaw rate past the scheme's set
+    TILTED = "tilted"  # a chassis tilted past 60 degrees (mujoco)
+    NON_FINITE = "non_finite"  # the state or the controls turned non-finite
+    DIVERGED = "diverged"  # the plant diverged: a car faster than 3 v_max (rows.BLOWUP_SPEED_FACTOR)
+    SIMULATOR = "simulator"  # MuJoCo raised an error or counted a warning that invalidates the step
+    INTEGRATOR = "integrator"  # dopri5 could not go on (step floor, limits.integrator_steps)
+    WALL_TIME = "wall_time"  # limits.wall_time reached
+
+
+#: the class of each end; None: the run ran to its end and its criteria decide
+END_OUTCOMES: dict[EndReason, Outcome | None] = {
+    EndReason.REST: None, EndReason.DURATION: None,
+    EndReason.LEFT_DOMAIN: Outcome.VIOLATED, EndReason.LEFT_LIMITS: Outcome.VIOLATED, EndReason.TILTED: Outcome.VIOLATED,
+    EndReason.NON_FINITE: Outcome.ERROR, EndReason.DIVERGED: Outcome.ERROR, EndReason.SIMULATOR: Outcome.ERROR, EndReason.INTEGRATOR: Outcome.ERROR,
+    EndReason.WALL_TIME: Outcome.TIMEOUT,
+}
+
+
+class ExitKind(StrEnum):
+    """How a robot left the domain of L (docs/metrics.md)."""
+
+    SAFETY = "safety"  # a wall's, an obstacle's (ellipse or landmark) or another robot's term: a margin entered
+    LIMIT = "limit"  # a limit term (5a)/(5b): the dynamic state left the kinematic scheme's set
+
+
+#: the kinds of avoidance function (``lbcs.KINDS``) that are limits, not margins
+LIMIT_KINDS = ("limits",)
+
+
+@dataclass(frozen=True)
+class DomainExit:
+    """Robot ``robot`` left the domain of L at ``time`` s through ``constraint`` (as
+    ``obstacles[12]``: the kind of ``lbcs.KINDS`` and its index), whose avoidance function
+    was then ``value``; ``clearance`` (m) the gap of its protective disc to that constraint
+    at that instant (None for a limit). With ``simulation.on_leaving_domain: continue``:
+    ``contact`` whether, after a safety exit, the robot then actually touched something
+    (mujoco: a contact event; the other engines: its disc overlapping), and
+    ``time_outside`` (s) how long, after a limit exit, it spent outside the limits."""
+
+    robot: int
+    time: float
+    constraint: str
+    value: float
+    clearance: float | None = None
+    contact: bool | None = None
+    time_outside: float | None = None
+
+    @property
+    def kind(self) -> ExitKind:
+        """Safety (a margin) or limit, from the constraint's kind."""
+        return ExitKind.LIMIT if self.constraint.split("[")[0] in LIMIT_KINDS else ExitKind.SAFETY
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form, with ``kind``."""
+        return {**asdict(self), "kind": str(self.kind)}
+
+
+@dataclass(frozen=True)
+class RunEnd:
+    """What ended a run (``summary.json``: ``engines.<engine>.end``): ``reason``, the
+    simulated ``time`` (s), ``message`` (the ``failure`` text of a run that ended early,
+    else None) and, for a run that left the domain, the exit that ended it (``exit``).
+    ``exits`` lists every exit of a run that went on after them (``continue``)."""
+
+    reason: EndReason
+    time: float
+    message: str | None = None
+    exit: DomainExit | None = None
+    exits: tuple[DomainExit, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "reason", EndReason(self.reason))
+        object.__setattr__(self, "exits", tuple(self.exits))
+
+    @property
+    def early(self) -> bool:
+        """The run ended before its end (rest or duration): its metrics are truncated."""
+        return END_OUTCOMES[self.reason] is not None
+
+    @property
+    def outcome(self) -> Outcome | None:
+        """The class this end gives the run: violated, error or timeout for an early end,
+        violated for a run that went on after a safety exit, None where the criteria decide."""
+        early = END_OUTCOMES[self.reason]
+        if early is not None:
+            return early
+        return Outcome.VIOLATED if any(e.kind is ExitKind.SAFETY for e in self.exits) else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: reason, time, message, then the exit's robot, constraint,
+        value, clearance (null unless the domain ended the run) and the exits."""
+        x = self.exit
+        return {"reason": str(self.reason), "time": self.time, "message": self.message,
+                "robot": x.robot if x else None, "constraint": x.constraint if x else None,
+                "value": x.value if x else None, "clearance": x.clearance if x else None,
+                "exits": [e.to_dict() for e in self.exits]}
 
 
 @dataclass(frozen=True)
@@ -115,7 +232,7 @@ class EngineRun:
     robots: tuple[RobotOutcome, ...]
     columns: dict[str, np.ndarray] = field(default_factory=dict)
     events: tuple[Event, ...] = ()
-    failure: str | None = None  # reason the run ended early as failed
+    end: RunEnd | None = None  # what ended the run; None: built by hand, ``run_end`` infers it
     wall_time: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
     bodies: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
@@ -129,6 +246,21 @@ class EngineRun:
         set_(self, "columns", {k: _read_only(v) for k, v in self.columns.items()})
         set_(self, "robots", tuple(self.robots))
         set_(self, "events", tuple(self.events))
+        if self.end is None:
+            t_end = float(self.t[-1]) if len(self.t) else 0.0
+            set_(self, "end", RunEnd(EndReason.DURATION, t_end))
+
+    @property
+    def failure(self) -> str | None:
+        """Why the run ended early (``end.message``), None when it ran to its end."""
+        assert self.end is not None
+        return self.end.message
+
+    @property
+    def status(self) -> Outcome | None:
+        """The class its end gives the run (``RunEnd.outcome``); None: its criteria decide."""
+        assert self.end is not None
+        return self.end.outcome
 
     @property
     def n_robots(self) -> int:
@@ -140,6 +272,7 @@ class EngineRun:
         return {
             "robots": [r.to_dict() for r in self.robots],
             "failure": self.failure,
+            "end": self.end.to_dict() if self.end is not None else None,
             "wall_time": self.wall_time,
             "simulated_time": float(self.t[-1]) if len(self.t) else 0.0,
             **self.info,

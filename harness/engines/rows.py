@@ -9,10 +9,22 @@ import numpy as np
 
 from harness.engines.navigation import TARGET, Navigator
 from harness.engines.problem import Problem
-from harness.engines.results import COLUMNS, EngineKind, EngineRun, Event, RobotOutcome
+from harness.engines.results import (
+    COLUMNS,
+    LIMIT_KINDS,
+    DomainExit,
+    EndReason,
+    EngineKind,
+    EngineRun,
+    Event,
+    RobotOutcome,
+    RunEnd,
+)
 from lbcs import Avoidance, domain_violations
-from lbcs.clearance import clearance
-from lbcs.model import positions
+from lbcs.clearance import clearance, signed_distance_to_ellipse
+from lbcs.control import Violation
+from lbcs.model import V, positions
+from lbcs.params import Params
 
 
 def wall_deadline(started: float, wall_time: float | None) -> float | None:
@@ -28,9 +40,10 @@ def wall_budget(variants) -> np.ndarray | None:
     return limits * len(variants) if np.isfinite(limits).any() else None
 
 
-def wall_time_failure(wall_time: float | None, t: float) -> str:
-    """The failure reason of a run stopped by ``limits.wall_time`` at simulated time ``t``."""
-    return f"timed out: wall-time limit of {wall_time or 0.0:g} s (limits.wall_time, --timeout) reached at t = {t:.3f} s"
+def wall_time_end(wall_time: float | None, t: float) -> RunEnd:
+    """The end of a run stopped by ``limits.wall_time`` at simulated time ``t``."""
+    return RunEnd(EndReason.WALL_TIME, t, f"timed out: wall-time limit of {wall_time or 0.0:g} s "
+                                          f"(limits.wall_time, --timeout) reached at t = {t:.3f} s")
 
 
 def logged_periods(log_interval: float, period: float, ticks: int) -> np.ndarray:
@@ -85,13 +98,13 @@ class BatchRowLog:
         return np.array(self.t)[idx], {k: v[idx, b] for k, v in self._stacked.items() if k != "logged"}
 
     def to_run(self, b: int, engine: str, problem: Problem, nav: Navigator, events: list[Event],
-               failure: str | None, collisions=None, exclude=(), **facts) -> EngineRun:
+               end: RunEnd | None, collisions=None, exclude=(), **facts) -> EngineRun:
         """Run ``b``'s ``EngineRun`` (``exclude``: arrays logged that are not columns);
         ``facts`` as for :func:`engine_run`."""
         t, a = self.rows(b)
         columns = {k: v for k, v in a.items() if k not in ("state", "lyapunov", "waypoint", *exclude)}
         return engine_run(engine, problem, nav, t, a["state"], a["lyapunov"], a["waypoint"], columns, events,
-                          failure, collisions, **facts)
+                          end, collisions, **facts)
 
 
 class BufferedRowLog(BatchRowLog):
@@ -125,13 +138,14 @@ class BufferedRowLog(BatchRowLog):
 
 def engine_run(
     engine: str, problem: Problem, nav: Navigator, t: np.ndarray, state: np.ndarray, lyapunov: np.ndarray,
-    waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], failure: str | None,
+    waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], end: RunEnd | None,
     collisions=None, *, wall_time: float = 0.0, info: dict | None = None, bodies: dict | None = None,
     model=None,
 ) -> EngineRun:
     """An ``EngineRun`` from logged rows (t (T,), state (T, n, 5), lyapunov and waypoint
     (T, n), further (T, n) columns): outcomes per robot from the navigator's bookkeeping,
     clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
+    ``end`` what ended it (None: it ran to its end, ``ran_to_end`` says how);
     ``wall_time`` (s), ``info``, ``bodies`` and ``model`` as in ``EngineRun``."""
     gap = clearance(positions(state), problem.params)  # (T, n)
     given = {**columns, "clearance": gap}
@@ -156,21 +170,70 @@ def engine_run(
             )
         )
     return EngineRun(engine=EngineKind(engine), t=t, state=state, lyapunov=lyapunov, waypoint=waypoint,
-                     robots=tuple(robots), columns=columns, events=tuple(events), failure=failure,
-                     wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
+                     robots=tuple(robots), columns=columns, events=tuple(events),
+                     end=end if end is not None else ran_to_end(problem, float(t[-1])), wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
 
 
-def failure_reason(state: np.ndarray, avoidance: Avoidance, t: float) -> str:
-    """Why a run at ``state`` (any shape) fails at ``t`` s: a non-finite state, else the
-    first violation of the domain D of (9) in ``avoidance`` (of that state), else
-    non-finite controls. The same words on every engine."""
+def ran_to_end(problem: Problem, t: float) -> RunEnd:
+    """The end of a run that stopped at ``t`` s without ending early: at
+    ``simulation.duration`` (or past it, by less than a control period), else at rest."""
+    return RunEnd(EndReason.DURATION if t >= problem.scenario.simulation.duration - 1e-9 else EndReason.REST, t)
+
+
+def constraint_clearance(position: np.ndarray, params: Params, kind: str, robot: int, index: int) -> float | None:
+    """The signed gap (m) of robot ``robot``'s protective disc to constraint ``kind[index]``
+    (``lbcs.KINDS``) at positions ``position`` (n, 2) of an unbatched ``params``: to the
+    wall, the ellipse itself (as ``lbcs.clearance``), the other robot's disc, the landmark
+    point; None for a limit, which has no distance."""
+    p, r_v = np.asarray(position, dtype=float)[robot], float(params.r_v[robot])
+    if kind == "walls":
+        x, y = p
+        eta1, eta2 = params.workspace
+        return float((x, eta1 - x, y, eta2 - y)[index] - r_v)
+    if kind == "robots":
+        return float(np.hypot(*(p - position[index])) - r_v - float(params.r_v[index]))
+    if kind == "obstacles":
+        gap = signed_distance_to_ellipse(p, params.obstacle_center[index], params.obstacle_semi_axes[index],
+                                         params.obstacle_angle[index])
+        return float(gap) - r_v
+    if kind == "landmarks":
+        return float(np.hypot(*(p - params.landmarks[index])) - r_v)
+    return None
+
+
+def domain_exit(v: Violation, state: np.ndarray, params: Params, t: float) -> DomainExit:
+    """One violation ``v`` of the domain at ``state`` (n, 5) as a ``DomainExit`` at ``t`` s."""
+    return DomainExit(robot=v.robot, time=float(t), constraint=f"{v.kind}[{v.index}]", value=v.value,
+                      clearance=constraint_clearance(positions(state), params, v.kind, v.robot, v.index))
+
+
+# A car faster than this many times its v_max has a diverged plant, not a dynamics that
+# left the domain: the domain holds the controller's reference speed below v_max, and the
+# leash and the torque limit keep the car near it (a 0.5 s MuJoCo step threw a car 12 m
+# in one step at 46 m/s, v_max 10; the paper presets' cars stay below 1.1 v_max).
+BLOWUP_SPEED_FACTOR = 3.0
+
+
+def run_end(state: np.ndarray, avoidance: Avoidance, t: float, params: Params) -> RunEnd:
+    """Why a run at ``state`` (n, 5) of the unbatched ``params`` ends at ``t`` s: a
+    non-finite state, or one whose speed passes ``BLOWUP_SPEED_FACTOR`` v_max (errors: the
+    numerics), else the first violation of the domain D of (9) in ``avoidance`` (of that
+    state; a margin before a limit, ``lbcs.domain_violations``' order), else non-finite
+    controls. The same words and data on every engine; ``message`` is the ``failure`` text."""
     if not np.all(np.isfinite(state)):
-        return f"non-finite state at t = {t:.3f} s"
+        return RunEnd(EndReason.NON_FINITE, t, f"non-finite state at t = {t:.3f} s")
+    fast = np.flatnonzero(np.abs(state[:, V]) > BLOWUP_SPEED_FACTOR * params.v_max)
+    if fast.size:
+        i = int(fast[0])
+        return RunEnd(EndReason.DIVERGED, t, f"the plant diverged at t = {t:.3f} s: robot {i} at "
+                                             f"{state[i, V]:.3g} m/s, over {BLOWUP_SPEED_FACTOR:g} v_max")
     violations = domain_violations(avoidance)
     if not violations:
-        return f"non-finite controls at t = {t:.3f} s"
+        return RunEnd(EndReason.NON_FINITE, t, f"non-finite controls at t = {t:.3f} s")
     v = violations[0]
-    return f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} = {v.value:.3g}"
+    reason = EndReason.LEFT_LIMITS if v.kind in LIMIT_KINDS else EndReason.LEFT_DOMAIN
+    return RunEnd(reason, t, f"left the Lyapunov domain at t = {t:.3f} s: {v.kind}[{v.index}] of robot {v.robot} "
+                             f"= {v.value:.3g}", exit=domain_exit(v, state, params, t))
 
 
 def overlap_events(gap: np.ndarray) -> np.ndarray:

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.sweeps.stats import fmt, fmt_m, groups, max_deviation, pct, robot_values, stats, wilson
+from harness.sweeps.rows import engine_key
+from harness.sweeps.stats import STATUSES, fmt, fmt_m, groups, max_deviation, pct, robot_values, stats, wilson
 from harness.sweeps.traction import FRICTION_KEY, traction_section
 
 __all__ = ["FRICTION_KEY", "MEASURED_VARIANTS", "cars_section", "groups", "plot_heatmap", "plot_parameter", "stats",
@@ -30,29 +31,36 @@ def _figure():
     return Figure(figsize=(6.4, 4.0), dpi=100, layout="constrained")
 
 
+#: the stacked bars' classes and colours (timeout joins error's bar colour family)
+BAR_COLOURS = {"passed": "tab:green", "failed": "tab:orange", "violated": "tab:red", "error": "tab:gray",
+               "timeout": "tab:purple"}
+
+
 def plot_parameter(path: Path, key: str, gs, log: bool) -> None:
-    """PNG ``path``: the pass rate (95 % Wilson) and the mean path deviation across ``key``."""
+    """PNG ``path``: per value of ``key`` the outcome shares of the judged variants as
+    stacked bars (passed, failed, violated, error, timeout), and the mean path deviation of
+    the finished runs on a second axis."""
     fig = _figure()
     ax = fig.add_subplot()
     st = [stats(rows) for _, _, rows in gs]
-    numeric = all(x is not None for _, x, _ in gs)
-    x = np.array([g[1] for g in gs], dtype=float) if numeric else np.arange(len(gs), dtype=float)
-    rate = np.array([s["rate"] for s in st])
-    err = np.array([[s["rate"] - s["lo"] for s in st], [s["hi"] - s["rate"] for s in st]])
-    ax.errorbar(x, rate, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="pass rate (95 % Wilson)")
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_xlabel(key)
-    ax.set_ylabel("pass rate", color="tab:blue")
-    if numeric and log and np.all(x > 0):
-        ax.set_xscale("log")
-    if not numeric:
-        ax.set_xticks(x, [g[0] for g in gs], rotation=30)
+    x = np.arange(len(gs), dtype=float)
+    bottom = np.zeros(len(gs))
+    for status, colour in BAR_COLOURS.items():
+        share = np.array([s["counts"][status] / s["n"] if s["n"] else 0.0 for s in st])
+        if share.any() or status in ("passed", "failed", "violated", "error"):
+            ax.bar(x, share, bottom=bottom, color=colour, label=status, width=0.7)
+        bottom += share
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel(key + (" (log spaced)" if log else ""))
+    ax.set_ylabel("share of variants")
+    ax.set_xticks(x, [g[0] for g in gs], rotation=30)
     dev = np.array([s["mean_dev"] for s in st])
     if np.any(np.isfinite(dev)):
         ax2 = ax.twinx()
-        ax2.plot(x, dev, "s--", color="tab:red", label="mean path deviation")
-        ax2.set_ylabel("mean path deviation (m)", color="tab:red")
-    ax.set_title(f"pass rate and mean path deviation across {key}")
+        ax2.plot(x, dev, "kD--", label="mean path deviation (finished runs)")
+        ax2.set_ylabel("mean path deviation of finished runs (m)")
+    ax.legend(loc="upper left", fontsize=7, ncols=5)
+    ax.set_title(f"outcomes across {key}")
     fig.savefig(path)
 
 
@@ -97,10 +105,10 @@ def _cell(text) -> str:
 
 
 def worst_variants(rows: list[dict]) -> list[dict]:
-    """The variants that did not pass, worst first: errors, then failed criteria, then
-    invalid draws; within each, the largest max path deviation first."""
+    """The variants that did not pass, worst first: errors, timeouts, violations, then
+    failed criteria, then invalid draws; within each, the largest max path deviation first."""
     bad = [r for r in rows if not r["passed"]]
-    rank = {"error": 0, "failed": 1, "invalid": 2}
+    rank = {"error": 0, "timeout": 1, "violated": 2, "failed": 3, "invalid": 4}
     bad.sort(key=lambda r: (rank.get(r["status"], 3), -np.nan_to_num(max_deviation(r), nan=-1.0)))
     return bad
 
@@ -165,6 +173,7 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
         except Exception as err:
             lines += [f"(heat map failed: {err})", ""]
     lines += engine_section(p, rows)
+    lines += ends_section(p, rows)
     if FRICTION_KEY in keys:
         t_lines, t_notes = traction_section(p, rows, keys)
         lines += t_lines
@@ -172,7 +181,8 @@ def write_report(out: Path, p, rows: list[dict], meta: dict, worst: int = 10) ->
     lines += _worst_section(rows, keys, worst)
     lines += ["## Files", "",
               "- `results.parquet`: one row per variant (variant_id, seed, one column per varied key, status, "
-              "passed, failure, criteria_failed, criteria as JSON, robotN_* metrics)",
+              "passed, failure, truncated, criteria_failed, criteria as JSON, per engine <engine>_status and "
+              "<engine>_end_* (what ended the run), robotN_* metrics)",
               "- `parts/`: the rows as they finished, one file per chunk; `study.json`: the study's arguments", ""]
     path = out / "report.md"
     tmp = path.with_name("report.md.tmp")
@@ -194,31 +204,67 @@ def _engine_columns(engine: str, engines) -> tuple[str, str, str | None]:
 
 
 def engine_section(p, rows: list[dict]) -> list[str]:
-    """Per engine of the study (the fidelity ladder's order): robots at their targets, the
-    mean arrival time and the largest path deviation from the kinematic run, over the
-    variants that ran (invalid ones left out)."""
+    """Per engine of the study (the fidelity ladder's order): its outcome classes, robots at
+    their targets, and over the variants whose run of it and of kinematic finished (ran to
+    their end) the mean arrival time and the largest path deviation from the kinematic run
+    (invalid variants left out)."""
     from harness.engines import ENGINES
 
     engines = [e for e in ENGINES if e in p.base.simulation.engines]
     judged = [r for r in rows if r["status"] != "invalid"]
     lines = ["## Per engine", "",
-             "| engine | robots at target | mean arrival time (s) | max path deviation from kinematic (m) |",
-             "|---|---|---|---|"]
+             "| engine | passed / failed / violated / error / timeout | robots at target | finished runs "
+             "| mean arrival time (s, finished) | max path deviation from kinematic (m, finished) |",
+             "|---|---|---|---|---|---|"]
     for engine in engines:
         reached_key, arrival_key, dev_key = _engine_columns(engine, engines)
+        key = engine_key(engine)
         flag = re.compile(rf"robot\d+_{reached_key}$")
         reached = [bool(v) for r in judged for k, v in r.items() if flag.match(k) and isinstance(v, (bool, np.bool_))]
-        arrival = [v for r in judged for v in robot_values(r, arrival_key)]
-        deviation = [v for r in judged for v in robot_values(r, dev_key)] if dev_key else []
-        lines.append(f"| {engine} | {int(sum(reached))}/{len(reached)} | "
+        whole = [r for r in judged if _ran_to_end(r, key) and (dev_key is None or _ran_to_end(r, "kinematic"))]
+        arrival = [v for r in whole for v in robot_values(r, arrival_key)]
+        deviation = [v for r in whole for v in robot_values(r, dev_key)] if dev_key else []
+        classes = " / ".join(str(sum(1 for r in judged if r.get(key + "_status") == c)) for c in STATUSES[:5])
+        lines.append(f"| {engine} | {classes} | {int(sum(reached))}/{len(reached)} | {len(whole)}/{len(judged)} | "
                      f"{f'{np.mean(arrival):.3g}' if arrival else '-'} | {fmt_m(max(deviation)) if deviation else '-'} |")
     return lines + [""]
+
+
+def _ran_to_end(row: dict, key: str) -> bool:
+    """Whether the row's run of the engine ``key`` (a column prefix) ran to its end."""
+    return row.get(key + "_end_reason") in ("rest", "duration")
+
+
+def ends_section(p, rows: list[dict]) -> list[str]:
+    """What ended the runs that ended early, per engine: how many by each reason and, for
+    the domain, by each robot and constraint, with the times and clearances (m) at the end."""
+    from harness.engines import ENGINES
+
+    lines = ["## What ended the runs that ended early", ""]
+    table = []
+    for engine in (e for e in ENGINES if e in p.base.simulation.engines):
+        key = engine_key(engine)
+        early = [r for r in rows if r.get(key + "_end_reason") not in (None, "rest", "duration")]
+        by: dict[tuple, list[dict]] = {}
+        for r in early:
+            what = (r[key + "_end_reason"], r.get(key + "_end_robot"), r.get(key + "_end_constraint"))
+            by.setdefault(what, []).append(r)
+        for (reason, robot, constraint), rs in sorted(by.items(), key=lambda kv: (-len(kv[1]), str(kv[0]))):
+            times = [r[key + "_end_time"] for r in rs if r.get(key + "_end_time") is not None]
+            gaps = [r[key + "_end_clearance"] for r in rs if r.get(key + "_end_clearance") is not None]
+            table.append(f"| {engine} | {reason} | {'-' if robot is None else robot} | {constraint or '-'} | "
+                         f"{len(rs)} | {f'{min(times):.3g} - {max(times):.3g}' if times else '-'} | "
+                         f"{f'{min(gaps):.3g} - {max(gaps):.3g}' if gaps else '-'} |")
+    if not table:
+        return lines + ["Every run ran to its end (rest in the targets or the duration).", ""]
+    return lines + ["| engine | reason | robot | constraint | runs | at t (s) | clearance then (m) |",
+                    "|---|---|---|---|---|---|---|", *table, ""]
 
 
 def _summary_lines(p, rows: list[dict], meta: dict) -> list[str]:
     """The report's head: the study, its counts, the pass rate and the varied keys."""
     st = stats(rows)
-    counts = {s: sum(1 for r in rows if r["status"] == s) for s in ("passed", "failed", "error", "invalid")}
+    counts = st["counts"]
     seeds = meta.get("seeds", 1)
     return [
         f"# Sweep of {p.base.name}", "",
@@ -227,7 +273,9 @@ def _summary_lines(p, rows: list[dict], meta: dict) -> list[str]:
         f"- mode: {meta.get('mode')}" + (f", {meta.get('samples')} samples, sample seed {meta.get('sample_seed')}"
                                          if meta.get("samples") else ""),
         f"- variants: {len(p.variants)} planned, {len(rows)} recorded: {counts['passed']} passed, "
-        f"{counts['failed']} failed criteria, {counts['error']} errors (raised or blew up), "
+        f"{counts['failed']} failed (ran to their end, a criterion fails), {counts['violated']} violated "
+        f"(ended early by the dynamics: the domain of L left, a chassis tilted), {counts['error']} error "
+        f"(raised or blew up), {counts['timeout']} timeout, "
         f"{counts['invalid']} invalid parameters (left out of the rates)",
         f"- **pass rate {pct(st['rate'])}** (95 % Wilson interval {pct(st['lo'])} - {pct(st['hi'])}, "
         f"n = {st['n']})",
@@ -242,22 +290,27 @@ def _parameter_section(out: Path, p, rows: list[dict], key: str) -> list[str]:
     """The pass rate per value of ``key`` as a table, and its plot (not for ``seed``)."""
     gs = groups(rows, key)
     lines = [f"### {key}", "",
-             "| value | n | passed | pass rate | 95 % interval | mean path deviation (m) "
-             "| max path deviation (m) | time above traction limit (s, longest) | errors | invalid |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "Outcomes per value; path deviations over the finished runs only (those that ran to their "
+             "end: the runs a violation, an error or a timeout cut short are left out), how many in `finished`.", "",
+             "| value | n | passed | failed | violated | error | timeout | pass rate | 95 % interval | finished "
+             "| mean path deviation (m, finished) | max path deviation (m, finished) "
+             "| time above traction limit (s, longest) | invalid |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, _, rs in gs:
         s = stats(rs)
+        c = s["counts"]
         above = [v for r in rs for v in robot_values(r, "time_above_traction_limit")]
-        lines.append(f"| {label} | {s['n']} | {s['passed']} | {pct(s['rate'])} | "
-                     f"{pct(s['lo'])} - {pct(s['hi'])} | {fmt_m(s['mean_dev'])} | {fmt_m(s['max_dev'])} | "
-                     f"{fmt_m(max(above)) if above else '-'} | {s['errors']} | {s['invalid']} |")
+        lines.append(f"| {label} | {s['n']} | {c['passed']} | {c['failed']} | {c['violated']} | {c['error']} | "
+                     f"{c['timeout']} | {pct(s['rate'])} | {pct(s['lo'])} - {pct(s['hi'])} | {s['n_finished']} | "
+                     f"{fmt_m(s['mean_dev'])} | {fmt_m(s['max_dev'])} | "
+                     f"{fmt_m(max(above)) if above else '-'} | {s['invalid']} |")
     lines.append("")
     if gs and key != "seed":
         png = f"pass_rate_{_slug(key)}.png"
         spec = next((a.spec for a in p.axes if a.key == key), "")
         try:
             plot_parameter(out / png, key, gs, spec.startswith("log:"))
-            lines += [f"![pass rate across {key}]({png})", ""]
+            lines += [f"![outcomes across {key}]({png})", ""]
         except Exception as err:  # a plot that fails costs the picture, not the report
             lines += [f"(plot failed: {err})", ""]
     return lines

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from harness.compare.comparison import Comparison
-from harness.engines.results import EngineRun
+from harness.compare.validation import engine_status, run_status
+from harness.engines.results import EngineRun, ExitKind, Outcome
 from harness.scenario import Scenario
 from harness.sweeps.config import Engines, error_text, resolve
 
@@ -21,12 +22,13 @@ def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict
     """One row of results.parquet (columns: ``row_columns``)."""
     row: dict[str, Any] = {"variant_id": vid, "seed": seed}
     row.update(params)
-    row.update(status="error", passed=False, failure=reason, criteria_failed="", criteria="[]",
-               wall_time=float(wall_time), note=note)
+    row.update(status=str(Outcome.ERROR), passed=False, failure=reason, criteria_failed="", criteria="[]",
+               truncated=False, wall_time=float(wall_time), note=note)
     if s is None or (reason is not None and not runs):
         if s is None:
-            row["status"] = "invalid"
+            row["status"] = str(Outcome.INVALID)
         return row
+    _end_columns(row, runs, [])
     comparison = None
     try:
         if "kinematic" in runs and "mujoco" in runs:
@@ -44,11 +46,41 @@ def result_row(vid: str, seed: int, params: dict, s: Scenario | None, runs: dict
     ])
     run_failure = next((f"{name}: {r.failure}" for name, r in runs.items() if r.failure), None)
     row["failure"] = reason or run_failure
-    if row["failure"] is None:
-        row["passed"] = not failed and len(runs) == len(s.simulation.engines)
-        row["status"] = "passed" if row["passed"] else "failed"
+    status = run_status(runs, criteria, raised=reason is not None, complete=len(runs) == len(s.simulation.engines))
+    row["status"], row["passed"] = str(status), status is Outcome.PASSED
+    _end_columns(row, runs, criteria)
     _metrics(row, s, runs, comparison)
     return row
+
+
+def engine_key(engine: str) -> str:
+    """An engine's name as a column prefix: ``single-track`` -> ``single_track``."""
+    return engine.replace("-", "_")
+
+
+def _end_columns(row: dict, runs: dict[str, EngineRun], criteria) -> None:
+    """Per engine ``<engine>_status`` (its outcome class), ``<engine>_end_reason``,
+    ``_end_time`` (s) and, where the domain ended it, ``_end_robot``, ``_end_constraint``,
+    ``_end_clearance`` (m); after exits it went on from (``continue``) ``_safety_exits``,
+    ``_contact_after_exit`` and ``_time_outside_limits`` (s, summed over its robots).
+    ``truncated``: some engine's run ended early, so its deviations and arrivals are those
+    of a run cut short (the report's statistics leave such rows out)."""
+    for engine, run in runs.items():
+        end, p = run.end, engine_key(engine) + "_"
+        assert end is not None
+        status = engine_status(engine, run, criteria) if criteria else run.status
+        row[p + "status"] = None if status is None else str(status)
+        x = end.exit
+        row.update({p + "end_reason": str(end.reason), p + "end_time": _f(end.time),
+                    p + "end_robot": x.robot if x else None, p + "end_constraint": x.constraint if x else None,
+                    p + "end_clearance": _f(x.clearance) if x else None})
+        if end.exits:
+            safety = [e for e in end.exits if e.kind is ExitKind.SAFETY]
+            row[p + "safety_exits"] = len(safety)
+            row[p + "contact_after_exit"] = any(bool(e.contact) for e in safety)
+            row[p + "time_outside_limits"] = _f(sum(e.time_outside or 0.0 for e in end.exits
+                                                    if e.kind is ExitKind.LIMIT))
+        row["truncated"] = bool(row["truncated"] or end.early)
 
 
 def _plain(x):

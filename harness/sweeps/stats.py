@@ -1,7 +1,8 @@
-"""The numbers of a sweep report: pass rates with 95 % Wilson score intervals, rows
-grouped by a parameter's values (quantile bins when they are many), path deviations.
-Variants whose parameters the schema refused (``invalid``) are counted but left out of
-the rates."""
+"""The numbers of a sweep report: pass rates with 95 % Wilson score intervals, the
+outcome shares, rows grouped by a parameter's values (quantile bins when they are many),
+path deviations. Variants whose parameters the schema refused (``invalid``) are counted
+but left out of the rates; deviations are over the finished runs only (a row's
+``truncated`` flag: an engine's run ended early, so its deviations are a stub's)."""
 
 from __future__ import annotations
 
@@ -82,17 +83,29 @@ def max_deviation(row: dict) -> float:
     return float(np.max(vals)) if vals else float("nan")
 
 
+#: the outcome classes of a study's variants, in the report's order (``status``)
+STATUSES = ("passed", "failed", "violated", "error", "timeout", "invalid")
+
+
+def finished(row: dict) -> bool:
+    """A judged row whose runs all ran to their end (not ``truncated``, not an error
+    without runs): its deviations and arrival times are those of whole runs."""
+    return row["status"] != "invalid" and not row.get("truncated") and row["status"] not in ("error", "timeout")
+
+
 def stats(rows: list[dict]) -> dict:
-    """Counts, pass rate with its Wilson interval, and path deviations (m) of ``rows``."""
+    """Counts per outcome class (``STATUSES``), pass rate with its Wilson interval, and
+    path deviations (m) over the finished rows (``finished``; ``n_finished`` of them)."""
     judged = [r for r in rows if r["status"] != "invalid"]
     k, n = sum(1 for r in judged if r["passed"]), len(judged)
     lo, hi = wilson(k, n)
-    dev = [mean_deviation(r) for r in judged]
-    mdev = [max_deviation(r) for r in judged]
+    whole = [r for r in judged if finished(r)]
+    dev = [mean_deviation(r) for r in whole]
+    mdev = [max_deviation(r) for r in whole]
+    counts = {status: sum(1 for r in rows if r["status"] == status) for status in STATUSES}
     return {
         "n": n, "passed": k, "rate": k / n if n else float("nan"), "lo": lo, "hi": hi,
-        "errors": sum(1 for r in judged if r["status"] == "error"),
-        "invalid": len(rows) - n,
+        "counts": counts, "errors": counts["error"], "invalid": len(rows) - n, "n_finished": len(whole),
         "mean_dev": float(np.nanmean(dev)) if any(np.isfinite(dev)) else float("nan"),
         "max_dev": float(np.nanmax(mdev)) if any(np.isfinite(mdev)) else float("nan"),
     }

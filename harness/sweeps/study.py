@@ -26,7 +26,7 @@ class SweepResult:
     total: int  # variants in the plan
     ran: int  # run by this call (the rest were already recorded)
     passed: int
-    failed: int  # criteria failed
+    failed: int  # ran to their end, a criterion failed
     errors: int  # raised, blew up
     invalid: int  # parameters refused by the schema
     wall_time: float
@@ -34,18 +34,24 @@ class SweepResult:
     report: Path | None
     batched_fallbacks: int = 0
     notes: list[str] = field(default_factory=list)
+    violated: int = 0  # ended early by the dynamics (the domain of L left, a chassis tilted)
+    timeout: int = 0  # limits.wall_time (--timeout) reached
+
+    @property
+    def judged(self) -> int:
+        """The variants judged: every class but invalid."""
+        return self.passed + self.failed + self.violated + self.errors + self.timeout
 
     @property
     def pass_rate(self) -> float:
         """Passed over judged variants (invalid ones left out); NaN with none judged."""
-        n = self.passed + self.failed + self.errors
-        return self.passed / n if n else float("nan")
+        return self.passed / self.judged if self.judged else float("nan")
 
 
 @dataclass(frozen=True)
 class SweepStatus:
     """Where a study stands, for a progress display: variants recorded so far by the
-    ``status`` of their rows (passed, failed, error, invalid), the wall time of this call
+    ``status`` of their rows (passed, failed, error, invalid, violated, timeout), the wall time of this call
     and the seconds left at its rate so far (``eta`` None before its first variant)."""
 
     done: int
@@ -56,6 +62,8 @@ class SweepStatus:
     invalid: int
     elapsed: float
     eta: float | None
+    violated: int = 0
+    timeout: int = 0
 
 
 def chunk_size_for(todo: int, jobs: int, cores: int) -> int:
@@ -167,7 +175,8 @@ def _finish(out: Path, p: Plan, store: Store, meta: dict, report: bool, tally: _
         out=out, total=len(p.variants), ran=tally.ran, passed=statuses.count("passed"),
         failed=statuses.count("failed"), errors=statuses.count("error"), invalid=statuses.count("invalid"),
         wall_time=time.perf_counter() - t0, results=out / "results.parquet", report=report_path,
-        batched_fallbacks=tally.fallbacks, notes=notes,
+        batched_fallbacks=tally.fallbacks, notes=notes, violated=statuses.count("violated"),
+        timeout=statuses.count("timeout"),
     )
 
 
@@ -208,7 +217,7 @@ class _Tally:
         elapsed = time.perf_counter() - self.started
         eta = 0.0 if done >= total else (elapsed / self.ran * (total - done) if self.ran else None)
         self.progress(SweepStatus(done, total, status["passed"], status["failed"], status["error"],
-                                  status["invalid"], elapsed, eta))
+                                  status["invalid"], elapsed, eta, status["violated"], status["timeout"]))
 
     def on_rows(self, rows: list[dict], _chunk) -> None:
         """A finished chunk's rows: stored, counted, reported."""
