@@ -222,6 +222,13 @@ def runs_both(s, monkeypatch, **kw):
 
 def assert_runs_agree(a, b):
     assert a.failure == b.failure
+    ea, eb = a.end, b.end  # the same end data: reason, time, the exit's robot and constraint, its numbers
+    assert (ea.reason, ea.time, ea.message, ea.exits) == (eb.reason, eb.time, eb.message, eb.exits)
+    assert (ea.exit is None) == (eb.exit is None)
+    if ea.exit is not None:
+        assert (ea.exit.robot, ea.exit.constraint, ea.exit.time) == (eb.exit.robot, eb.exit.constraint, eb.exit.time)
+        np.testing.assert_allclose([ea.exit.value, ea.exit.clearance], [eb.exit.value, eb.exit.clearance],
+                                   rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_allclose(a.state, b.state, rtol=0, atol=1e-9)
     assert a.columns.keys() == b.columns.keys()
@@ -254,6 +261,18 @@ def test_compiled_loop_equals_numpy_loop_on_paper_fig4(monkeypatch):
     numpy_run, compiled_run = runs_both(s, monkeypatch)
     assert compiled_run.info["compiled"] and not numpy_run.info["compiled"]
     assert any(e.kind == "clamp" for e in compiled_run.events)
+    assert_runs_agree(numpy_run, compiled_run)
+
+
+def test_compiled_loop_gives_numpys_end_where_a_car_cannot_brake(monkeypatch):
+    """paper-fig4 at friction 0.2: robot 1 enters obstacle 12's margin at 0.7 s on both
+    loops, with the same end data (the README study's violated runs)."""
+    s = override(override(load("paper-fig4"), "simulation.duration", 3.0), "physics.friction[0]", 0.2)
+    numpy_run, compiled_run = runs_both(s, monkeypatch)
+    assert compiled_run.info["compiled"] and not numpy_run.info["compiled"]
+    end = compiled_run.end
+    assert (end.reason, end.exit.robot, end.exit.constraint) == ("left_domain", 1, "obstacles[12]")
+    assert end.time == pytest.approx(0.7) and compiled_run.status == "violated"
     assert_runs_agree(numpy_run, compiled_run)
 
 

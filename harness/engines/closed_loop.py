@@ -19,6 +19,7 @@ from collections import deque
 
 import numpy as np
 
+from harness.engines.leaving import Leaving
 from harness.engines.mapping import (
     Command,
     MappingParams,
@@ -86,6 +87,7 @@ class ClosedLoop:
         self.active, self.failed = np.ones(B, dtype=bool), np.zeros(B, dtype=bool)
         self.steps = np.zeros(B, dtype=int)
         self.ids = np.arange(B)  # the variants still stepping
+        self.leaving = Leaving(problems, self.dt)  # the variants that go on after leaving the domain
         self.mapping: MappingState  # the subclass starts it from its first measurement
 
     def loop(self, progress, started: float) -> None:
@@ -99,17 +101,24 @@ class ClosedLoop:
             self.switch_waypoints(t, estimate)
             ctrl_state = estimate  # the controller sees the measured pose and its reference velocities
             ctrl_state[..., V], ctrl_state[..., OMEGA] = self.mapping.v_ref, self.mapping.omega_ref
+            going_on = self.leaving.any
+            if going_on:
+                self.leaving.project(t, ctrl_state, self.active)
             ev = self.evaluate(ctrl_state, self.wp, self.mask, self.params)
+            if going_on:
+                ev = self.leaving.safety(t, measured, ev, self.active, self.mapping.steer)
             self.check_failures(t, measured, ev)
             if budget is not None and k % 8 == 0:
                 self.check_wall_time(t, time.perf_counter() - started > budget)
             ending = self.ending(k, measured)
             cmd = self.map_controls(ev.sigma, measured, self.active, self.mapping, self.dt)
+            if going_on:
+                cmd = self.leaving.brake(cmd, measured, self.mapping, self.mp)
             self.record_clamps(t, cmd)
             active = self.active
             self.above_traction[active] += self.dt * (np.abs(cmd.torque[active]) > self.traction[active])
             self.log_rows(k, t, measured, ev, cmd, ending)
-            self.rises.add(ev.lyapunov, self.active)
+            self.rises.add(np.nan_to_num(ev.lyapunov) if going_on else ev.lyapunov, self.active)
             if ending.any():
                 self.active &= ~ending
                 self.steps[ending] = k * self.substeps
@@ -159,12 +168,33 @@ class ClosedLoop:
 
     def ending(self, k: int, measured: np.ndarray) -> np.ndarray:
         """(B,) variants that end at this period: failed, at their duration, or (at the
-        logged instants) resting in their targets, the reference speed too."""
+        logged instants) resting in their targets, the reference speed too (a robot the
+        domain stopped, ``leaving``: at rest where it stopped)."""
         ending = self.active & (self.failed | (k >= self.duration_ticks))
         if self.log_at[k]:
+            excused = self.leaving.resting(measured, self.rest_speed) if self.leaving.any else None
             ending |= self.active & at_rest(measured[..., :2], self.wp_index, self.goal, self.radius,
-                                            self.rest_speed, measured[..., V], self.mapping.v_ref)
+                                            self.rest_speed, measured[..., V], self.mapping.v_ref, excused=excused)
         return ending
+
+    def exits(self, b: int):
+        """Variant ``b``'s domain exits it went on from (``Leaving.exits_of``), a safety
+        exit's contact from ``touched``."""
+        return self.leaving.exits_of(b, lambda i, t: self.touched(b, i, t))
+
+    def touched(self, b: int, i: int, t: float) -> bool:
+        """Whether robot ``i`` of variant ``b`` touched anything from ``t`` s on: the car's
+        footprint circle (``footprint_radius``, within the protective disc) overlapping a
+        wall, an ellipse or another protective disc in a logged row (the planar engines'
+        contact; MuJoCo overrides it with its contacts)."""
+        from lbcs.clearance import clearance
+        from lbcs.model import positions
+
+        times, rows = self.log.rows(b)
+        later = times >= t - 1e-9
+        inside = self.problems[b].protective_radius[i] - self.geo[b][i].footprint_radius  # disc to footprint, m
+        gap = clearance(positions(rows["state"][later]), self.problems[b].params)[:, i] + inside
+        return bool(later.any() and (gap < 0).any())
 
     def record_clamps(self, t: float, cmd: Command) -> None:
         """An event each time a robot reaches one of its actuator limits."""

@@ -49,6 +49,7 @@ from mujoco.batch import Batch, SimulationError
 import models
 from harness import compiled
 from harness.engines.closed_loop import ClosedLoop
+from harness.engines.leaving import keeps_on
 from harness.engines.mapping import MappingState
 from harness.engines.problem import Problem
 from harness.engines.results import EndReason, EngineKind, EngineRun, Event, EventKind, RunEnd
@@ -89,8 +90,10 @@ def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress
 
 def _batch_class(problems: list[Problem]) -> type[BatchRun]:
     """The compiled loop where numba is installed (``harness.compiled.available``),
-    else the numpy one."""
-    if compiled.available():
+    else the numpy one; the numpy one also where a variant goes on after leaving the
+    domain (``simulation.on_leaving_domain: continue``, ``harness.engines.leaving``: the
+    compiled period has no projection and no braking)."""
+    if compiled.available() and not keeps_on(problems).any():
         from harness.engines.compiled_loop import CompiledBatchRun
 
         return CompiledBatchRun
@@ -204,6 +207,11 @@ class BatchRun(ClosedLoop):
                                    f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}"))
             self.failed[b] = True
 
+    def touched(self, b: int, i: int, t: float) -> bool:
+        """Whether car ``i`` of variant ``b`` made a contact (a collision event) from ``t`` s
+        on, or was in one at ``t``."""
+        return any(e.kind is EventKind.COLLISION and e.robot == i and e.t >= t - self.dt for e in self.events[b])
+
     def runs(self, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
         out = []
@@ -216,6 +224,7 @@ class BatchRun(ClosedLoop):
                 collisions=self.collisions[b], exclude=("body_pos", "body_quat"), wall_time=wall / len(self.problems),
                 info=info, bodies={name: (np.ascontiguousarray(pos[:, j]), np.ascontiguousarray(quat[:, j]))
                                    for j, name in enumerate(self.body_ids)}, model=self.models[b],
+                exits=self.exits(b),
             ))
         return out
 

@@ -189,7 +189,7 @@ class PlanarRun(ClosedLoop):
     def runs(self, engine: str, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
         return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.ends[b],
-                                wall_time=wall / len(self.problems), info=self.info(b))
+                                wall_time=wall / len(self.problems), info=self.info(b), exits=self.exits(b))
                 for b, p in enumerate(self.problems)]
 
 

@@ -119,13 +119,15 @@ def initial_state(s: Scenario) -> np.ndarray:
     return state
 
 
-def at_rest(position, waypoint_index, targets, target_radius, rest_speed, *speeds) -> np.ndarray:
+def at_rest(position, waypoint_index, targets, target_radius, rest_speed, *speeds, excused=None) -> np.ndarray:
     """Whether every robot rests in its target: inside its target radius, on its last
     leg (``waypoint_index`` < 0) and each of ``speeds`` (m/s or rad/s) below
-    ``rest_speed`` in magnitude. ``position`` (..., n, 2), the others (..., n) or
-    broadcasting to it; returns (...,)."""
+    ``rest_speed`` in magnitude; robots ``excused`` (..., n) count as resting. ``position``
+    (..., n, 2), the others (..., n) or broadcasting to it; returns (...,)."""
     near = np.linalg.norm(position - targets, axis=-1) < target_radius
     rest = near & (waypoint_index < 0)
     for speed in speeds:
         rest &= np.abs(speed) < rest_speed
+    if excused is not None:
+        rest |= excused
     return np.all(rest, axis=-1)

@@ -3,6 +3,7 @@ them, overlap episodes and Lyapunov rises."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
 
 import numpy as np
@@ -140,12 +141,13 @@ def engine_run(
     engine: str, problem: Problem, nav: Navigator, t: np.ndarray, state: np.ndarray, lyapunov: np.ndarray,
     waypoint: np.ndarray, columns: dict[str, np.ndarray], events: list[Event], end: RunEnd | None,
     collisions=None, *, wall_time: float = 0.0, info: dict | None = None, bodies: dict | None = None,
-    model=None,
+    model=None, exits: tuple[DomainExit, ...] = (),
 ) -> EngineRun:
     """An ``EngineRun`` from logged rows (t (T,), state (T, n, 5), lyapunov and waypoint
     (T, n), further (T, n) columns): outcomes per robot from the navigator's bookkeeping,
     clearance over the rows; ``collisions`` per robot, or disc overlaps when None;
-    ``end`` what ended it (None: it ran to its end, ``ran_to_end`` says how);
+    ``end`` what ended it (None: it ran to its end, ``ran_to_end`` says how), ``exits``
+    the domain exits it went on from (``harness.engines.leaving``);
     ``wall_time`` (s), ``info``, ``bodies`` and ``model`` as in ``EngineRun``."""
     gap = clearance(positions(state), problem.params)  # (T, n)
     given = {**columns, "clearance": gap}
@@ -171,7 +173,7 @@ def engine_run(
         )
     return EngineRun(engine=EngineKind(engine), t=t, state=state, lyapunov=lyapunov, waypoint=waypoint,
                      robots=tuple(robots), columns=columns, events=tuple(events),
-                     end=end if end is not None else ran_to_end(problem, float(t[-1])), wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
+                     end=dataclasses.replace(end or ran_to_end(problem, float(t[-1])), exits=exits), wall_time=wall_time, info=dict(info or {}), bodies=bodies, model=model)
 
 
 def ran_to_end(problem: Problem, t: float) -> RunEnd:

@@ -155,6 +155,11 @@ class Simulation:
     # A robot rests in its target when within target_radius and slower than rest_speed.
     rest_speed: float = _f(0.05, lo=0, lo_open=True)
     engines: tuple[str, ...] = ("kinematic", "mujoco")
+    # What a closed-loop engine (mujoco, bicycle, single-track) does when a robot leaves the
+    # domain of L: "end" the run there (a violated run), or "continue": a robot that entered
+    # a margin brakes to rest, one past a limit is evaluated projected back onto the domain
+    # (harness.engines.leaving). The kinematic engine always ends.
+    on_leaving_domain: Literal["end", "continue"] = "end"
 
 
 @dataclass(frozen=True)
