@@ -1,7 +1,8 @@
 """``lbcs-harness``: the command line. Only this module (and its progress display,
 ``harness.progress``) prints.
 
-Exit status: 0 success, 1 a run, a validation criterion (``validate``, ``run --check``),
+Exit status: 0 success, 1 a run that ended as an error or a timeout, a run that did not
+pass (``validate``, ``run --check``: failed, violated),
 a bench target (``bench --check``) or a write failed, 2 bad input, 128 + N after signal N
 (SIGTERM 143, SIGINT 130; a sweep's workers are ended first, finished rows kept).
 """
@@ -20,6 +21,7 @@ from harness import cliargs, runfolder
 from harness.cliargs import UsageError
 from harness.cliparser import build_parser
 from harness.compare.tables import format_table
+from harness.engines.results import Outcome
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override
@@ -82,8 +84,7 @@ def cmd_run(args) -> int:
     print(f"run folder: {out}")
     if url is not None:
         print(f"streamed to the viewer at {url}")
-    failed = [n for n, r in result.runs.items() if r.failure]
-    if failed:
+    if result.status in (Outcome.ERROR, Outcome.TIMEOUT):  # the software or a limit, not a physical outcome
         return 1
     return 1 if args.check and not result.passed else 0
 

@@ -56,7 +56,17 @@ LYAPUNOV_HEADER = ["robot", "L rises (control periods)", "largest L rise"]
 
 
 def _outcomes(name: str, run: EngineRun) -> str:
-    state = f"FAILED: {run.failure}" if run.failure else "completed"
+    end = run.end
+    if run.failure:
+        state = f"{run.status}, ended early: {run.failure}"
+    else:
+        state = f"ran to its end ({end.reason if end else 'duration'})"
+        safety = [e for e in (end.exits if end else ()) if e.kind == "safety"]
+        if end is not None and end.exits:
+            state += "; went on after leaving the domain: " + ", ".join(
+                f"robot {e.robot} {e.constraint} at {e.time:.2f} s"
+                + (f" (then {'touched something' if e.contact else 'touched nothing'})" if e in safety
+                   else f" ({e.time_outside or 0.0:.2f} s outside)") for e in end.exits)
     title = f"## {name}: {state} ({run.t[-1]:.2f} s simulated in {run.wall_time:.2f} s wall)"
     rows = [[str(i), str(r.selected_landmarks), str([v.landmark for v in r.visited]), cell(r.reached_target),
              cell(r.arrival_time), cell(r.final_distance), cell(r.min_clearance), str(r.collisions)]
