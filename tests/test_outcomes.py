@@ -24,8 +24,8 @@ from harness.engines.results import END_OUTCOMES, DomainExit, EndReason, ExitKin
 from harness.engines.rows import BLOWUP_SPEED_FACTOR, constraint_clearance, run_end
 from harness.scenario import load, override, parse
 from harness.sweeps import stats as sweep_stats
-from harness.sweeps.rows import result_row
 from harness.sweeps.config import Engines
+from harness.sweeps.rows import result_row
 from lbcs import avoidance
 from lbcs.params import Params
 
