@@ -20,14 +20,20 @@ def main(argv=None):
     base = harness.load(args.scenario)
     if args.duration is not None:
         base = harness.override(base, "simulation.duration", args.duration)
-    print("mu     robot  max path dev (m)  max lateral slip (m/s)  reached (mujoco)")
+    print("mu     robot  max path dev (m)  max lateral slip (m/s)  reached (mujoco)  mujoco run")
     for mu in args.mu:
         s = harness.override(base, "physics.friction[0]", mu)  # checked like a scenario file
         result = harness.run(s)
         mujoco = result.runs["mujoco"]
+        end = mujoco.end  # what ended the run: its reason, time and, for the domain, the robot and constraint
+        if end.early:  # the deviations are those of a run cut short, not of a finished one
+            where = f", robot {end.exit.robot} in {end.exit.constraint}" if end.exit else ""
+            run_text = f"{mujoco.status}: ended at {end.time:.2f} s ({end.reason}{where}), a truncated run"
+        else:
+            run_text = f"{result.engine_status('mujoco')}: ran to its end ({end.reason}, {end.time:.2f} s)"
         for i, c in enumerate(result.comparison.robots):
             print(f"{mu:<6} {i:<6} {c.max_path_deviation:<17.3f} {c.max_lateral_slip:<23.3f} "
-                  f"{mujoco.robots[i].reached_target}")
+                  f"{mujoco.robots[i].reached_target!s:<17} {run_text}")
 
 
 if __name__ == "__main__":

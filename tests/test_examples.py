@@ -47,6 +47,12 @@ def test_friction_example_compares_each_value(tmp_path):
     # the paper preset starts at 5 m/s and brakes and turns at once: 0.2 slides more than 1.0
     # (measured 1.36 against 0.63 m/s at 4 s)
     assert slip["0.2"] > slip["1.0"]
+    # at 0.2 robot 1 cannot brake and enters obstacle 12's margin at 0.7 s: the rows say so
+    for line in out.splitlines()[1:]:
+        if line.startswith("0.2 "):
+            assert line.endswith("violated: ended at 0.70 s (left_domain, robot 1 in obstacles[12]), a truncated run")
+        else:
+            assert " ran to its end (duration, 4.00 s)" in line
 
 
 def test_small_sweep_reads_back_with_pandas(tmp_path):
