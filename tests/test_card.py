@@ -181,3 +181,21 @@ def test_characterize_checks_each_friction_as_the_scenario_would(tmp_path, capsy
     assert "physics.friction[0]: found 0, expected a value > 0" in capsys.readouterr().err
     with pytest.raises(ScenarioError, match=r"physics.friction\[0\]: found 5.5, expected a value <= 5"):
         override(load("paper-fig5"), "physics.friction[0]", 5.5)
+
+
+def test_one_car_figure_on_every_path():
+    """The same car (the same hash) gets one full-torque acceleration and one lateral limit
+    whether ``run``/``sweep`` state it (``stated_cars``: the ramps and the full-torque run)
+    or ``characterize`` measures the whole card: every manoeuvre drives on one floor
+    (``FLOOR_RADIUS``). Before, the floor was sized to the manoeuvres of the call, and at
+    mu 0.3 the two paths gave 1.28 and 1.35 m/s^2. Exact equality: the same simulation."""
+    from harness.card.card import characterize
+    from harness.card.stated import stated_cars
+
+    s = override(load("paper-fig4"), "physics.friction[0]", 0.3)
+    (stated, *_) = stated_cars(s)
+    card = characterize(s, 0)
+    assert stated["card_model_hash"] == card.model_hash
+    assert stated["traction_limited_acceleration"] == card.straight[0].acceleration
+    assert stated["max_lateral_acceleration"] == card.limits[0].max_lateral_acceleration
+    assert 0.85 * card.straight[0].traction_limit < stated["traction_limited_acceleration"]

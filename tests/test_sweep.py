@@ -439,4 +439,35 @@ def test_the_report_measures_the_cars_of_at_most_twelve_variants_evenly_spaced(m
     measured.clear()
     small = report.cars_section(study[:12])  # no more than the bound: every variant, as before
     assert measured == [round(0.5 + 0.01 * k, 6) for k in range(12)]
-    assert small[2] == "Each measured alone on its floor:"
+    assert small[2] == "12 distinct cars (by model hash) among the study's variants, each measured alone on its floor:"
+
+
+def test_car_lines_name_what_makes_each_car_differ_and_the_count_matches(monkeypatch):
+    """Friction 0.105737 at two torque limits: two cars, their lines name the torque limit;
+    two cars that still read alike (a mass differs) name their hashes; the count in the
+    head is that of the lines."""
+    from harness.card import stated
+    from harness.scenario import load, override
+    from harness.sweeps import report
+
+    def car(s, acceleration, digest):
+        return {"robot": 0, "tyre": "compliant", "cornering_stiffness": 20.9, "friction": s.physics.friction[0],
+                "max_lateral_acceleration": 1.0, "traction_limited_acceleration": acceleration,
+                "card_model_hash": digest, "max_torque": s.physics.max_torque}
+
+    def fake_stated_cars(s, cache=None):
+        key = (s.physics.max_torque, s.physics.chassis_density)
+        return [car(s, {50.0: 0.4, 200.0: 0.9}[key[0]], f"{key[0]:g}-{key[1]:g}" + "0" * 12)]
+
+    monkeypatch.setattr(stated, "stated_cars", fake_stated_cars)
+    base = override(load("paper-fig5"), "physics.friction[0]", 0.105737)
+    study = [override(base, "physics.max_torque", 50.0), override(base, "physics.max_torque", 200.0),
+             override(base, "physics.max_torque", 50.0)]  # the first car again (a second seed)
+    lines = report.cars_section(study)
+    cars = [ln for ln in lines if ln.startswith("- ")]
+    assert lines[2].startswith("2 distinct cars (by model hash) among the study's variants") and len(cars) == 2
+    assert "friction 0.105737, torque limit 50 N m;" in cars[0] and "0.40 m/s^2" in cars[0]
+    assert "friction 0.105737, torque limit 200 N m;" in cars[1] and "0.90 m/s^2" in cars[1]
+    heavier = override(study[0], "physics.chassis_density", 2.0 * base.physics.chassis_density)
+    cars = [ln for ln in report.cars_section([study[0], heavier]) if ln.startswith("- ")]
+    assert len(cars) == 2 and all("(model 50-" in ln for ln in cars) and cars[0] != cars[1]

@@ -70,7 +70,15 @@ class Traces:
         return np.arctan2(-self.lateral_slip, np.abs(self.v))
 
 
-def solo_scenario(s: Scenario, robot: int, friction: float, radius: float = 100.0) -> Scenario:
+#: m, every manoeuvre's floor: its walls lie more than 2 x this away from the start, the
+#: farthest any manoeuvre goes (``_extent`` caps a turn's circle at 2000 m). One floor for
+#: every manoeuvre, whichever are driven together: MuJoCo's numbers depend on the floor's
+#: size (a floor sized to the manoeuvres of one call gave a full-torque acceleration of
+#: 1.28 m/s^2 at mu 0.3 for two of them, 1.35 for the card's five, the same car)
+FLOOR_RADIUS = 2000.0
+
+
+def solo_scenario(s: Scenario, robot: int, friction: float, radius: float = FLOOR_RADIUS) -> Scenario:
     """Robot ``robot``'s car alone, facing +x at the centre of an empty square floor whose
     walls lie more than ``2 radius`` m away, on floor friction ``friction``; physics,
     control and tyre as in ``s``."""
@@ -107,8 +115,10 @@ def _commanded_steer(programs: list[Program], t: float) -> np.ndarray:
 def drive(s: Scenario, robot: int, programs: list[Program], nthread: int = 0, every_step: bool = False) -> Traces:
     """Run ``programs`` on robot ``robot``'s car alone (see ``solo_scenario``); the traces
     hold the state after every control period, or after every physics step."""
-    radius = max(_extent(s, robot, p) for p in programs)
-    solo = {mu: solo_scenario(s, robot, mu, radius) for mu in sorted({p.friction for p in programs})}
+    far = max(_extent(s, robot, p) for p in programs)
+    if far > FLOOR_RADIUS:
+        raise ValueError(f"a manoeuvre reaching {far:.0f} m does not fit the floor (FLOOR_RADIUS {FLOOR_RADIUS:g} m)")
+    solo = {mu: solo_scenario(s, robot, mu) for mu in sorted({p.friction for p in programs})}
     compiled = {mu: models.build_model(sc) for mu, sc in solo.items()}
     sims = [copy.copy(compiled[p.friction]) for p in programs]
     batch = Batch(sims[0], nsim=len(sims), nthread=nthread, persistent=True)

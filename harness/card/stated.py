@@ -23,28 +23,37 @@ def car_key(s: Scenario, robot: int) -> str:
 def stated_cars(s: Scenario, cache: dict | None = None) -> list[dict]:
     """Per robot: ``{"robot", "tyre", "cornering_stiffness", "friction",
     "max_lateral_acceleration" (m/s^2), "traction_limited_acceleration" (m/s^2),
-    "card_model_hash"}``."""
+    "card_model_hash", "max_torque" (N m per rear wheel, ``physics.max_torque``)}``."""
     cache = {} if cache is None else cache
     out = []
     for i in range(s.n_robots):
         key = car_key(s, i)
         if key not in cache:
             cache[key] = car_summary(s, i)
-        out.append({"robot": i, **cache[key]})
+        out.append({"robot": i, **cache[key], "max_torque": s.physics.max_torque})
     return out
 
 
 def car_lines(cars: list[dict], robots: bool = True) -> list[str]:
-    """One line per distinct car, for reports: (which robots,) tyre, friction, limits."""
+    """One line per distinct car (model hash), for reports: (which robots,) tyre, C_S,
+    friction, torque limit, then the limits measured; where two cars would read alike
+    (they differ in something else: a mass, a size) each line names its hash."""
     groups: dict[str, list[dict]] = {}
     for c in cars:
         groups.setdefault(c["card_model_hash"], []).append(c)
+    heads = {}
+    for digest, group in groups.items():
+        c = group[0]
+        torque = f", torque limit {c['max_torque']:g} N m" if "max_torque" in c else ""
+        heads[digest] = f"{c['tyre']} tyre, C_S {c['cornering_stiffness']:g} /rad, friction {c['friction']:g}{torque}"
+    alike = {h for h in heads.values() if list(heads.values()).count(h) > 1}
     lines = []
-    for group in groups.values():
+    for digest, group in groups.items():
         c = group[0]
         which = f"robots {', '.join(str(g['robot']) for g in group)}: " if robots else ""
+        head = heads[digest] + (f" (model {digest[:12]})" if heads[digest] in alike else "")
         lines.append(
-            f"{which}{c['tyre']} tyre, C_S {c['cornering_stiffness']:g} /rad, friction {c['friction']:g}; "
+            f"{which}{head}; "
             f"largest steady lateral acceleration {c['max_lateral_acceleration']:.2f} m/s^2 "
             f"({c['max_lateral_acceleration'] / (c['friction'] * GRAVITY):.2f} mu g), "
             f"full-torque acceleration {c['traction_limited_acceleration']:.2f} m/s^2")

@@ -143,9 +143,11 @@ def cars_section(scenarios, measure: bool = True) -> list[str]:
         chosen = measured_subset(physical)
         cars = [c for s in chosen for c in stated_cars(s, cache)]
         unique = list({c["card_model_hash"]: c for c in cars}.values())
-        which = ("Each measured alone on its floor:" if len(chosen) == len(physical) else
-                 f"Each measured alone on its floor, those of {len(chosen)} of the {len(physical)} variants "
-                 "(evenly spaced in the study's order, the first and the last included):")
+        cars_text = f"{len(unique)} distinct car{'s' if len(unique) != 1 else ''} (by model hash)"
+        which = (f"{cars_text} among the study's variants, each measured alone on its floor:"
+                 if len(chosen) == len(physical) else
+                 f"{cars_text} among those of {len(chosen)} of the {len(physical)} variants (evenly spaced in "
+                 "the study's order, the first and the last included), each measured alone on its floor:")
         lines += [which, "", *[f"- {x}" for x in car_lines(unique, robots=False)]]
     else:
         seen = sorted({(s.physics.tyre.model, s.physics.tyre.cornering_stiffness, s.physics.friction[0]) for s in runs})
