@@ -133,6 +133,29 @@ def test_results_section_format():
     assert lines[-1] == "Measured with lbcs-harness 9.9, mujoco 4.0.1."
 
 
+def test_study_section_counts_each_friction_and_what_stopped_its_runs():
+    """Hand-made rows: at 0.3 two violated runs (obstacles[12] twice), at 1 a pass and a
+    failure; the rows come in any order."""
+    def row(mu, status, stop=None):
+        return {"physics.friction[0]": mu, "status": status, "mujoco_end_constraint": stop}
+
+    rows = [row(1.0, "passed"), row(0.3, "violated", "obstacles[12]"), row(1.0, "failed"),
+            row(0.3, "violated", "obstacles[12]"), row(0.3, "error"), row(0.3, "violated", "landmarks[3]")]
+    lines = _tool().render_study(_tool().study_facts(rows)).splitlines()
+    assert lines[2] == "| 0.3 | 4 | 0 | 0 | 3 | 1 | obstacles[12] (2), landmarks[3] (1) |"
+    assert lines[3] == "| 1 | 2 | 1 | 1 | 0 | 0 | - |"
+
+
+def test_readme_study_command_is_the_tools_study():
+    tool = _tool()
+    text = (ROOT / "README.md").read_text()
+    command = text.split("lbcs-harness sweep SCENARIO", 1)[1].split("--out", 1)[0]
+    for key, spec in tool.STUDY["vary"]:
+        assert f"{key}={spec}" in command.replace("'", "")
+    assert ("--seeds" in command) == (tool.STUDY["seeds"] != 1)
+    assert text.count(tool.STUDY_BEGIN) == 1 and text.count(tool.STUDY_END) == 1
+
+
 def test_results_rewrite_replaces_only_the_marked_section():
     tool = _tool()
     text = f"before\n{tool.BEGIN}\nold numbers\n{tool.END}\nafter\n"

@@ -329,7 +329,7 @@ def _worst_section(rows: list[dict], keys: list[str], worst: int) -> list[str]:
     for r in bad[:worst]:
         lines.append(f"| `{r['variant_id']}` | {r['seed']} | {_cell(_params_text(r, keys))} | {r['status']} | "
                      f"{_cell(r.get('failure'))} | {_cell(r.get('criteria_failed'))} | "
-                     f"{fmt_m(max_deviation(r))} |")
+                     f"{fmt_m(max_deviation(r))}{' (truncated run)' if r.get('truncated') else ''} |")
     if len(bad) > worst:
         lines.append(f"\n{len(bad) - worst} more in results.parquet (status != passed).")
     return lines + [""]
