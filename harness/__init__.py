@@ -29,7 +29,7 @@ and ``bench``.
 from importlib import metadata
 
 from harness.compare.comparison import Comparison, RobotComparison
-from harness.engines.results import EngineRun
+from harness.engines.results import EngineRun, Outcome, RunEnd
 from harness.runner import RunResult, run
 from harness.scenario import Scenario, ScenarioError, load, override, parse, preset_names
 from harness.sweeps import SweepResult, sweep
@@ -40,6 +40,7 @@ except metadata.PackageNotFoundError:  # run from a source tree that was never i
     __version__ = "0+unknown"
 
 __all__ = [
-    "Comparison", "EngineRun", "RobotComparison", "RunResult", "Scenario", "ScenarioError", "SweepResult",
+    "Comparison", "EngineRun", "Outcome", "RobotComparison", "RunEnd", "RunResult", "Scenario", "ScenarioError",
+    "SweepResult",
     "__version__", "load", "override", "parse", "preset_names", "run", "sweep",
 ]
