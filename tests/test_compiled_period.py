@@ -227,7 +227,8 @@ def assert_runs_agree(a, b):
     assert (ea.exit is None) == (eb.exit is None)
     if ea.exit is not None:
         assert (ea.exit.robot, ea.exit.constraint, ea.exit.time) == (eb.exit.robot, eb.exit.constraint, eb.exit.time)
-        np.testing.assert_allclose([ea.exit.value, ea.exit.clearance], [eb.exit.value, eb.exit.clearance],
+        assert (ea.exit.clearance is None) == (eb.exit.clearance is None)  # None for a limit
+        np.testing.assert_allclose([ea.exit.value, ea.exit.clearance or 0.0], [eb.exit.value, eb.exit.clearance or 0.0],
                                    rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_allclose(a.state, b.state, rtol=0, atol=1e-9)
