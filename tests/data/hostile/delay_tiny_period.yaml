@@ -3,7 +3,7 @@
 # physics steps (here 5 ms periods), so the delay is 780 of them: the run is small.
 # args: run {file} --engine mujoco --no-record --quiet --out {out}
 # exit: 0
-# expect: mujoco: completed (4.00 s simulated
+# expect: mujoco: ran to its end (duration) (4.00 s simulated
 name: delay-tiny-period
 workspace: [30, 30]
 robots:
