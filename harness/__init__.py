@@ -19,8 +19,8 @@ The Python API (what the ``lbcs-harness`` command line uses too)::
 Scenarios: ``load``, ``parse`` (from plain data), ``override``, ``Scenario``,
 ``ScenarioError`` (every problem of a bad scenario, each naming its key). Runs:
 ``run`` -> ``RunResult`` (an ``EngineRun`` per engine, the ``Comparison``). Studies:
-``sweep`` -> ``SweepResult`` (``results.parquet``, ``report.md``); ``falsify`` -> an
-``Outcome`` (counterexamples, the worst candidate); ``envelope`` -> an ``EnvelopeResult``
+``sweep`` -> ``SweepResult`` (``results.parquet``, ``report.md``); ``falsify`` -> a
+``FalsifyResult`` (counterexamples, the worst candidate); ``envelope`` -> an ``EnvelopeResult``
 (each engine's critical values or boundary). ``__version__`` is the
 installed package's version (from its metadata: one source, ``pyproject.toml``).
 
@@ -36,7 +36,7 @@ robustness), ``recording`` (rerun), ``sweeps`` (robustness studies), ``search``
 from importlib import metadata
 
 from harness.compare.comparison import Comparison, RobotComparison
-from harness.engines.results import EngineRun
+from harness.engines.results import EngineRun, Outcome, RunEnd
 from harness.runner import RunResult, run
 from harness.scenario import Scenario, ScenarioError, load, override, parse, preset_names
 from harness.search import envelope, falsify
@@ -48,6 +48,6 @@ except metadata.PackageNotFoundError:  # run from a source tree that was never i
     __version__ = "0+unknown"
 
 __all__ = [
-    "Comparison", "EngineRun", "RobotComparison", "RunResult", "Scenario", "ScenarioError", "SweepResult",
-    "__version__", "envelope", "falsify", "load", "override", "parse", "preset_names", "run", "sweep",
+    "Comparison", "EngineRun", "Outcome", "RobotComparison", "RunEnd", "RunResult", "Scenario", "ScenarioError",
+    "SweepResult", "__version__", "envelope", "falsify", "load", "override", "parse", "preset_names", "run", "sweep",
 ]

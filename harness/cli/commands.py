@@ -1,7 +1,8 @@
 """``lbcs-harness``: the command line. Only this module (and its progress display,
 ``harness.progress``) prints.
 
-Exit status: 0 success, 1 a run, a validation criterion (``validate``, ``run --check``),
+Exit status: 0 success, 1 a run that ended as an error or a timeout, a run that did not
+pass (``validate``, ``run --check``: failed, violated),
 a bench target (``bench --check``) or a write failed, 2 bad input, 128 + N after signal N
 (SIGTERM 143, SIGINT 130; a sweep's workers are ended first, finished rows kept).
 """
@@ -21,6 +22,7 @@ from harness.cli import args as cliargs
 from harness.cli.args import UsageError
 from harness.cli.parser import build_parser
 from harness.compare.tables import format_table
+from harness.engines.results import Outcome
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
 from harness.scenario import ScenarioError, load, override
@@ -83,8 +85,7 @@ def cmd_run(args) -> int:
     print(f"run folder: {out}")
     if url is not None:
         print(f"streamed to the viewer at {url}")
-    failed = [n for n, r in result.runs.items() if r.failure]
-    if failed:
+    if result.status in (Outcome.ERROR, Outcome.TIMEOUT):  # the software or a limit, not a physical outcome
         return 1
     return 1 if args.check and not result.passed else 0
 
@@ -175,10 +176,10 @@ def cmd_sweep(args) -> int:
                        progress=progress, planning=progress.planning, timeout=args.timeout)
     finally:
         progress.finish()
-    judged = result.passed + result.failed + result.errors
-    print(f"{result.total} variants ({result.ran} run now): "
-          f"{status_counts(result.passed, result.failed, result.errors, result.invalid)}; "
-          f"pass rate {result.passed}/{judged} (invalid variants are not judged)")
+    counts = status_counts(result.passed, result.failed, result.errors, result.invalid, result.violated,
+                           result.timeout)
+    print(f"{result.total} variants ({result.ran} run now): {counts}; "
+          f"pass rate {result.passed}/{result.judged} (invalid variants are not judged)")
     for note in result.notes:
         print(note)
     print(f"results: {result.results}")

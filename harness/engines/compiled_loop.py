@@ -36,7 +36,7 @@ from harness.engines.mapping import Command
 from harness.engines.mujoco_loop import BatchRun, failure_for
 from harness.engines.problem import Problem
 from harness.engines.results import Event, EventKind
-from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_failure
+from harness.engines.rows import BufferedRowLog, wall_budget, wall_time_end
 from lbcs.control import evaluate
 
 STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
@@ -66,13 +66,13 @@ class PackedLoop(ClosedLoop):
                 self.fail(b, t, self.reason(b, t, ev))
         if flags & P.LATE:
             for b in np.flatnonzero(self.V[L.V_LATE]).tolist():
-                self.fail(b, t, wall_time_failure(self.problems[b].scenario.limits.wall_time, t))
+                self.fail(b, t, wall_time_end(self.problems[b].scenario.limits.wall_time, t))
             self.V[L.V_LATE] = False
         if flags & P.CLAMP_RISING:
             for c, b, i in np.argwhere(self.Bl[L.B_RISING:]):
                 self.events[b].append(Event(t, int(i), EventKind.CLAMP, f"robot {i}: {CLAMPS[c]} limit reached"))
 
-    def reason(self, b: int, t: float, ev) -> str:
+    def reason(self, b: int, t: float, ev):
         """Why variant ``b`` fails at ``t``; ``ev`` the numpy controller's evaluation."""
         raise NotImplementedError
 
@@ -197,10 +197,10 @@ class CompiledBatchRun(PackedLoop, BatchRun):
             except SimulationError as err:
                 self.simulation_error(t, err)
 
-    def reason(self, b: int, t: float, ev) -> str:
-        """Why variant ``b`` fails at ``t`` (``mujoco.failure_for``), ``ev`` the numpy
-        controller's evaluation."""
-        return failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch)
+    def reason(self, b: int, t: float, ev):
+        """Why variant ``b`` fails at ``t`` (``mujoco_loop.failure_for``, a ``RunEnd``),
+        ``ev`` the numpy controller's evaluation."""
+        return failure_for(b, t, self.S[L.S_MEASURED], self.F[L.F_UPRIGHT], ev, self.batch, self.problems[b].params)
 
     def command_now(self) -> Command:
         """This period's command as a ``Command`` (for the delay queue of ``apply_commands``)."""

@@ -99,6 +99,6 @@ class CompiledPlanarRun(PackedLoop, PlanarRun):
         for b in self.noisy:
             self.noise_block[:, b] = self.rngs[b].normal(0.0, 1.0, (BLOCK, n, 5)) * self.noise[b]
 
-    def reason(self, b: int, t: float, ev) -> str:
-        """``PlanarRun.failure_for`` at the measured state of this period."""
-        return self.failure_for(b, t, self.S[L.S_MEASURED], ev)
+    def reason(self, b: int, t: float, ev):
+        """``PlanarRun.failure_for`` at the measured state of this period (a ``RunEnd``)."""
+        return self.failure_for(b, t, self.S[L.S_MEASURED], ev, self.problems[b].params)

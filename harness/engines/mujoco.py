@@ -43,6 +43,7 @@ import time
 from collections.abc import Sequence
 
 from harness import compiled
+from harness.engines.leaving import keeps_on
 from harness.engines.mujoco_loop import BatchRun
 from harness.engines.problem import Problem
 from harness.engines.results import EngineRun
@@ -65,7 +66,7 @@ def run_mujoco(s: Problem | Scenario, progress=None) -> EngineRun:
 
 def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress=None) -> list[EngineRun]:
     """Run variants of one layout together (``nthread`` MuJoCo threads, 0: one per
-    core); a variant that fails ends alone, with its reason in ``EngineRun.failure``."""
+    core); a variant that fails ends alone, with its reason in ``EngineRun.end``."""
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
     keys = {layout_key(p.scenario) for p in problems}
@@ -78,8 +79,10 @@ def run_batch(variants: Sequence[Problem | Scenario], nthread: int = 0, progress
 
 def _batch_class(problems: list[Problem]) -> type[BatchRun]:
     """The compiled loop where numba is installed (``harness.compiled.available``),
-    else the numpy one."""
-    if compiled.available():
+    else the numpy one; the numpy one also where a variant goes on after leaving the
+    domain (``simulation.on_leaving_domain: continue``, ``harness.engines.leaving``: the
+    compiled period has no projection and no braking)."""
+    if compiled.available() and not keeps_on(problems).any():
         from harness.engines.compiled_loop import CompiledBatchRun
 
         return CompiledBatchRun

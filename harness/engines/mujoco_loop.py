@@ -14,8 +14,8 @@ import models
 from harness.engines.closed_loop import ClosedLoop
 from harness.engines.mapping import MappingState
 from harness.engines.problem import Problem
-from harness.engines.results import EngineKind, EngineRun, Event, EventKind
-from harness.engines.rows import UPRIGHT_MIN, failure_reason
+from harness.engines.results import EndReason, EngineKind, EngineRun, Event, EventKind, RunEnd
+from harness.engines.rows import UPRIGHT_MIN, run_end
 from harness.engines.tyres import TyreSchedule
 from harness.scenario import Scenario, ScenarioError
 
@@ -80,7 +80,7 @@ class BatchRun(ClosedLoop):
         )
         if suspect.any():
             for b in np.flatnonzero(suspect).tolist():
-                self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch))
+                self.fail(b, t, failure_for(b, t, measured, upright, ev, self.batch, self.problems[b].params))
             self.failed |= suspect
 
     def log_rows(self, k: int, t: float, measured, ev, cmd, ending) -> None:
@@ -125,8 +125,14 @@ class BatchRun(ClosedLoop):
     def simulation_error(self, t: float, err: SimulationError) -> None:
         """The variants MuJoCo failed to step end as failed, with MuJoCo's words."""
         for b in np.asarray(getattr(err, "ids", self.ids)).tolist():
-            self.fail(b, t, f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}")
+            self.fail(b, t, RunEnd(EndReason.SIMULATOR, t,
+                                   f"MuJoCo error at t = {t:.3f} s: {self.batch.error(int(b)) or err}"))
             self.failed[b] = True
+
+    def touched(self, b: int, i: int, t: float) -> bool:
+        """Whether car ``i`` of variant ``b`` made a contact (a collision event) from ``t`` s
+        on, or was in one at ``t``."""
+        return any(e.kind is EventKind.COLLISION and e.robot == i and e.t >= t - self.dt for e in self.events[b])
 
     def runs(self, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
@@ -136,10 +142,11 @@ class BatchRun(ClosedLoop):
             _, logged = self.log.rows(b)
             pos, quat = logged["body_pos"], logged["body_quat"]  # (T, nbody, 3), (T, nbody, 4)
             out.append(self.log.to_run(
-                b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.failure[b],
+                b, EngineKind.MUJOCO, p, self.navs[b], self.events[b], self.ends[b],
                 collisions=self.collisions[b], exclude=("body_pos", "body_quat"), wall_time=wall / len(self.problems),
                 info=info, bodies={name: (np.ascontiguousarray(pos[:, j]), np.ascontiguousarray(quat[:, j]))
                                    for j, name in enumerate(self.body_ids)}, model=self.models[b],
+                exits=self.exits(b),
             ))
         return out
 
@@ -181,16 +188,17 @@ def _car_bodies(model: mujoco.MjModel, n: int) -> dict[str, int]:
     return out
 
 
-def failure_for(b: int, t: float, measured, upright, ev, batch) -> str:
-    """The reason variant ``b`` has to end now (called only when one of the checks fires):
-    a non-finite state first, then a flipped car, a MuJoCo warning, the domain."""
+def failure_for(b: int, t: float, measured, upright, ev, batch, params) -> RunEnd:
+    """Why variant ``b`` (of unbatched ``params``) has to end now (called only when one of
+    the checks fires): a non-finite state first, then a flipped car, a MuJoCo warning,
+    the domain."""
     if np.all(np.isfinite(measured[b])):
         flipped = np.flatnonzero(upright[b] < UPRIGHT_MIN)
         if flipped.size:
-            return (f"robot {int(flipped[0])} flipped at t = {t:.3f} s "
-                    f"(chassis up axis z = {upright[b, flipped[0]]:.2f})")
+            return RunEnd(EndReason.TILTED, t, f"robot {int(flipped[0])} flipped at t = {t:.3f} s "
+                                               f"(chassis up axis z = {upright[b, flipped[0]]:.2f})")
         counts = batch.warning[b, :, 1]
         if np.any(counts > 0):
             w = int(np.flatnonzero(counts)[0])
-            return f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s"
-    return failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
+            return RunEnd(EndReason.SIMULATOR, t, f"MuJoCo warning {WARNING_NAMES.get(w, w)} at t = {t:.3f} s")
+    return run_end(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t, params)

@@ -57,6 +57,7 @@ import time
 from collections.abc import Sequence
 
 from harness import compiled
+from harness.engines.leaving import keeps_on
 from harness.engines.mujoco import layout_key
 from harness.engines.planar_loop import PLANTS, PlanarRun, Plant
 from harness.engines.problem import Problem
@@ -75,12 +76,14 @@ def run_planar(s: Problem | Scenario, engine: str, progress=None) -> EngineRun:
 def run_batch(variants: Sequence[Problem | Scenario], engine: str, progress=None) -> list[EngineRun]:
     """Variants of one layout (``mujoco.layout_key``) together on ``engine``, with the
     compiled plant, controller and mapping where ``harness.compiled.available()``. A
-    variant that fails ends alone, with its reason in ``EngineRun.failure``."""
+    variant that fails ends alone, with its reason in ``EngineRun.end``; numpy's loop where a
+    variant goes on after leaving the domain (``simulation.on_leaving_domain: continue``:
+    the compiled loop has no projection and no braking)."""
     started = time.perf_counter()
     problems = [Problem.of(v) for v in variants]
     if len({layout_key(p.scenario) for p in problems}) != 1:
         raise ValueError("variants of different layouts cannot share a batch")
-    if compiled.available():
+    if compiled.available() and not keeps_on(problems).any():
         from harness.engines.compiled_planar import CompiledPlanarRun
 
         run: PlanarRun = CompiledPlanarRun(problems, PLANTS[engine])

@@ -16,8 +16,8 @@ from harness.engines.car import RK4_REACH, PlanarCar, drive_acceleration, planar
 from harness.engines.closed_loop import ClosedLoop
 from harness.engines.mapping import Command, MappingState
 from harness.engines.problem import Problem
-from harness.engines.results import EngineRun
-from harness.engines.rows import failure_reason
+from harness.engines.results import EngineRun, RunEnd
+from harness.engines.rows import run_end
 from lbcs.integrate import rk4_defined
 from lbcs.model import OMEGA, V
 
@@ -102,14 +102,14 @@ class PlanarRun(ClosedLoop):
         the Lyapunov domain (there are no contacts: an obstacle is the domain's boundary)."""
         suspect = self.active & (~np.isfinite(measured).all(axis=(1, 2)) | ~ev.in_domain.all(axis=1))
         for b in np.flatnonzero(suspect).tolist():
-            self.fail(b, t, self.failure_for(b, t, measured, ev))
+            self.fail(b, t, self.failure_for(b, t, measured, ev, self.problems[b].params))
         self.failed |= suspect
 
     @staticmethod
-    def failure_for(b: int, t: float, measured, ev) -> str:
-        """Why variant ``b`` fails at ``t``: ``failure_reason`` of its ``measured`` state
-        (B, n, 5) and of the avoidance values of ``ev`` (numpy's evaluation)."""
-        return failure_reason(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t)
+    def failure_for(b: int, t: float, measured, ev, params) -> RunEnd:
+        """Why variant ``b`` (of unbatched ``params``) fails at ``t``: ``run_end`` of its
+        ``measured`` state (B, n, 5) and of the avoidance values of ``ev`` (numpy's evaluation)."""
+        return run_end(measured[b], type(ev.avoidance)(*(a[b] for a in ev.avoidance)), t, params)
 
     def log_rows(self, k: int, t: float, measured, ev, cmd: Command, ending) -> None:
         """A row per active variant at the logged instants, and the last row of those ending."""
@@ -146,6 +146,6 @@ class PlanarRun(ClosedLoop):
 
     def runs(self, engine: str, wall: float) -> list[EngineRun]:
         """Each variant's ``EngineRun``; the wall time is shared out evenly."""
-        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.failure[b],
-                                wall_time=wall / len(self.problems), info=self.info(b))
+        return [self.log.to_run(b, engine, p, self.navs[b], self.events[b], self.ends[b],
+                                wall_time=wall / len(self.problems), info=self.info(b), exits=self.exits(b))
                 for b, p in enumerate(self.problems)]

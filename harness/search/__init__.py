@@ -17,11 +17,11 @@ from pathlib import Path
 
 from harness.search.envelope_study import EnvelopeResult, envelope
 from harness.search.falsification import DEFAULT_METHOD, FalsifyProgress, run_search, setup
-from harness.search.outputs import Outcome
+from harness.search.outputs import FalsifyResult
 from harness.search.space import SearchAxis, parse_search
 from harness.search.study import METHODS
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "EnvelopeResult", "FalsifyProgress", "Outcome", "SearchAxis", "envelope",
+__all__ = ["DEFAULT_METHOD", "METHODS", "EnvelopeResult", "FalsifyProgress", "FalsifyResult", "SearchAxis", "envelope",
            "falsify", "parse_search"]
 
 
@@ -29,7 +29,7 @@ def falsify(scenario, search: Sequence[str], *, requirements: Sequence[str] | No
             budget: int = 100, method: str = DEFAULT_METHOD, seed: int = 0, out: Path | str = "falsify",
             resume: bool = False, storage: str | None = None, screen: str | None = None, batch: int = 8,
             stop_at_first: bool = False, jobs: int = 0, ray_address: str | None = None, timeout: float | None = None,
-            record: int = 0, progress: Callable[[FalsifyProgress], None] | None = None, engines=None) -> Outcome:
+            record: int = 0, progress: Callable[[FalsifyProgress], None] | None = None, engines=None) -> FalsifyResult:
     """Search ``scenario`` (a ``Scenario``, preset name or path) over ``search``
     (``KEY=LO:HI`` or ``KEY=log:LO:HI`` each) for a run of ``engine`` that violates one of
     ``requirements`` (default: all of the scenario's evaluated there), in at most
@@ -39,7 +39,7 @@ def falsify(scenario, search: Sequence[str], *, requirements: Sequence[str] | No
     unless ``storage`` (a database URL to share the search) is given, the study's SQLite
     file; ``resume`` continues a search there. ``screen``: a cheaper engine that runs every
     candidate first; ``record``: the N worst run again with recordings (``recordings/``).
-    Returns the ``Outcome``; ``ScenarioError`` on bad input."""
+    Returns the ``FalsifyResult``; ``ScenarioError`` on bad input."""
     s = setup(scenario, search, requirements=requirements, engine=engine, budget=budget, method=method, seed=seed,
               batch=batch, out=out, storage=storage, screen=screen, stop_at_first=stop_at_first, jobs=jobs,
               ray_address=ray_address, timeout=timeout, runner=engines)

@@ -61,9 +61,10 @@ def _boundary(brackets: list[Bracket], axes) -> list[list[float]]:
     """The crossings of both families as a polyline of key values."""
     uv = []
     for b in brackets:
-        coords = [b.fixed, b.fixed]
+        fixed = float(b.fixed if b.fixed is not None else 0.0)  # two axes: every bracket has one
+        coords = [fixed, fixed]
         coords[b.along] = b.root
-        uv.append((float(coords[0]), float(coords[1])))
+        uv.append((coords[0], coords[1]))
     return [[to_value(axes[0], u1), to_value(axes[1], u2)] for u1, u2 in chain(uv)]
 
 

@@ -100,7 +100,7 @@ def setup(scenario, search: Sequence[str], *, requirements: Sequence[str] | None
 
 
 def run_search(search: Search, *, resume: bool = False, progress: Callable[[FalsifyProgress], None] | None = None,
-               record: int = 0) -> outputs.Outcome:
+               record: int = 0) -> outputs.FalsifyResult:
     """The search loop: ask a batch, run it (screened first with ``search.screen``), tell
     the objectives, write the counterexamples and ``trials.parquet`` after every batch;
     until the budget of target runs is spent (or, with ``stop_at_first``, a
@@ -110,7 +110,7 @@ def run_search(search: Search, *, resume: bool = False, progress: Callable[[Fals
                        new=not resume, shared=search.shared)
     if resume and not search.shared:
         recover_lost(study)
-    distributions = {a.key: a.distribution() for a in search.axes}
+    distributions: dict = {a.key: a.distribution() for a in search.axes}
     started, asked = time.perf_counter(), 0
     while True:
         done, running = _counts(study)
@@ -180,7 +180,11 @@ def _screen(search: Search, study, feasible: dict, promote_at_most: int) -> dict
     cheap = {vid: _with_engines(s, screen) for vid, (_, s) in feasible.items()}
     results = _evaluate(search, cheap, screen)
     values = {vid: objective(r.robustness, search.requirements) for vid, r in results.items()}
-    order = sorted(feasible, key=lambda vid: math.inf if values[vid] is None else values[vid])
+    def rank(vid: str) -> float:
+        value = values[vid]
+        return math.inf if value is None else value
+
+    order = sorted(feasible, key=rank)
     promoted = order[:promote_at_most]
     for vid in order:
         trial = feasible[vid][0]

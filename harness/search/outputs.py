@@ -22,14 +22,14 @@ if TYPE_CHECKING:
     from harness.search.evaluate import Evaluation
     from harness.search.settings import Search
 
-__all__ = ["Outcome", "best_value", "finish", "is_counterexample", "target_rows", "trial_rows",
+__all__ = ["FalsifyResult", "best_value", "finish", "is_counterexample", "target_rows", "trial_rows",
            "write_counterexample", "write_trials"]
 
 COUNTEREXAMPLES = "counterexamples"
 
 
 @dataclass(frozen=True)
-class Outcome:
+class FalsifyResult:
     """A finished search: ``falsified`` (a counterexample found), the target-engine runs to
     the first one (``evaluations_to_first``, None when none), the smallest objective
     (``best``), the worst candidate (its trial row), the runs of the target engine, the
@@ -155,9 +155,9 @@ def screen_agreement(search: Search, rows: list[dict]) -> dict:
     }
 
 
-def finish(search: Search, study, wall_time: float) -> Outcome:
+def finish(search: Search, study, wall_time: float) -> FalsifyResult:
     """The end of a search: ``trials.parquet``, ``summary.json``, ``report.md``,
-    ``search.png``; the ``Outcome``."""
+    ``search.png``; the ``FalsifyResult``."""
     from harness.search.report import plot_search, report_text
 
     write_trials(search, study)
@@ -166,7 +166,7 @@ def finish(search: Search, study, wall_time: float) -> Outcome:
     atomic_write(search.out / "search.png", lambda p: plot_search(p, target_rows(rows), search))
     atomic_write(search.out / "report.md", lambda p: p.write_text(report_text(search, data, rows)))
     write_json(search.out / "summary.json", data)
-    return Outcome(
+    return FalsifyResult(
         falsified=data["falsified"], evaluations_to_first=data["evaluations_to_first"],
         best=data["best_robustness"], worst=data["worst"], runs=data["runs"], candidates=data["candidates"],
         infeasible=data["infeasible"], counterexamples=tuple(search.out / c for c in data["counterexamples"]),

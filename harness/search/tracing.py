@@ -130,7 +130,8 @@ def one_axis(runner: PointRunner, engines, seeds: int, axis: SearchAxis, tol: fl
     brackets = []
     for j, (e, k) in enumerate(jobs):
         vals = values[j * COARSE:(j + 1) * COARSE]
-        found = [Bracket(e, k, us[a], vals[a], us[b], vals[b]) for a, b in _sign_changes(us, vals)]
+        found = [Bracket(e, k, us[a], float(vals[a] or 0.0), us[b], float(vals[b] or 0.0))
+                 for a, b in _sign_changes(us, vals)]  # both known: a sign change needs them
         brackets += found
         out[e][k] = {"scan": [(to_value(axis, u), v) for u, v in zip(us, vals, strict=True)], "brackets": found}
     refine(runner, brackets, [axis], tol)
