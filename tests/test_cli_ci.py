@@ -15,6 +15,7 @@ import yaml
 
 import harness
 from harness.bench import rows as bench
+from harness.bench import table
 from harness.cli import main
 from harness.scenario import parse
 
@@ -178,12 +179,12 @@ def test_validate_junit_to_a_full_disk_is_exit_1_naming_the_file(tmp_path, capsy
 
 
 def test_bench_targets_are_judged():
-    assert bench.meets(200.0, ">= 200") is True and bench.meets(199.9, ">= 200") is False
-    assert bench.meets(5.0, "<= 5") is True and bench.meets(5.01, "<= 5") is False
-    assert bench.meets(1.0, "> 1") is False and bench.meets(0.99, "< 1") is True
-    assert bench.meets(3.0, "-") is None
+    assert table.meets(200.0, ">= 200") is True and table.meets(199.9, ">= 200") is False
+    assert table.meets(5.0, "<= 5") is True and table.meets(5.01, "<= 5") is False
+    assert table.meets(1.0, "> 1") is False and table.meets(0.99, "< 1") is True
+    assert table.meets(3.0, "-") is None
     with pytest.raises(ValueError, match="expected an operator"):
-        bench.meets(1.0, "about 3")
+        table.meets(1.0, "about 3")
 
 
 def test_bench_marks_rows_and_check_fails_on_a_miss(monkeypatch, capsys):

@@ -214,18 +214,20 @@ def test_two_processes_share_one_search_through_one_sqlite_file(tmp_path):
     procs = [subprocess.Popen([*cmd, "--out", str(tmp_path / f"p{k}"), "--seed", str(k)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for k in range(2)]
     results = [p.communicate(timeout=600) for p in procs]
-    assert all(p.returncode in (0, 1) for p in procs), results
-    tables = [pq.read_table(tmp_path / f"p{k}" / "trials.parquet").to_pylist() for k in range(2)]
-    last = max(tables, key=len)  # the process that finished last saw every trial
-    numbers = [r["trial"] for r in last]
-    assert numbers == list(range(len(numbers)))
-    runs = sum(r["target_run"] for r in last)
-    assert 16 <= runs <= 16 + 2 * 2
-    assert all(r["state"] == "complete" for r in last)
+    for p, (out, err) in zip(procs, results, strict=True):  # 1: falsified, never a crash
+        assert p.returncode in (0, 1) and "Traceback" not in err and "falsified" in out, (out, err)
     import optuna
 
     (summary,) = optuna.get_all_study_summaries(storage)  # one study, both processes in it
-    assert summary.n_trials == len(last)
+    study = optuna.load_study(study_name=summary.study_name, storage=storage)
+    trials = study.get_trials()
+    assert [t.number for t in trials] == list(range(len(trials)))  # numbered once across both
+    assert all(t.state.name == "COMPLETE" for t in trials)  # every candidate told once
+    runs = sum(bool(t.user_attrs.get("target_run")) for t in trials)
+    assert 16 <= runs <= 16 + 2 * 2
+    for k in range(2):  # each process's own files say the same study
+        rows = pq.read_table(tmp_path / f"p{k}" / "trials.parquet").to_pylist()
+        assert {r["trial"] for r in rows} <= {t.number for t in trials} and len(rows) >= 8
 
 
 def test_a_mujoco_search_runs_its_batches_together(tmp_path):

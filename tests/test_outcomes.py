@@ -252,8 +252,9 @@ def test_a_limit_exit_ends_the_run_or_is_projected_and_timed(spin_095):
 
 
 def test_a_violated_variant_row_names_its_end_and_is_truncated(fake):
+    # no requirements: the hand-made runs stop 22 m short of the target, which arrives would judge
     s = parse({"name": "one", "workspace": [40, 40], "robots": [{"start": [5, 5], "target": [30, 5]}],
-               "simulation": {"engines": ["mujoco"]}})
+               "simulation": {"engines": ["mujoco"]}, "requirements": []})
     t, xy = [0.0, 0.7], [[5.0, 5.0], [8.0, 5.0]]
     cut = fake.run("mujoco", t, xy, robots=[fake.outcome(reached=False)],
                    end=fake.left_domain(0.7, "landmarks[3]", 0, -0.2))

@@ -23,15 +23,15 @@ from harness.scenario import Scenario
 @dataclass(frozen=True)
 class Criterion:
     """One validation criterion: its name, the run's value, the limit and the verdict;
-    ``detail`` says where it was decided (a requirement's robot and time); ``outcome``
-    the class of the engine run it reports on where that run ended early (violated,
-    error, timeout: JUnit writes an error case for the latter two)."""
+    ``outcome`` the class of the engine run it reports on where that run ended early
+    (violated, error, timeout: JUnit writes an error case for the latter two); ``detail``
+    says where it was decided (a requirement's robot and time)."""
     name: str
     actual: object
     limit: object
     passed: bool
-    detail: str = ""
     outcome: Outcome | None = None
+    detail: str = ""
 
     def row(self) -> tuple[str, str, str, str]:
         """(name, actual, limit, pass/FAIL) as text, for a table."""
@@ -74,7 +74,7 @@ def requirement_criteria(results: Mapping[str, Mapping[str, RequirementResult]])
     for engine, by_name in results.items():
         for name, r in by_name.items():
             when = "no instant decides it" if r.time is None else f"robot {r.robot} at t = {r.time:.2f} s"
-            out.append(Criterion(f"{engine}: requirement {name}", r.robustness, ">= 0", r.holds, when))
+            out.append(Criterion(f"{engine}: requirement {name}", r.robustness, ">= 0", r.holds, detail=when))
     return out
 
 

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 from harness.scenario import ScenarioError
 
-__all__ = ["METHODS", "open_study", "recover_lost", "sampler", "study_folder_db"]
+__all__ = ["METHODS", "open_study", "rdb_storage", "recover_lost", "sampler", "study_folder_db"]
 
 METHODS = ("cma", "tpe", "random", "sobol")
 DB_NAME = "search.db"
@@ -68,6 +69,7 @@ def open_study(storage: str, definition: dict[str, Any], method: str, seed: int,
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     name = definition_name(definition)
+    storage = rdb_storage(storage)
     existing = sorted(s.study_name for s in optuna.get_all_study_summaries(storage=storage))
     if new and existing and not shared:
         raise ScenarioError([f"--out: holds a search already ({', '.join(existing)}); pass --resume to "
@@ -83,6 +85,28 @@ def open_study(storage: str, definition: dict[str, Any], method: str, seed: int,
         differ = sorted(k for k in {*old, *definition} if old.get(k) != definition.get(k))
         raise ScenarioError([f"--resume: the stored search differs in {', '.join(differ)}"], "falsify")
     return study
+
+
+SQLITE_WAIT = 120.0  # s a process waits for another's write to an SQLite file before it fails
+
+
+def rdb_storage(url: str, tries: int = 5):
+    """Optuna's database storage at ``url``; on SQLite a writer waits for the file's lock
+    (``SQLITE_WAIT``) instead of failing at once, so that several processes can share one
+    file (SQLite serialises their writes). Processes that start on a new database together
+    race to create its tables: the one that loses tries again and finds them made."""
+    import optuna
+    from sqlalchemy.exc import SQLAlchemyError
+
+    kwargs = {"connect_args": {"timeout": SQLITE_WAIT}} if url.startswith("sqlite") else {}
+    for attempt in range(tries):
+        try:
+            return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+        except SQLAlchemyError:
+            if attempt == tries - 1:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
 
 
 def recover_lost(study) -> int:
