@@ -19,9 +19,10 @@ import numpy as np
 from models import names
 from models.protocols import ObstacleLike, SceneLike
 
+# m/s^2, MuJoCo's default gravity, which the scenes keep; the planar engines' (harness.engines.car)
+GRAVITY = 9.81
 # Number of polygon vertices of an obstacle's collision prism.  Radial error bound
 # max(a, b) * tan^2(pi / 2N): 1.8 mm for a = 3 m (see ``prism_accuracy``).
-GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity, which the scenes keep
 PRISM_SIDES = 64
 # Height of walls and obstacle prisms: above the chassis top (wheel_radius + h/2).
 WALL_HEIGHT = 1.0

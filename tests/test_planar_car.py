@@ -78,3 +78,9 @@ def test_traction_force_is_mu_times_the_rear_axles_static_load(car):
     rear_axle_load = car.mass * GRAVITY * car.front / car.wheelbase
     np.testing.assert_allclose(car.traction_force, car.friction * rear_axle_load, rtol=1e-9, atol=0)
     assert car.traction_force[1, 0] > car.traction_force[0, 0]  # mu 1.2 against 0.7
+
+
+def test_gravity_is_the_compiled_models():
+    """One gravity for every engine: the compiled scene's (exactly, it is the same float)."""
+    for s in VARIANTS:
+        assert models.build_model(s).opt.gravity.tolist() == [0.0, 0.0, -GRAVITY]

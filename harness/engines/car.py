@@ -15,8 +15,7 @@ import numpy as np
 
 import models
 from harness.scenario import Scenario
-
-GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity (the scenes keep it) and the ST model's
+from models.geometry import GRAVITY  # m/s^2, the scenes' gravity, and so the ST model's
 KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
 # s: the engine switches to the kinematic model where the tyres' lateral slip settles
 # faster than this (see ``switch_speed``): an eighth of the default control period
