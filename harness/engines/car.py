@@ -16,6 +16,7 @@ import numpy as np
 import models
 from harness.scenario import Scenario
 from models.geometry import GRAVITY  # m/s^2, the scenes' gravity, and so the ST model's
+
 KINEMATIC_BELOW = 0.1  # m/s: the package's switch to the kinematic model
 # s: the engine switches to the kinematic model where the tyres' lateral slip settles
 # faster than this (see ``switch_speed``): an eighth of the default control period
