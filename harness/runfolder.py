@@ -1,11 +1,14 @@
 """The run folder (docs/run-folder.md): ``summary.json``, ``<engine>.parquet``,
 ``report.txt``, ``report.md``, ``paths.png``, ``run.rrd``.
 
-Every file is written whole to a temporary name and renamed, so a folder never holds a
-half-written file. ``summary.json`` is removed when a run into the folder begins and
-written last, after the files of a previous run that this run did not write are removed:
-a folder with ``summary.json`` is complete and all of one run. A write that fails (a full
-disk) raises ``WriteFailed`` naming the file.
+A run replaces its folder whole: when it begins, everything in the folder is removed
+(``summary.json`` first), so that nothing of an earlier run (its ``screenshots/``, a
+``mujoco.parquet`` a kinematic-only rerun does not write) stays beside the new files. It
+does so only where the folder is new, empty or a run folder (``is_run_folder``), and
+refuses any other (``--out .``, ``--out ~``) with ``NotARunFolder``. Every file is written
+whole to a temporary name and renamed, so a folder never holds a half-written file, and
+``summary.json`` is written last: a folder with ``summary.json`` is complete and all of
+one run. A write that fails (a full disk) raises ``WriteFailed`` naming the file.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import stat
 from pathlib import Path
 
@@ -51,7 +55,7 @@ def read_engine_table(path: Path) -> dict[str, np.ndarray]:
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
-# What a run writes, summary.json last; other files in the folder are never touched.
+# What a run writes, summary.json last.
 RUN_FILES = (*(f"{engine}.parquet" for engine in ENGINES), "report.txt", "report.md", "paths.png", "run.rrd",
              "summary.json")
 
@@ -102,31 +106,73 @@ def write_file(path: Path, text: str) -> None:
         raise WriteFailed(path, err.strerror or str(err)) from None
 
 
-def begin_run_folder(out: Path) -> None:
-    """Make ``out`` and mark it incomplete: its ``summary.json`` and the temporary files
-    of a killed run are removed."""
+def listed(names: list[str], most: int = 4) -> str:
+    """``names`` for a message: the first ``most`` and how many more."""
+    more = len(names) - most
+    return ", ".join(names[:most]) + (f" and {more} more" if more > 0 else "")
+
+
+class NotARunFolder(ValueError):
+    """A folder a run would replace that holds something no run wrote (bad input: the
+    command line's exit status 2)."""
+
+    def __init__(self, path: Path, strangers: list[str]):
+        self.path = Path(path)
+        super().__init__(f"{path} holds {listed(strangers)}, which no run wrote; a run replaces its folder whole, so it "
+                         "writes only into a new or empty folder or one of an earlier run: choose another folder")
+
+
+def _is_run_file(name: str) -> bool:
+    """``name`` is a file a run writes, or the temporary name of one (``temp_path``)."""
+    if name in RUN_FILES:
+        return True
+    stem, _, suffix = name.removeprefix(".").partition(".")
+    parts = suffix.split(".")  # "<pid>.part.<suffix>"
+    return (name.startswith(".") and len(parts) == 3 and parts[0].isdigit() and parts[1] == "part"
+            and f"{stem}.{parts[2]}" in RUN_FILES)
+
+
+def _holds_a_summary(out: Path) -> bool:
+    """``out/summary.json`` is one a run wrote: a JSON object with its resolved scenario."""
+    try:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and "resolved_scenario" in summary and "engines" in summary
+
+
+def is_run_folder(out: Path) -> bool:
+    """``out`` (a folder) is one a run may replace: it holds the ``summary.json`` of a
+    run (then beside it anything, as ``screenshots/``), or nothing but files a run writes
+    (an earlier run killed before its summary; an empty folder)."""
+    return _holds_a_summary(out) or all(_is_run_file(p.name) for p in out.iterdir())
+
+
+def begin_run_folder(out: Path) -> list[str]:
+    """Make ``out`` or empty it, ``summary.json`` first (see the module text); returns the
+    names removed: summary.json, the folders (with a trailing ``/``), the files. A folder that is not a run folder
+    raises ``NotARunFolder`` and is left as it is."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)
-    for name in RUN_FILES:
-        stem, suffix = name.rsplit(".", 1)
-        for tmp in out.glob(f".{stem}.*.part.{suffix}"):
-            tmp.unlink(missing_ok=True)
+    if not is_run_folder(out):
+        raise NotARunFolder(out, sorted(p.name for p in out.iterdir() if not _is_run_file(p.name)))
+    removed = []
+    if (out / "summary.json").exists():
+        (out / "summary.json").unlink()
+        removed.append("summary.json")
+    for entry in sorted(out.iterdir(), key=lambda p: (not p.is_dir() or p.is_symlink(), p.name)):
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+            removed.append(entry.name + "/")
+        else:
+            entry.unlink()
+            removed.append(entry.name)
+    return removed
 
 
-def finish_run_folder(out: Path, summary: dict, written: list[str]) -> None:
-    """Remove the run files of a previous run that this one did not write (``written``:
-    file names), then write ``summary.json``, last."""
-    for name in RUN_FILES:
-        if name not in written:
-            (out / name).unlink(missing_ok=True)
-    write_json(out / "summary.json", summary)
-
-
-def write_engine_tables(out: Path, runs: dict[str, EngineRun]) -> list[str]:
-    """``<engine>.parquet`` for each run; the names written."""
+def write_engine_tables(out: Path, runs: dict[str, EngineRun]) -> None:
+    """``<engine>.parquet`` for each run."""
     for name, run in runs.items():
         write_parquet(out / f"{name}.parquet", engine_table(run))
-    return [f"{name}.parquet" for name in runs]
 
 
 def write_parquet(path: Path, table: pa.Table) -> None:
@@ -156,4 +202,5 @@ def write_json(path: Path, data) -> None:
 def write_run_folder(out: Path, summary: dict, runs: dict[str, EngineRun]) -> None:
     """A run folder of the engine tables and the summary only."""
     begin_run_folder(out)
-    finish_run_folder(out, summary, write_engine_tables(out, runs))
+    write_engine_tables(out, runs)
+    write_json(out / "summary.json", summary)

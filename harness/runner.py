@@ -97,15 +97,16 @@ class RunResult:
         """Write the run folder ``out``: <engine>.parquet, report.txt, report.md, paths.png, when the
         run was made with ``record=True`` run.rrd (also streamed to a viewer at the gRPC URL
         ``connect``, "" for rerun's default, or a ``spawn``ed one), and last summary.json
-        (``harness.runfolder``: the folder is marked incomplete first, every file written
-        whole; ``runfolder.begin_run_folder`` before ``run`` marks it for the run's time).
+        (``harness.runfolder``: a folder of an earlier run is emptied first, every file
+        written whole; a folder that is not a run's raises ``runfolder.NotARunFolder``;
+        ``runfolder.begin_run_folder`` before ``run`` empties it for the run's time).
         ``progress`` hears the phases (``PHASES``). Returns the folder."""
         out = Path(out)
         phase = (lambda name: progress(name, None)) if progress is not None else (lambda name: None)
         runfolder.begin_run_folder(out)
         phase(PHASES[1])
         cars = self.cars()
-        written = runfolder.write_engine_tables(out, dict(self.runs))
+        runfolder.write_engine_tables(out, dict(self.runs))
         text = self.report(cars)
         runfolder.atomic_write(out / "report.txt", lambda p: p.write_text(text))
         steps = self.comparison.ladder if self.comparison is not None else None
@@ -116,12 +117,10 @@ class RunResult:
         p, runs = self.problem, dict(self.runs)
         runfolder.atomic_write(out / "paths.png", lambda f: plot.plot_paths(
             self.scenario, runs, f, routes=p.routes, point_masks=p.point_mask))
-        written += ["report.txt", "report.md", "paths.png"]
         if self.record:
             phase(PHASES[3])
             _record(p, self.runs, self.comparison, out / "run.rrd", connect, spawn)
-            written.append("run.rrd")
-        runfolder.finish_run_folder(out, self.summary(cars), written)
+        runfolder.write_json(out / "summary.json", self.summary(cars))  # last: the folder is complete
         return out
 
     def view(self, *, connect: str | None = None, spawn: bool = False):

@@ -287,15 +287,63 @@ def test_killed_run_leaves_no_summary(tmp_path):
     assert not (out / "summary.json").exists()
 
 
-def test_rerun_removes_files_the_new_run_does_not_write(tmp_path, capsys):
+RUN_FILES = ["kinematic.parquet", "paths.png", "report.md", "report.txt", "summary.json"]  # of TINY, --no-record
+
+
+def _run_tiny(tmp_path, out, capsys, *extra) -> tuple[int, str, str]:
+    status = main(["run", str(_write(tmp_path / "tiny.yaml", TINY)), "--out", str(out), "--quiet", *extra])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_rerun_replaces_the_folder_whole_and_says_so(tmp_path, capsys):
+    """A run into the folder of an earlier run (complete: its summary.json): everything
+    in it goes, the earlier run's screenshots/ and files this run does not write (run.rrd
+    with --no-record) too, and the run says what it removed."""
+    out = tmp_path / "run"
+    assert _run_tiny(tmp_path, out, capsys)[0] == 0
+    (out / "screenshots").mkdir()
+    (out / "screenshots" / "map.png").write_bytes(b"png")
+    (out / "notes.txt").write_text("beside a complete run")
+    status, stdout, _ = _run_tiny(tmp_path, out, capsys, "--no-record")
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == RUN_FILES
+    assert f"run folder: {out} (replaced whole: " in stdout
+    assert "summary.json, screenshots/, kinematic.parquet, notes.txt and 4 more of the previous run removed)" in stdout
+
+
+def test_rerun_after_a_killed_run_replaces_its_files(tmp_path, capsys):
+    """A run killed before its summary leaves run files and temporary files only: the
+    folder is a run folder still, and replaced."""
     out = tmp_path / "run"
     out.mkdir()
-    for stale in ("mujoco.parquet", "run.rrd", ".kinematic.999.part.parquet", "notes.txt"):
+    for stale in ("mujoco.parquet", "run.rrd", ".kinematic.999.part.parquet"):
         (out / stale).write_text("stale")
-    assert main(["run", str(_write(tmp_path / "tiny.yaml", TINY)), "--out", str(out), "--quiet", "--no-record"]) == 0
-    capsys.readouterr()
-    assert sorted(p.name for p in out.iterdir()) == [
-        "kinematic.parquet", "notes.txt", "paths.png", "report.md", "report.txt", "summary.json"]  # not a user's file
+    assert _run_tiny(tmp_path, out, capsys, "--no-record")[0] == 0
+    assert sorted(p.name for p in out.iterdir()) == RUN_FILES
+
+
+@pytest.mark.parametrize("strangers", [["README.md", "src/"], ["kinematic.parquet", "notes.txt"],
+                                       ["summary.json", "thesis.tex"], [".notes.1.part.txt"]])
+def test_run_refuses_a_folder_that_is_not_a_run_folder(strangers, tmp_path, capsys):
+    """``--out .`` in a project, ``--out ~``: a folder with anything no run wrote and no
+    run's summary.json (a summary.json of something else: not a run's) is refused, exit 2
+    naming --out and what is in the way, and left as it was."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in strangers:
+        if name.endswith("/"):
+            (out / name).mkdir()
+        else:
+            (out / name).write_text('{"name": "not a run"}')
+    before = sorted(p.name for p in out.iterdir())
+    status, stdout, err = _run_tiny(tmp_path, out, capsys, "--no-record")
+    assert status == 2 and stdout == ""
+    assert err.startswith(f"lbcs-harness run: --out {out} holds ")
+    named = [n.rstrip("/") for n in strangers if n not in ("kinematic.parquet", "summary.json")]
+    assert all(n in err for n in named), err
+    assert "which no run wrote" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == before
 
 
 def _limit_file_size(size: int):

@@ -73,14 +73,15 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else _default_out(scenario)
     url = _live_viewer(args)
     progress = RunProgress(_display(args), scenario.simulation.duration)
-    runfolder.begin_run_folder(out)  # before the engines: a folder that cannot be made fails now
+    removed = runfolder.begin_run_folder(out)  # before the engines: a folder that cannot be made fails now
     try:
         result = run(scenario, engines=args.engine, record=not args.no_record, progress=progress)
         result.write(out, connect=url, progress=progress)
     finally:
         progress.finish()
     print((out / "report.txt").read_text(), end="")
-    print(f"run folder: {out}")
+    print(f"run folder: {out}" + (f" (replaced whole: {runfolder.listed(removed)} of the previous run removed)"
+                                   if removed else ""))
     if url is not None:
         print(f"streamed to the viewer at {url}")
     failed = [n for n, r in result.runs.items() if r.failure]
@@ -266,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except UsageError as err:
         print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
+        return 2
+    except runfolder.NotARunFolder as err:  # a run folder that would replace a user's files
+        print(f"lbcs-harness {args.command}: --out {printable(str(err))}", file=sys.stderr)
         return 2
     except OutputError as err:  # a full disk, a viewer that went away
         print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
