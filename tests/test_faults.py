@@ -229,6 +229,52 @@ def test_two_studies_into_one_folder(tmp_path):
     sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, resume=True, report=False)  # the lock is free again
 
 
+def test_a_finished_study_leaves_no_lock(tmp_path):
+    """Into a new folder and into one that exists: the study's files, no ``.lock``."""
+    vary = [("physics.friction[0]", "0.5,1")]
+    for out in (tmp_path / "new", tmp_path):
+        sw.sweep(TINY, vary, out=out, jobs=1, engines=FAKE, report=False)
+        names = [p.name for p in out.iterdir()]
+        assert "results.parquet" in names and ".lock" not in names
+
+
+@pytest.mark.parametrize("successor", [False, True])
+def test_a_study_that_opened_the_lock_of_one_that_ended_takes_the_new_one(successor, tmp_path, monkeypatch):
+    """Studies racing into one folder: B opens ``.lock``; A takes it, runs and ends
+    (removing the file while it holds it); B then locks the removed file, which nothing
+    holds. B must lock the folder's ``.lock`` anew: without a successor it gets it, and
+    C, coming next, is refused; where D took the new ``.lock`` before B locked, B is
+    refused. A B that kept the removed file's lock would run beside C or D."""
+    from harness.sweeps import folder
+
+    real, raced, held = folder.fcntl.flock, [], contextlib.ExitStack()
+
+    def flock(fd, op):
+        if not raced:  # B's first lock: A begins and ends before it (and D begins)
+            raced.append(fd)
+            with folder.study_lock(tmp_path):
+                pass
+            assert not (tmp_path / ".lock").exists()
+            if successor:
+                held.enter_context(folder.study_lock(tmp_path))
+        return real(fd, op)
+
+    monkeypatch.setattr(folder.fcntl, "flock", flock)
+    with held:
+        if successor:
+            with pytest.raises(ScenarioError, match="another study is running into this folder"):
+                with folder.study_lock(tmp_path):  # B
+                    pass
+            assert raced and (tmp_path / ".lock").exists()  # D's
+        else:
+            with folder.study_lock(tmp_path):  # B
+                assert raced and (tmp_path / ".lock").read_text() == f"{os.getpid()}\n"
+                with pytest.raises(ScenarioError, match="another study is running into this folder"):
+                    with folder.study_lock(tmp_path):  # C
+                        pass
+    assert not (tmp_path / ".lock").exists()
+
+
 def test_resume_refuses_another_study(tmp_path):
     vary = [("physics.friction[0]", "0.5,1")]
     sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, report=False)

@@ -3,6 +3,10 @@
 
 The lock is ``DIR/.lock`` held with ``flock`` while a sweep runs: the system releases it
 when the process ends, however it ends, so a killed study never leaves the folder locked.
+A study that ends removes the file while it still holds the lock, so a finished study
+leaves none; a study that opened the file before it was removed and locks it then holds a
+lock on a file no longer in the folder, so after locking it checks that the file it
+locked is still ``DIR/.lock`` (the same inode) and otherwise tries again.
 """
 
 from __future__ import annotations
@@ -35,24 +39,40 @@ def study_lock(out: Path):
     made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     path = out / ".lock"
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = _locked(path, out)
     try:
-        if fcntl is not None:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                owner = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
-                raise ScenarioError([f"--out {out}: another study is running into this folder (pid {owner}); "
-                                     "wait for it to end or choose another folder"], "sweep") from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield
     finally:
+        path.unlink(missing_ok=True)  # while the lock is held: no other study holds this file
         os.close(fd)
-        if made and [p.name for p in out.iterdir()] == [".lock"]:
-            path.unlink(missing_ok=True)
+        if made and not any(out.iterdir()):
             with contextlib.suppress(OSError):
                 out.rmdir()
+
+
+def _locked(path: Path, out: Path) -> int:
+    """A descriptor of ``path`` holding its lock, the file still at ``path`` once locked (a
+    study that ended in between removed the file this one opened: open the new one)."""
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        if fcntl is None:
+            return fd
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise ScenarioError([f"--out {out}: another study is running into this folder (pid {owner}); "
+                                 "wait for it to end or choose another folder"], "sweep") from None
+        try:
+            now, held = os.stat(path), os.fstat(fd)
+            if (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino):
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
 
 
 def read_study(out: Path) -> dict | None:
