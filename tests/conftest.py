@@ -1,9 +1,11 @@
 """Hand-made engine runs for the tests of metrics, verdicts and sweep rows (the ``fake``
 fixture): every number is chosen in the test, so that each expected value can be worked
-out by hand."""
+out by hand; and the working directory of the whole session, a temporary folder."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -52,3 +54,16 @@ def line(t, start, velocity) -> np.ndarray:
 def fake() -> SimpleNamespace:
     """``fake.outcome``, ``fake.run`` and ``fake.line`` of this module."""
     return SimpleNamespace(outcome=outcome, run=run, line=line)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def working_directory(tmp_path_factory):
+    """The session runs in a temporary folder, not where pytest was started (the
+    repository root): MuJoCo writes ``MUJOCO_LOG.TXT`` into the current directory on a
+    warning (an unstable step), in this process and in the command-line processes the
+    tests start, which inherit it; a run's default ``logs/<name>/`` would land there too.
+    Tests name the repository's files by their path from the test file."""
+    previous = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("cwd"))
+    yield Path.cwd()
+    os.chdir(previous)
