@@ -20,6 +20,7 @@ from models.geometry import (
     wall_boxes,
 )
 from models.mass import CarMass, car_mass
+from models.memory import allocating
 from models.protocols import ObstacleLike, PhysicsLike, RobotLike, SceneLike, TyreLike, VehicleLike
 from models.readers import CTRL_FIELDS, CarReader, CarState, ctrl_indices, floor_geoms, geom_robot
 
@@ -38,6 +39,7 @@ __all__ = [
     "TyreLike",
     "VehicleLike",
     "ackermann",
+    "allocating",
     "build_model",
     "build_spec",
     "car_geometry",

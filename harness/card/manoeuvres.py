@@ -111,9 +111,10 @@ def drive(s: Scenario, robot: int, programs: list[Program], nthread: int = 0, ev
     solo = {mu: solo_scenario(s, robot, mu, radius) for mu in sorted({p.friction for p in programs})}
     compiled = {mu: models.build_model(sc) for mu, sc in solo.items()}
     sims = [copy.copy(compiled[p.friction]) for p in programs]
-    batch = Batch(sims[0], nsim=len(sims), nthread=nthread, persistent=True)
-    batch.set_models(sims)
-    data = mujoco.MjData(sims[0])
+    with models.allocating(f"the MuJoCo data of the vehicle card's {len(sims)} manoeuvres of robot {robot}'s car"):
+        batch = Batch(sims[0], nsim=len(sims), nthread=nthread, persistent=True)
+        batch.set_models(sims)
+        data = mujoco.MjData(sims[0])
     qpos, qvel, ctrl, sensordata = (batch.bind(f) for f in ("qpos", "qvel", "ctrl", "sensordata"))
     for b, p in enumerate(programs):
         start = solo[p.friction]

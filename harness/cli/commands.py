@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import gc
 import json
+import os
 import signal
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 
 from harness import runfolder
@@ -252,6 +254,22 @@ def _bench_profile(args) -> int:
     return 0
 
 
+def _out_of_memory(err: MemoryError) -> str:
+    """What could not be allocated: the error's own words (numpy's "Unable to allocate
+    3.0 GiB for an array ...", ``models.allocating``'s), or, where it has none, where it
+    failed: the innermost frame in this project's packages."""
+    if str(err):
+        return f"out of memory: {printable(str(err))}"
+    root = Path(__file__).resolve().parents[2]
+    packages = tuple(str(root / name) + os.sep for name in ("harness", "lbcs", "models"))
+    ours = [f for f in traceback.extract_tb(err.__traceback__) if f.filename.startswith(packages)]
+    if not ours:
+        return "out of memory"
+    where = ours[-1]
+    line = f": {where.line}" if where.line else ""
+    return f"out of memory in {Path(where.filename).relative_to(root)}:{where.lineno} ({where.name}{line})"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser({"check": cmd_check, "run": cmd_run, "validate": cmd_validate, "model": cmd_model,
@@ -278,8 +296,9 @@ def main(argv: list[str] | None = None) -> int:
         where = shown(str(err.filename or ""), 200)
         print(f"lbcs-harness {args.command}: {where}: {printable(str(err.strerror or err))}", file=sys.stderr)
         return 2
-    except MemoryError:
-        print(f"lbcs-harness {args.command}: out of memory (lower the scenario's limits)", file=sys.stderr)
+    except MemoryError as err:
+        print(f"lbcs-harness {args.command}: {_out_of_memory(err)}; lower the scenario's limits or allow the "
+              "process more memory", file=sys.stderr)
         return 1
     except KeyboardInterrupt as err:
         signum = err.signum if isinstance(err, cliargs.Interrupted) else cliargs.Interrupted.last or signal.SIGINT

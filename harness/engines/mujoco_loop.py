@@ -148,9 +148,10 @@ def start_batch(variants: list[Scenario], nthread: int) -> tuple[Batch, list[muj
     """A persistent batch with one compiled model per variant, every car at its start."""
     built = [compile_model(v) for v in variants]
     compiled = [m for m, _ in built]
-    batch = Batch(compiled[0], nsim=len(variants), nthread=nthread, persistent=True)
-    batch.set_models(compiled)  # always: the batch's own model is a copy, the tyre schedule edits these
-    data = mujoco.MjData(compiled[0])
+    with models.allocating(f"the MuJoCo engine's data of {len(variants)} simulation(s)"):
+        batch = Batch(compiled[0], nsim=len(variants), nthread=nthread, persistent=True)
+        batch.set_models(compiled)  # always: the batch's own model is a copy, the tyre schedule edits these
+        data = mujoco.MjData(compiled[0])
     qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
     for b, (m, v) in enumerate(zip(compiled, variants, strict=True)):
         models.initial_state(m, data, v)

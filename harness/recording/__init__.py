@@ -31,6 +31,15 @@ are built only by the functions of ``recording.paths``.
 ``RecordingDisabled`` instead of returning as if a file had been written.
 """
 
+import os
+
+# rerun's allocator (mimalloc) reserves 1 GiB of address space when the SDK is loaded; in
+# 64 MiB steps, reserved as they are needed, a preset's run stays under a 2 GB limit of
+# address space (`prlimit --as`, a container's; it ran under 1.6 GB, docs/limits.md). Set before any import
+# of rerun (this package's modules are the harness's only importers); a value already in
+# the environment is kept.
+os.environ.setdefault("MIMALLOC_ARENA_RESERVE", "64MiB")
+
 from harness.recording.blueprint import build_blueprint, default_views, single_view_blueprint
 from harness.recording.paths import (
     APPLICATION_ID,
