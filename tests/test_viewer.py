@@ -98,6 +98,34 @@ def test_spawn_times_out_and_stops_a_viewer_that_never_listens(tmp_path):
         os.kill(pid, 0)
 
 
+def test_spawn_starts_its_own_viewer_on_a_free_loopback_port(tmp_path):
+    """Without a port: one the system says is free, not rerun's default (which listens on
+    every interface, so that another process's stream to the default URL lands there),
+    and the viewer is told to listen on the loopback interface only."""
+    argv_file = tmp_path / "argv"
+    exe = fake_viewer(tmp_path, f"open({str(argv_file)!r}, 'w').write(' '.join(sys.argv[1:]))\n"
+                                "s = socket.socket(); s.bind(('127.0.0.1', port)); s.listen()\n"
+                                "s.settimeout(20); c, _ = s.accept(); c.close(); s.close()")
+    url = viewer.spawn_viewer(timeout=20.0, executable=exe, environ={"DISPLAY": ":0"}, platform="linux")
+    host, port = viewer.address(url)
+    assert host == "127.0.0.1" and port != viewer.DEFAULT_PORT
+    argv = argv_file.read_text().split()
+    assert argv[argv.index("--bind") + 1] == "127.0.0.1" and argv[argv.index("--port") + 1] == str(port)
+
+
+def test_spawn_never_takes_a_listening_port_for_its_viewer(tmp_path):
+    """Something already listening on the port (another user's viewer) is not streamed
+    to as if it were the viewer this run started: refused, and nothing started."""
+    exe = fake_viewer(tmp_path, "open(os.path.join(os.path.dirname(sys.argv[0]), 'ran'), 'w').close()")
+    with socket.socket() as srv:
+        srv.bind(("127.0.0.1", 0))
+        srv.listen()
+        port = srv.getsockname()[1]
+        with pytest.raises(ViewerUnavailable, match=f"on port {port}: something is listening there"):
+            viewer.spawn_viewer(port, executable=exe, environ={"DISPLAY": ":0"}, platform="linux")
+    assert not (tmp_path / "ran").exists()
+
+
 def test_spawn_returns_once_the_viewer_listens(tmp_path):
     # the fake listens, accepts the readiness probe and exits
     pid_file = tmp_path / "pid"
@@ -140,3 +168,17 @@ def test_run_spawn_without_display_finishes_and_prints_the_report(tmp_path, caps
     assert "--spawn: cannot start a rerun viewer: no display" in captured.err
     assert "the run goes on without a viewer" in captured.err
     assert "# tiny: LbCS on kinematic" in captured.out and (out / "run.rrd").stat().st_size > 0
+
+
+def test_a_recording_names_the_viewer_it_spawned(monkeypatch):
+    """The sinks a recording reports (``RecordingResult.sinks``, its error messages) give
+    the spawned viewer's own URL, then ``--connect``'s (None: rerun's default URL)."""
+    from harness.recording import stream
+
+    url = viewer.viewer_url(free_port())
+    monkeypatch.setattr(stream, "spawn_viewer", lambda: url)
+    assert stream._viewers(None, True) == [(f"spawned viewer {url}", url)]
+    assert stream._viewers(True, True) == [(f"spawned viewer {url}", url),
+                                           (f"viewer {viewer.viewer_url()}", None)]
+    assert stream._viewers("rerun+http://127.0.0.1:9000/proxy", False) == [
+        ("viewer rerun+http://127.0.0.1:9000/proxy", "rerun+http://127.0.0.1:9000/proxy")]

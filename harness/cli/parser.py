@@ -60,7 +60,7 @@ def _add_run(sub, commands) -> None:
     p.add_argument("--connect", nargs="?", const="", default=None, metavar="URL",
                    help="also stream to a running rerun viewer (default rerun+http://127.0.0.1:9876/proxy)")
     p.add_argument("--spawn", action="store_true",
-                   help="also start a rerun viewer (the one beside this Python) and stream to it; without "
+                   help="also start a rerun viewer (the one beside this Python) on a free loopback port and stream to it; without "
                    "a display the run goes on without it")
     p.add_argument("--check", action="store_true", help="exit 1 when a validation criterion fails")
     p.add_argument("--quiet", action="store_true", help="no progress display")

@@ -59,7 +59,6 @@ from harness.recording.paths import (
 from harness.recording.runs import log_run
 from harness.recording.scene import ELLIPSE_POINTS
 from harness.recording.stream import (
-    DEFAULT_PORT,
     RecordingDisabled,
     RecordingError,
     RecordingResult,
@@ -69,7 +68,7 @@ from harness.recording.stream import (
     viewer_url,
 )
 from harness.recording.style import robot_color
-from harness.recording.viewer import ViewerUnavailable, check_listening, spawn_viewer
+from harness.recording.viewer import DEFAULT_PORT, ViewerUnavailable, check_listening, spawn_viewer
 
 __all__ = [
     "APPLICATION_ID", "CAR_PARTS", "DEFAULT_PORT", "ELLIPSE_POINTS", "PLAN_PARTS", "ROBOT_PARTS", "STATIC_PATHS",

@@ -9,7 +9,7 @@ import threading
 import time
 import uuid
 import weakref
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ from harness.failures import OutputError
 from harness.recording.blueprint import build_blueprint
 from harness.recording.paths import APPLICATION_ID
 from harness.recording.runs import bodies_and_model, log_run
-from harness.recording.viewer import DEFAULT_PORT, spawn_viewer, viewer_url
+from harness.recording.viewer import spawn_viewer, viewer_url
 from harness.scenario import Scenario
 
 _FLUSH_TIMEOUT_S = 600.0  # encoding a long run takes seconds; a stream that takes this long is stuck
@@ -177,18 +177,16 @@ class RecordingResult:
 def open_stream(
     path: str | Path | None = None,
     *,
-    connect: str | bool | None = None,
-    spawn: bool = False,
+    viewers: Sequence[str | None] = (),
     blueprint: rrb.BlueprintLike | None = None,
     name: str | None = None,
 ) -> rr.RecordingStream:
-    """A new (non-global) stream to a file and/or a viewer.
+    """A new (non-global) stream to a file and/or viewers.
 
-    ``connect``: a gRPC URL of a running viewer (``rr.connect_grpc`` semantics; ``True``
-    or ``""`` = rerun's default URL). ``spawn``: start a viewer (``viewer.spawn_viewer``:
-    found beside this interpreter, bounded wait, ``ViewerUnavailable`` when it cannot
-    start) and stream to it. A file and a viewer may be combined. Raises
-    ``RecordingDisabled`` under ``RERUN=off`` and ``ValueError`` when no sink is named.
+    ``viewers``: gRPC URLs of running viewers (``rr.connect_grpc`` semantics; None =
+    rerun's default URL), such as one ``viewer.spawn_viewer`` started. A file and viewers
+    may be combined. Raises ``RecordingDisabled`` under ``RERUN=off`` and ``ValueError``
+    when no sink is named.
     """
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), default_enabled=True)
     if not rec.is_enabled():
@@ -198,14 +196,9 @@ def open_stream(
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(b"")  # an unwritable place fails now, before anything is logged
-    if spawn:
-        sinks.append(rr.GrpcSink(spawn_viewer(DEFAULT_PORT)))
-    if connect is not None and connect is not False:
-        url = None if connect is True or connect == "" else str(connect)
-        if not (spawn and (url is None or url == viewer_url(DEFAULT_PORT))):
-            sinks.append(rr.GrpcSink(url))
+    sinks += [rr.GrpcSink(url) for url in viewers]
     if path is None and not sinks:
-        raise ValueError("no recording sink: give a path, connect or spawn")
+        raise ValueError("no recording sink: give a path or a viewer")
     if path is not None:  # last: nothing that may fail comes between its start and set_sinks
         _FILES[rec] = file = _file_for(path)
         if isinstance(file, _PipedFile):  # a stream dropped without close_stream ends its copy too
@@ -231,6 +224,19 @@ def close_stream(rec: rr.RecordingStream) -> None:
     file = _FILES.pop(rec, None)
     if file is not None:
         file.close()
+
+
+def _viewers(connect: str | bool | None, spawn: bool) -> list[tuple[str, str | None]]:
+    """(description, gRPC URL or None for rerun's default) of each viewer to stream to:
+    a ``spawn``ed one first (on a free loopback port), then ``connect``'s."""
+    viewers: list[tuple[str, str | None]] = []
+    if spawn:
+        url = spawn_viewer()
+        viewers.append((f"spawned viewer {url}", url))
+    if connect is not None and connect is not False:
+        url = None if connect is True or connect == "" else str(connect)
+        viewers.append((f"viewer {url or viewer_url()}", url))
+    return viewers
 
 
 def record_run(
@@ -259,6 +265,7 @@ def record_run(
     scenario = problem.scenario
     bodies, model = bodies_and_model(scenario, runs, bodies, model)
     blueprint = build_blueprint(scenario, runs, has_bodies=bool(bodies))
+    viewers = [] if isinstance(target, rr.RecordingStream) else _viewers(connect, spawn)
     if isinstance(target, rr.RecordingStream):
         rec, path, own = target, None, False
         if not rec.is_enabled():
@@ -266,13 +273,9 @@ def record_run(
         rec.send_blueprint(blueprint)
     else:
         path = Path(target) if target is not None else None
-        rec = open_stream(path, connect=connect, spawn=spawn, blueprint=blueprint, name=scenario.name)
+        rec = open_stream(path, viewers=[url for _, url in viewers], blueprint=blueprint, name=scenario.name)
         own = True
-    sinks = [str(path)] if path is not None else []
-    if spawn:
-        sinks.append(f"spawned viewer {viewer_url(DEFAULT_PORT)}")
-    if connect is not None and connect is not False:
-        sinks.append(f"viewer {connect if isinstance(connect, str) and connect else 'default URL'}")
+    sinks = ([str(path)] if path is not None else []) + [what for what, _ in viewers]
     try:
         entities = log_run(rec, problem, runs, comparison, bodies=bodies, model=model)
     finally:

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
-DEFAULT_PORT = 9876
+DEFAULT_PORT = 9876  # rerun's, where a viewer started by hand listens (on every interface)
+LOOPBACK = "127.0.0.1"
 START_TIMEOUT = 20.0  # s: a viewer on a desktop is listening within a few seconds
 
 
@@ -27,7 +28,7 @@ class ViewerUnavailable(RuntimeError):
     """No viewer to stream to: the message says why and what to do."""
 
 
-def viewer_url(port: int = DEFAULT_PORT, host: str = "127.0.0.1") -> str:
+def viewer_url(port: int = DEFAULT_PORT, host: str = LOOPBACK) -> str:
     """The gRPC URL of a rerun viewer at ``host``:``port``."""
     return f"rerun+http://{host}:{port}/proxy"
 
@@ -96,29 +97,39 @@ def check_listening(url: str | None) -> str:
     return resolved
 
 
-def spawn_viewer(port: int = DEFAULT_PORT, timeout: float = START_TIMEOUT, executable: Path | None = None,
+def free_loopback_port() -> int:
+    """A TCP port free on the loopback interface now (the system's choice)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((LOOPBACK, 0))
+        return s.getsockname()[1]
+
+
+def spawn_viewer(port: int | None = None, timeout: float = START_TIMEOUT, executable: Path | None = None,
                  environ=None, platform: str | None = None) -> str:
-    """Start a viewer listening on ``port`` (or use the one already there) and return its
+    """Start a viewer of its own, listening on the loopback interface only, on ``port``
+    (default: a free one; rerun's default, 9876 on every interface, would take in any
+    stream sent to the default URL by another process on the machine), and return its
     URL once it accepts connections. The viewer runs on after this process ends.
 
-    ``ViewerUnavailable`` when there is no display, no executable, the viewer exits, or
-    it is not listening after ``timeout`` seconds (then it is stopped)."""
-    if listening("127.0.0.1", port):
-        return viewer_url(port)  # a viewer (or rerun server) is already there: stream to it
+    ``ViewerUnavailable`` when there is no display, no executable, the port is taken, the
+    viewer exits, or it is not listening after ``timeout`` seconds (then it is stopped)."""
     environ = os.environ if environ is None else environ
     problem = display_problem(environ, platform)
     if problem:
         raise ViewerUnavailable(f"cannot start a rerun viewer: {problem}; open the recording later")
+    port = free_loopback_port() if port is None else port
+    if listening(LOOPBACK, port):
+        raise ViewerUnavailable(f"cannot start a rerun viewer on port {port}: something is listening there")
     exe = executable or find_viewer()
-    cmd = [str(exe), "--port", str(port), "--expect-data-soon", "--hide-welcome-screen"]
+    cmd = [str(exe), "--bind", LOOPBACK, "--port", str(port), "--expect-data-soon", "--hide-welcome-screen"]
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True, env={**environ, "RERUN_APP_ONLY": "true"})
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if listening("127.0.0.1", port, timeout=0.2):
-            return viewer_url(port)
         if proc.poll() is not None:
             raise ViewerUnavailable(f"the rerun viewer ({exe}) exited with status {proc.returncode} before listening")
+        if listening(LOOPBACK, port, timeout=0.2):
+            return viewer_url(port)
         time.sleep(0.1)
     proc.kill()
     proc.wait()
