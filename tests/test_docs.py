@@ -196,7 +196,9 @@ def test_screenshots_run_under_xvfb_without_a_display(tmp_path, monkeypatch):
     shots = _load_tool("screenshots")
     monkeypatch.setattr(shots.shutil, "which", lambda name: "/usr/bin/" + name)
     cmd = shots.command(tmp_path / "run.rrd", tmp_path / "map.rbl", tmp_path / "map.png", {})
-    assert cmd[:4] == ["xvfb-run", "-a", "-s", "-screen 0 3400x2200x24"]  # pointer off the window
+    # the pointer, at the screen's centre (3300, 2100), off the window (3200 x 2000 pixels at the top left)
+    assert cmd[:4] == ["xvfb-run", "-a", "-s", "-screen 0 6600x4200x24"]
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and int(cmd[cmd.index("--port") + 1]) != 9876
     assert cmd[-2:] == ["--renderer", "vulkan"] and "--screenshot-to" in cmd and str(tmp_path / "map.rbl") in cmd
     with_display = shots.command(tmp_path / "run.rrd", None, tmp_path / "o.png", {"DISPLAY": ":1"})
     assert with_display[0].endswith("rerun") and "xvfb-run" not in with_display

@@ -602,3 +602,32 @@ def test_colours_stored_as_written(store, scenario):
     assert obstacles[0] == [0xBE4B3CFF]
     _, series = _column(store["/" + recording.plot_path("speeds", "v", "mujoco")]["static"], "SeriesLines:colors")
     assert series[0] == [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF][:scenario.n_robots]
+
+
+def test_each_engine_has_its_own_colour_for_the_total_of_l(store):
+    """L(x) total, one series per engine in one plot: kinematic olive, mujoco near-white
+    (the four engines once drew it in one grey)."""
+    from harness.recording.style import ENGINE_COLORS, GREY, packed
+
+    colours = {}
+    for engine in ("kinematic", "mujoco"):
+        _, series = _column(store["/" + recording.plot_path("lyapunov", "total", engine)]["static"],
+                            "SeriesLines:colors")
+        colours[engine] = series[0]
+    assert colours == {"kinematic": [0xBCBD22FF], "mujoco": [0xF0F0F0FF]}
+    assert len({tuple(c) for c in ENGINE_COLORS.values()} | {tuple(GREY)}) == 5  # four engines, none grey
+    assert packed(GREY).tolist()[0] not in (colours["kinematic"][0], colours["mujoco"][0])
+
+
+def test_every_plot_shows_the_whole_run(scenario):
+    """Each time-series view's time axis spans the whole timeline (both ends unbounded:
+    rerun writes them as null), not a window that follows the time cursor (a screenshot
+    at the end of paper-fig4 showed 2:20-3:15 of a run that ends at 2:48)."""
+    from harness.recording import default_views
+
+    views = default_views(scenario, ["kinematic", "mujoco"], ["sigma1"], requirements=["reaches"])
+    plots = [c for name, v in views.items() if name.startswith("plots-") for c in v.contents]
+    assert len(plots) >= 4  # L(x) total, L_i, v, omega, sigma1, the requirement
+    for view in plots:
+        axis = view.properties["TimeAxis"]
+        assert "view_range=[{'end': None, 'start': None}]" in repr(axis), repr(axis)

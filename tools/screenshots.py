@@ -8,7 +8,8 @@ viewer opens ``run.rrd`` with a one-view blueprint and saves a screenshot
 (``rerun FILE --screenshot-to PNG``), about 30 s each in software rendering. Without a
 display it runs under ``xvfb-run`` with Mesa's Vulkan driver (Debian: ``apt-get install
 xvfb mesa-vulkan-drivers``); the X screen is larger than the window, so that the mouse
-pointer, at the screen's centre, hovers over nothing.
+pointer, at the screen's centre, hovers over nothing. Each viewer listens on a free port
+of the loopback interface only.
 """
 
 from __future__ import annotations
@@ -51,16 +52,24 @@ def run_views(run_folder: Path) -> dict:
 
 def command(rrd: Path, blueprint: Path | None, png: Path, environ) -> list[str]:
     """The viewer's command line (under xvfb-run when there is no display)."""
+    from harness.recording.viewer import free_loopback_port
+
     viewer = Path(sys.executable).parent / "rerun"
     args = [str(viewer if viewer.exists() else "rerun"), str(rrd)]
     if blueprint is not None:
         args.append(str(blueprint))
-    args += ["--port", "auto", "--screenshot-to", str(png), "--window-size", f"{WINDOW[0]}x{WINDOW[1]}"]
+    # a viewer of its own on the loopback interface: rerun's default port listens on every
+    # interface, and whatever another process streams to the default URL would land in it
+    port = free_loopback_port()
+    args += ["--bind", "127.0.0.1", "--port", str(port), "--screenshot-to", str(png),
+             "--window-size", f"{WINDOW[0]}x{WINDOW[1]}"]
     if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
         return args
     if shutil.which("xvfb-run") is None:
         raise SystemExit("no display and no xvfb-run: apt-get install xvfb mesa-vulkan-drivers")
-    screen = f"-screen 0 {2 * WINDOW[0] + 200}x{2 * WINDOW[1] + 200}x24"
+    # the window opens at the screen's top left, drawn at twice its size in points (3200 x 2000
+    # pixels); the pointer starts at the screen's centre, which must lie outside it
+    screen = f"-screen 0 {4 * WINDOW[0] + 200}x{4 * WINDOW[1] + 200}x24"
     return ["xvfb-run", "-a", "-s", screen, *args, "--renderer", "vulkan"]
 
 

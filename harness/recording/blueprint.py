@@ -70,17 +70,21 @@ def default_views(s: Scenario, engines, channels, *, has_bodies: bool = False,
                                        look_target=[0.5 * eta1, 0.5 * eta2, 0.0], eye_up=[0.0, 0.0, 1.0]),
     )
     views["events"] = rrb.TextLogView(name="Events", origin=EVENTS)
+    # every plot shows the whole run, not a window that follows the time cursor
+    whole = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
+                                                  end=rrb.TimeRangeBoundary.infinite()))
     for group, names in plot_groups(channels).items():
         plots = []
         if group == "lyapunov":
-            plots.append(rrb.TimeSeriesView(name="L(x) total", origin=f"{PLOTS}/lyapunov/total"))
+            plots.append(rrb.TimeSeriesView(name="L(x) total", origin=f"{PLOTS}/lyapunov/total", axis_x=whole))
         for ch in names:
             plots.append(rrb.TimeSeriesView(name=f"{ch}" if group != "lyapunov" else "L_i per robot",
-                                            origin=f"{PLOTS}/{group}/{ch}"))
+                                            origin=f"{PLOTS}/{group}/{ch}", axis_x=whole))
         views[f"plots-{group}"] = rrb.Vertical(*plots, name=GROUP_TITLES.get(group, group))
     if requirements:
         views[f"plots-{REQUIREMENTS}"] = rrb.Vertical(
-            *[rrb.TimeSeriesView(name=f"{name}: robustness so far", origin=f"{PLOTS}/{REQUIREMENTS}/{name}")
+            *[rrb.TimeSeriesView(name=f"{name}: robustness so far", origin=f"{PLOTS}/{REQUIREMENTS}/{name}",
+                                 axis_x=whole)
               for name in requirements], name=GROUP_TITLES[REQUIREMENTS])
     return views
 

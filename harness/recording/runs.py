@@ -29,7 +29,7 @@ from harness.recording.paths import (
     scene_robot_path,
 )
 from harness.recording.scene import Logger, log_scene_static, log_static, yaw_quat_xyzw
-from harness.recording.style import EVENT_LEVELS, PALETTE, packed, robot_color
+from harness.recording.style import ENGINE_COLORS, EVENT_LEVELS, GREY, packed, robot_color
 from harness.scenario import Scenario
 from lbcs.model import OMEGA, THETA, V, X, Y
 
@@ -229,7 +229,7 @@ def _log_plots(log: Logger, s: Scenario, engine: str, run: EngineRun) -> None:
     t = np.asarray(run.t, dtype=float)
     width = 1.0 if engine == "kinematic" else 2.0
     total = np.sum(run.lyapunov, axis=1)
-    _series(log, plot_path("lyapunov", "total", engine), t, total, [robot_color(len(PALETTE) - 3, engine)],
+    _series(log, plot_path("lyapunov", "total", engine), t, total, [ENGINE_COLORS.get(engine, GREY)],
             [f"L(x) {engine}"], width + 0.5)
     channels: dict[str, np.ndarray] = {
         "lyapunov": run.lyapunov, "v": run.state[:, :, V], "omega": run.state[:, :, OMEGA], **run.columns

@@ -19,6 +19,12 @@ ENGINE_ALPHA = {"kinematic": 110, "bicycle": 150, "single-track": 200, "mujoco":
 GREY = [120, 120, 120, 255]
 
 
+#: each engine's colour for what is one series per engine (L(x) total): none of the
+#: first three robots' (blue, orange, green), all bright on the viewer's dark background
+ENGINE_COLORS = {"kinematic": [188, 189, 34, 255], "bicycle": [23, 190, 207, 255],
+                 "single-track": [227, 119, 194, 255], "mujoco": [240, 240, 240, 255]}
+
+
 WALL_COLOR = [60, 60, 60, 255]
 
 
