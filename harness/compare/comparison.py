@@ -42,6 +42,9 @@ class Step:
     lower: str
     upper: str
     robots: tuple[RobotStep, ...]
+    # (lower, upper): evaluations at which the total L(x) rose (each run's ``lyapunov_rises``,
+    # as the report's rise table counts them); not the sum of the robots' L_i rises
+    total_rises: tuple[int, int] = (0, 0)
 
     @property
     def name(self) -> str:
@@ -66,8 +69,8 @@ class Step:
 
     @property
     def lyapunov_rises(self) -> tuple[int, int]:
-        """Rises of L counted over the robots: (lower engine, upper engine)."""
-        return (sum(r.lyapunov_rises[0] for r in self.robots), sum(r.lyapunov_rises[1] for r in self.robots))
+        """Rises of the total L(x): (lower engine, upper engine) (``total_rises``)."""
+        return self.total_rises
 
     def to_dict(self) -> dict:
         """The JSON form: ``lower``, ``upper``, the run's worst figures, per-robot figures."""

@@ -33,7 +33,8 @@ def compare_pair(lower: EngineRun, upper: EngineRun) -> Step:
     """The ``upper`` run against the ``lower`` one, robot by robot."""
     robots = [RobotStep(**pair_deviations(lower, upper, i), lyapunov_rises=(_rises(lower, i), _rises(upper, i)))
               for i in range(lower.n_robots)]
-    return Step(lower.engine, upper.engine, tuple(robots))
+    total = (int(lower.info.get("lyapunov_rises", 0)), int(upper.info.get("lyapunov_rises", 0)))
+    return Step(lower.engine, upper.engine, tuple(robots), total)
 
 
 def _rises(run: EngineRun, i: int) -> int:
@@ -66,7 +67,9 @@ HEADER = ("step", "robot", "max_path_m", "mean_path_m", "max_timed_m", "mean_tim
 
 
 def rows(lad: Ladder) -> list[tuple[str, ...]]:
-    """Table rows (cells as text) per step and robot, then the run's row ("all")."""
+    """Table rows (cells as text) per step and robot, then the run's row ("all": the worst
+    robot's deviations and arrival difference, and the rises of the total L(x));
+    docs/metrics.md defines every column."""
     out = []
     for step in lad.steps + tuple(s for s in lad.from_kinematic if s.name not in {t.name for t in lad.steps}):
         for i, r in enumerate(step.robots):
@@ -86,8 +89,10 @@ def sum_lines(lad: Ladder) -> list[str]:
     for key, label in (("max_path_deviation", "max path deviation"),
                        ("max_time_aligned_deviation", "max time-aligned deviation")):
         total = lad.step_sum(key)
+        largest = max(lad.steps, key=lambda step: step.worst(key))
         lines.append(f"{label}: end to end ({end.name}) {end.worst(key):.3g} m, sum of the "
-                     f"{len(lad.steps)} steps {total:.3g} m (the end to end is at most the sum)")
+                     f"{len(lad.steps)} steps {total:.3g} m (the end to end is at most the sum); "
+                     f"the largest step: {largest.name}: {largest.worst(key):.3g} of {end.worst(key):.3g} m")
     return lines
 
 
