@@ -188,7 +188,7 @@ def test_study_lock_removes_a_folder_it_made_for_nothing(tmp_path):
     assert not (tmp_path / "new").exists()
     with study_lock(tmp_path / "kept"):
         (tmp_path / "kept" / "study.json").write_text("{}")
-    assert sorted(p.name for p in (tmp_path / "kept").iterdir()) == [".lock", "study.json"]
+    assert sorted(p.name for p in (tmp_path / "kept").iterdir()) == ["study.json"]  # the .lock removed too
 
 
 def test_wall_time_is_a_limit_of_the_scenario():
