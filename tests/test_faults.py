@@ -229,6 +229,52 @@ def test_two_studies_into_one_folder(tmp_path):
     sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, resume=True, report=False)  # the lock is free again
 
 
+def test_a_finished_study_leaves_no_lock(tmp_path):
+    """Into a new folder and into one that exists: the study's files, no ``.lock``."""
+    vary = [("physics.friction[0]", "0.5,1")]
+    for out in (tmp_path / "new", tmp_path):
+        sw.sweep(TINY, vary, out=out, jobs=1, engines=FAKE, report=False)
+        names = [p.name for p in out.iterdir()]
+        assert "results.parquet" in names and ".lock" not in names
+
+
+@pytest.mark.parametrize("successor", [False, True])
+def test_a_study_that_opened_the_lock_of_one_that_ended_takes_the_new_one(successor, tmp_path, monkeypatch):
+    """Studies racing into one folder: B opens ``.lock``; A takes it, runs and ends
+    (removing the file while it holds it); B then locks the removed file, which nothing
+    holds. B must lock the folder's ``.lock`` anew: without a successor it gets it, and
+    C, coming next, is refused; where D took the new ``.lock`` before B locked, B is
+    refused. A B that kept the removed file's lock would run beside C or D."""
+    from harness.sweeps import folder
+
+    real, raced, held = folder.fcntl.flock, [], contextlib.ExitStack()
+
+    def flock(fd, op):
+        if not raced:  # B's first lock: A begins and ends before it (and D begins)
+            raced.append(fd)
+            with folder.study_lock(tmp_path):
+                pass
+            assert not (tmp_path / ".lock").exists()
+            if successor:
+                held.enter_context(folder.study_lock(tmp_path))
+        return real(fd, op)
+
+    monkeypatch.setattr(folder.fcntl, "flock", flock)
+    with held:
+        if successor:
+            with pytest.raises(ScenarioError, match="another study is running into this folder"):
+                with folder.study_lock(tmp_path):  # B
+                    pass
+            assert raced and (tmp_path / ".lock").exists()  # D's
+        else:
+            with folder.study_lock(tmp_path):  # B
+                assert raced and (tmp_path / ".lock").read_text() == f"{os.getpid()}\n"
+                with pytest.raises(ScenarioError, match="another study is running into this folder"):
+                    with folder.study_lock(tmp_path):  # C
+                        pass
+    assert not (tmp_path / ".lock").exists()
+
+
 def test_resume_refuses_another_study(tmp_path):
     vary = [("physics.friction[0]", "0.5,1")]
     sw.sweep(TINY, vary, out=tmp_path, jobs=1, engines=FAKE, report=False)
@@ -287,15 +333,63 @@ def test_killed_run_leaves_no_summary(tmp_path):
     assert not (out / "summary.json").exists()
 
 
-def test_rerun_removes_files_the_new_run_does_not_write(tmp_path, capsys):
+RUN_FILES = ["kinematic.parquet", "paths.png", "report.md", "report.txt", "summary.json"]  # of TINY, --no-record
+
+
+def _run_tiny(tmp_path, out, capsys, *extra) -> tuple[int, str, str]:
+    status = main(["run", str(_write(tmp_path / "tiny.yaml", TINY)), "--out", str(out), "--quiet", *extra])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_rerun_replaces_the_folder_whole_and_says_so(tmp_path, capsys):
+    """A run into the folder of an earlier run (complete: its summary.json): everything
+    in it goes, the earlier run's screenshots/ and files this run does not write (run.rrd
+    with --no-record) too, and the run says what it removed."""
+    out = tmp_path / "run"
+    assert _run_tiny(tmp_path, out, capsys)[0] == 0
+    (out / "screenshots").mkdir()
+    (out / "screenshots" / "map.png").write_bytes(b"png")
+    (out / "notes.txt").write_text("beside a complete run")
+    status, stdout, _ = _run_tiny(tmp_path, out, capsys, "--no-record")
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == RUN_FILES
+    assert f"run folder: {out} (replaced whole: " in stdout
+    assert "summary.json, screenshots/, kinematic.parquet, notes.txt and 4 more of the previous run removed)" in stdout
+
+
+def test_rerun_after_a_killed_run_replaces_its_files(tmp_path, capsys):
+    """A run killed before its summary leaves run files and temporary files only: the
+    folder is a run folder still, and replaced."""
     out = tmp_path / "run"
     out.mkdir()
-    for stale in ("mujoco.parquet", "run.rrd", ".kinematic.999.part.parquet", "notes.txt"):
+    for stale in ("mujoco.parquet", "run.rrd", ".kinematic.999.part.parquet"):
         (out / stale).write_text("stale")
-    assert main(["run", str(_write(tmp_path / "tiny.yaml", TINY)), "--out", str(out), "--quiet", "--no-record"]) == 0
-    capsys.readouterr()
-    assert sorted(p.name for p in out.iterdir()) == [
-        "kinematic.parquet", "notes.txt", "paths.png", "report.md", "report.txt", "summary.json"]  # not a user's file
+    assert _run_tiny(tmp_path, out, capsys, "--no-record")[0] == 0
+    assert sorted(p.name for p in out.iterdir()) == RUN_FILES
+
+
+@pytest.mark.parametrize("strangers", [["README.md", "src/"], ["kinematic.parquet", "notes.txt"],
+                                       ["summary.json", "thesis.tex"], [".notes.1.part.txt"]])
+def test_run_refuses_a_folder_that_is_not_a_run_folder(strangers, tmp_path, capsys):
+    """``--out .`` in a project, ``--out ~``: a folder with anything no run wrote and no
+    run's summary.json (a summary.json of something else: not a run's) is refused, exit 2
+    naming --out and what is in the way, and left as it was."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in strangers:
+        if name.endswith("/"):
+            (out / name).mkdir()
+        else:
+            (out / name).write_text('{"name": "not a run"}')
+    before = sorted(p.name for p in out.iterdir())
+    status, stdout, err = _run_tiny(tmp_path, out, capsys, "--no-record")
+    assert status == 2 and stdout == ""
+    assert err.startswith(f"lbcs-harness run: --out {out} holds ")
+    named = [n.rstrip("/") for n in strangers if n not in ("kinematic.parquet", "summary.json")]
+    assert all(n in err for n in named), err
+    assert "which no run wrote" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == before
 
 
 def _limit_file_size(size: int):

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import gc
 import json
+import os
 import signal
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 
 from harness import runfolder
@@ -75,14 +77,15 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else _default_out(scenario)
     url = _live_viewer(args)
     progress = RunProgress(_display(args), scenario.simulation.duration)
-    runfolder.begin_run_folder(out)  # before the engines: a folder that cannot be made fails now
+    removed = runfolder.begin_run_folder(out)  # before the engines: a folder that cannot be made fails now
     try:
         result = run(scenario, engines=args.engine, record=not args.no_record, progress=progress)
         result.write(out, connect=url, progress=progress)
     finally:
         progress.finish()
     print((out / "report.txt").read_text(), end="")
-    print(f"run folder: {out}")
+    print(f"run folder: {out}" + (f" (replaced whole: {runfolder.listed(removed)} of the previous run removed)"
+                                   if removed else ""))
     if url is not None:
         print(f"streamed to the viewer at {url}")
     if result.status in (Outcome.ERROR, Outcome.TIMEOUT):  # the software or a limit, not a physical outcome
@@ -324,6 +327,22 @@ def _bench_profile(args) -> int:
     return 0
 
 
+def _out_of_memory(err: MemoryError) -> str:
+    """What could not be allocated: the error's own words (numpy's "Unable to allocate
+    3.0 GiB for an array ...", ``models.allocating``'s), or, where it has none, where it
+    failed: the innermost frame in this project's packages."""
+    if str(err):
+        return f"out of memory: {printable(str(err))}"
+    root = Path(__file__).resolve().parents[2]
+    packages = tuple(str(root / name) + os.sep for name in ("harness", "lbcs", "models"))
+    ours = [f for f in traceback.extract_tb(err.__traceback__) if f.filename.startswith(packages)]
+    if not ours:
+        return "out of memory"
+    where = ours[-1]
+    line = f": {where.line}" if where.line else ""
+    return f"out of memory in {Path(where.filename).relative_to(root)}:{where.lineno} ({where.name}{line})"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser({"check": cmd_check, "run": cmd_run, "validate": cmd_validate, "model": cmd_model,
@@ -341,6 +360,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as err:
         print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 2
+    except runfolder.NotARunFolder as err:  # a run folder that would replace a user's files
+        print(f"lbcs-harness {args.command}: --out {printable(str(err))}", file=sys.stderr)
+        return 2
     except OutputError as err:  # a full disk, a viewer that went away
         print(f"lbcs-harness {args.command}: {printable(str(err))}", file=sys.stderr)
         return 1
@@ -348,8 +370,9 @@ def main(argv: list[str] | None = None) -> int:
         where = shown(str(err.filename or ""), 200)
         print(f"lbcs-harness {args.command}: {where}: {printable(str(err.strerror or err))}", file=sys.stderr)
         return 2
-    except MemoryError:
-        print(f"lbcs-harness {args.command}: out of memory (lower the scenario's limits)", file=sys.stderr)
+    except MemoryError as err:
+        print(f"lbcs-harness {args.command}: {_out_of_memory(err)}; lower the scenario's limits or allow the "
+              "process more memory", file=sys.stderr)
         return 1
     except KeyboardInterrupt as err:
         signum = err.signum if isinstance(err, cliargs.Interrupted) else cliargs.Interrupted.last or signal.SIGINT

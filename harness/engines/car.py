@@ -15,8 +15,8 @@ import numpy as np
 
 import models
 from harness.scenario import Scenario
+from models.geometry import GRAVITY  # m/s^2, the scenes' gravity, and so the ST model's
 
-GRAVITY = 9.81  # m/s^2, MuJoCo's default gravity (the scenes keep it) and the ST model's
 # the planar plants' RK4: h * (largest rate) at most this (RK4's real stability bound is 2.79);
 # the numpy plant (engines.planar) and its kernel (compiled.planar) share it
 RK4_REACH = 2.5

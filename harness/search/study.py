@@ -69,14 +69,14 @@ def open_study(storage: str, definition: dict[str, Any], method: str, seed: int,
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     name = definition_name(definition)
-    storage = rdb_storage(storage)
-    existing = sorted(s.study_name for s in optuna.get_all_study_summaries(storage=storage))
+    db = rdb_storage(storage)
+    existing = sorted(s.study_name for s in optuna.get_all_study_summaries(storage=db))
     if new and existing and not shared:
         raise ScenarioError([f"--out: holds a search already ({', '.join(existing)}); pass --resume to "
                              "continue it, or choose another folder"], "falsify")
     if existing and not shared:
         name = existing[0]
-    study = optuna.create_study(storage=storage, study_name=name, direction="minimize",
+    study = optuna.create_study(storage=db, study_name=name, direction="minimize",
                                 sampler=sampler(method, seed, batch), load_if_exists=True)
     old = study.user_attrs.get("definition")
     if old is None:
