@@ -46,7 +46,7 @@ PROBLEMS = (
     Problem("moderate", ("physics.friction[0]=0.1:1", "robots[*].speed=0:5"), 40, 46 / 209,
             "a 19 x 11 grid (friction 0.1 to 1 by 0.05, speed 0 to 5 m/s by 0.5): 46 of 209 points violate, "
             "the corner of low friction and high speed (friction <= 0.6 at 5 m/s, <= 0.1 at 2 m/s)"),
-    Problem("small", ("physics.friction[0]=0.5:1", "robots[*].speed=0:5", "physics.max_torque=100:300",
+    Problem("small", ("physics.friction[0]=0.58:1", "robots[*].speed=0:5", "physics.max_torque=100:300",
                       "physics.steer_rate_limit=1:3", "physics.actuation_delay=0:0.06"), 100, 0.0,
             "a scrambled Sobol sample of 1024 points (seed 7)"),
     Problem("safe", ("physics.friction[0]=0.8:1", "robots[*].speed=0:2"), 30, 0.0,

@@ -170,10 +170,12 @@ def _plot_two(ax, data: dict, result: dict, axes) -> None:
         ax.plot([], [], color=_look(e)[0], alpha=0.3, linewidth=8, label=f"kinematic holds, {e} not: {area}")
     for e, part in data["engines"].items():
         color, style = _look(e)
+        where = f"holds on {100 * part['holds_share']:.0f} % of the box"
         for k, seed in enumerate(part["seeds"]):
             line = np.array(seed["boundary"]) if seed["boundary"] else np.zeros((0, 2))
+            label = (f"{e} boundary ({where})" if len(line) else f"{e}: no boundary, {where}") if k == 0 else None
             ax.plot(line[:, 0], line[:, 1], style, color=color, linewidth=1.5, alpha=1.0 if k == 0 else 0.4,
-                    label=f"{e} boundary" if k == 0 else None)
+                    label=label)
     ax.set_xlim(axes[0].lo, axes[0].hi)
     ax.set_ylim(axes[1].lo, axes[1].hi)
     ax.set_xlabel(axes[0].key)
