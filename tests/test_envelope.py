@@ -91,7 +91,7 @@ def test_two_axes_trace_the_circle_with_a_fifth_of_a_grid(problem, tmp_path):
                               requirements=["near"], engines=["kinematic"], tol=tol, out=tmp_path / "e", jobs=1)
     part = result.engines["kinematic"]
     cell = 16 * tol
-    boundary = part["seeds"][0]["boundary"]
+    (boundary,) = part["seeds"][0]["boundary"]  # one piece: the arc of the circle in the box
     assert len(boundary) > 40
     assert max(abs(math.hypot(x - 20, y - 10) - 12) for x, y in boundary) < cell  # within one grid cell
     # every grid edge the circle crosses has a boundary point within one cell of it
@@ -117,7 +117,7 @@ def test_the_gap_where_kinematic_holds_and_the_other_engine_does_not(problem, tm
     assert gap["share"] == pytest.approx(1.0 / 16.0, abs=0.02 + 1e-9)  # one fine column either way
     assert gap["area"] == pytest.approx(gap["share"] * 16 * 1.5)
     for engine, edge in (("kinematic", EDGE), ("mujoco", EDGE - 1.0)):
-        xs = [x for x, _ in result.engines[engine]["seeds"][0]["boundary"]]
+        xs = [x for piece in result.engines[engine]["seeds"][0]["boundary"] for x, _ in piece]
         assert xs and max(abs(x - edge) for x in xs) < 16 * 0.02
     png = tmp_path / "e" / "envelope.png"
     assert png.stat().st_size > 20_000

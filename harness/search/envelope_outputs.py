@@ -5,6 +5,7 @@ the kinematic engine holds and another does not, as an area."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -57,15 +58,27 @@ def chain(points: list[tuple[float, float]]) -> list[list[float]]:
     return [list(p) for p in line]
 
 
-def _boundary(brackets: list[Bracket], axes) -> list[list[float]]:
-    """The crossings of both families as a polyline of key values."""
-    uv = []
+def _boundary(brackets: list[Bracket], axes, tol: float) -> list[list[list[float]]]:
+    """The crossings of both families (the same point found twice kept once), chained and
+    cut into pieces where two neighbours are more than ``PIECE_GAP`` resolutions apart (a
+    boundary of several parts): the pieces as polylines of key values."""
+    uv: list[tuple[float, float]] = []
     for b in brackets:
         fixed = float(b.fixed if b.fixed is not None else 0.0)  # two axes: every bracket has one
         coords = [fixed, fixed]
         coords[b.along] = b.root
-        uv.append((coords[0], coords[1]))
-    return [[to_value(axes[0], u1), to_value(axes[1], u2)] for u1, u2 in chain(uv)]
+        if all(abs(coords[0] - u1) + abs(coords[1] - u2) > 1e-9 for u1, u2 in uv):
+            uv.append((coords[0], coords[1]))
+    pieces: list[list[list[float]]] = []
+    line = chain(uv)
+    for k, (u1, u2) in enumerate(line):
+        if k == 0 or math.dist((u1, u2), line[k - 1]) > PIECE_GAP * tol:
+            pieces.append([])
+        pieces[-1].append([to_value(axes[0], u1), to_value(axes[1], u2)])
+    return pieces
+
+
+PIECE_GAP = 3.0  # resolutions: neighbours of a chained boundary farther apart belong to different parts
 
 
 def _box_area(axes) -> float | None:
@@ -95,7 +108,8 @@ def summarise(result: dict, axes, requirements, engines, seeds: int, tol: float,
                               for i in range(max(counts))]
         else:
             holds = np.mean([result[e][k]["holds"] for k in range(seeds)], axis=0)
-            part["seeds"] = [{"seed": k, "boundary": _boundary(result[e][k]["brackets"], axes)} for k in range(seeds)]
+            part["seeds"] = [{"seed": k, "boundary": _boundary(result[e][k]["brackets"], axes, tol)}
+                             for k in range(seeds)]
             part["holds_share"] = float(np.mean(holds >= 0.5))
             part["band_share"] = float(np.mean((holds > 0.1) & (holds < 0.9)))  # the seeds disagree there
         data["engines"][e] = part
@@ -172,10 +186,12 @@ def _plot_two(ax, data: dict, result: dict, axes) -> None:
         color, style = _look(e)
         where = f"holds on {100 * part['holds_share']:.0f} % of the box"
         for k, seed in enumerate(part["seeds"]):
-            line = np.array(seed["boundary"]) if seed["boundary"] else np.zeros((0, 2))
-            label = (f"{e} boundary ({where})" if len(line) else f"{e}: no boundary, {where}") if k == 0 else None
-            ax.plot(line[:, 0], line[:, 1], style, color=color, linewidth=1.5, alpha=1.0 if k == 0 else 0.4,
-                    label=label)
+            pieces = [np.array(piece) for piece in seed["boundary"]] or [np.zeros((0, 2))]
+            label = (f"{e} boundary ({where})" if seed["boundary"] else f"{e}: no boundary, {where}") if k == 0 \
+                else None
+            for j, line in enumerate(pieces):
+                ax.plot(line[:, 0], line[:, 1], style, color=color, linewidth=1.5, alpha=1.0 if k == 0 else 0.4,
+                        label=label if j == 0 else None)
     ax.set_xlim(axes[0].lo, axes[0].hi)
     ax.set_ylim(axes[1].lo, axes[1].hi)
     ax.set_xlabel(axes[0].key)
