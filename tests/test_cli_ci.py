@@ -55,7 +55,7 @@ def test_the_bench_times_the_exit_of_a_run_in_child_processes(tmp_path):
     import re
 
     row = bench.exit_row(parse(SHORT), pairs=1)
-    plain, frozen = map(float, re.search(r"\(([\d.]+) / ([\d.]+) s;", row["unit"]).groups())
+    plain, frozen = map(float, re.search(r"\(([\d.]+) / ([\d.]+) s;", row["note"]).groups())
     assert plain > 0 and frozen > 0 and row["value"] > 0
 
 

@@ -692,4 +692,4 @@ def test_bench_states_the_planar_kernels_cost_per_car():
     for label in ("KS", "ST"):
         for batch in (1, 8):
             row = rows[f"{label} model per car: compiled, {batch} x 3 cars in one RK4 step"]
-            assert row["unit"] == "us per right-hand side" and 0 < row["value"] < 1e4
+            assert row["unit"] == "us" and row["note"] == "per right-hand side" and 0 < row["value"] < 1e4

@@ -22,8 +22,8 @@ def requirements_row(s, runs, mujoco_cpu: float, repeats: int = 5) -> dict:
         costs.append(time.process_time() - started)
     cost = float(np.median(costs))
     return row(f"requirements: evaluation / mujoco run, {s.name} ({len(s.requirements)} requirements, both engines)",
-                100.0 * cost / mujoco_cpu,
-                f"% of CPU s ({1e3 * cost:.1f} ms against the run's {mujoco_cpu:.2f} s; median of {repeats})", "<= 5")
+               100.0 * cost / mujoco_cpu, "% of CPU s", "<= 5",
+               note=f"{1e3 * cost:.1f} ms against the run's {mujoco_cpu:.2f} s; median of {repeats}")
 
 
 def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
@@ -67,9 +67,9 @@ def rtamt_rows(s, kin, mujoco_cpu: float) -> list[dict]:
         fn()
         cost[name] = time.process_time() - started
     return [row(f"requirements: RTAMT / harness.stl, safe and arrives on the kinematic run of {s.name}",
-                 cost["rtamt"] / cost["ours"], "ratio of CPU s (the same formulas, samples and values)"),
+                cost["rtamt"] / cost["ours"], "ratio", note="CPU s (the same formulas, samples and values)"),
             row(f"requirements: RTAMT's cost / mujoco run, {s.name}, safe and arrives on one engine",
-                 100.0 * cost["rtamt"] / mujoco_cpu, "% of CPU s (why harness.stl evaluates them: above 10 %)")]
+                100.0 * cost["rtamt"] / mujoco_cpu, "% of CPU s", note="why harness.stl evaluates them: above 10 %")]
 
 
 def requirement_rows(s, kin, runs, mujoco_cpu: float) -> list[dict]:

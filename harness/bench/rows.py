@@ -1,7 +1,8 @@
 """``lbcs-harness bench``: speed figures, each a ratio or rate measured in this one run.
 
-Rows are ``{name, value, unit, target, result}``; the target is a string such as
-``">= 200"`` (or ``"-"``: none) and the result ``pass``, ``miss`` or ``-``. Nothing here
+Rows are ``harness.bench.table.row``: ``{name, value, unit, target, result, note, ...}``,
+the target a string such as ``">= 200"`` (or ``"-"``: none), the result ``pass``, ``miss``
+or ``-``, the unit short and the note what was measured against what. Nothing here
 is asserted by the tests: the numbers depend on the machine (``bench --check`` turns a
 miss into exit status 1 for a machine whose targets are known).
 Rates that are compared with each other are in CPU time of this process where the
@@ -58,8 +59,8 @@ def warm_up(s) -> list[dict]:
         run_planar(short, engine)
     if not compiled.available():
         return []
-    return [row("compiled kernels: first runs in a process (1 s of each engine, cache load included)",
-                 time.process_time() - started, "CPU s")]
+    return [row("compiled kernels: first runs in a process", time.process_time() - started, "CPU s",
+                note="1 s of each engine, numba's cache load included")]
 
 
 def controller_cost(s, batch: int = 1, number: int = 300) -> float:
@@ -97,8 +98,10 @@ def compiled_controller_rows(s, numpy_cost: float) -> list[dict]:
     cost = compiled_controller_cost(s)
     if cost is None:
         return []
-    return [row("controller evaluation per robot, compiled kernel (evaluate_into)", 1e6 * cost / s.n_robots, "us"),
-            row("controller: numpy / compiled kernel", numpy_cost / cost, "ratio of s per evaluation, one variant")]
+    return [row("controller evaluation per robot, compiled kernel", 1e6 * cost / s.n_robots, "us",
+                note="harness.compiled.controller.evaluate_into"),
+            row("controller: numpy / compiled kernel", numpy_cost / cost, "ratio",
+                note="s per evaluation, one variant")]
 
 
 def plain_controller_cost(s, number: int = 100) -> float:
@@ -119,26 +122,26 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     s = load(scenario)
     rows = warm_up(s)
     kin, kin_cpu = _with_cpu(run_kinematic, s)
-    rows.append(row(f"kinematic engine, {s.name}", kin.t[-1] / kin_cpu, "simulated s / CPU s", ">= 200"))
+    rows.append(row(f"kinematic engine, {s.name}", kin.t[-1] / kin_cpu, "sim s / CPU s", ">= 200"))
     cost = controller_cost(s)
     rows.append(row("controller evaluation per robot", 1e6 * cost / s.n_robots, "us"))
     rows.append(row("controller evaluation per robot, 8 variants in one call",
                      1e6 * controller_cost(s, batch=8) / (8 * s.n_robots), "us"))
-    rows.append(row("controller: term-by-term form / fused form (what the fused form buys)",
-                     plain_controller_cost(s) / cost, "ratio of s per evaluation, one variant"))
+    rows.append(row("controller: term-by-term form / fused form", plain_controller_cost(s) / cost, "ratio",
+                     note="s per evaluation, one variant: what the fused form buys"))
     rows += compiled_controller_rows(s, cost)
 
     phys_s = override(s, "simulation.duration", 30.0) if quick else s
     one = against_bare([phys_s], nthread=1, repeats=REPEATS)
     period = f"{phys_s.physics.control_period * 1e3:g} ms control period"
-    rows.append(row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"],
-                     f"ratio of steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare: "
-                     "mj_step replaying the engine's controls)", ">= 0.85"))
-    rows.append(row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"],
-                     "ratio of CPU s in the run (its physics calls timed; no bare run to drift against)"))
+    rows.append(row(f"mujoco engine / bare mj_step, {s.name}", one["ratio"], "ratio", ">= 0.85",
+                     note=f"steps per CPU s ({one['engine']:.0f} / {one['bare']:.0f}, {period}; {_spread(one)}; bare: "
+                          "mj_step replaying the engine's controls)", spread=one["ratio_range"]))
+    rows.append(row(f"mujoco engine: physics / the run's CPU time, {s.name}", one["physics_share"], "ratio",
+                     note="CPU s in the run (its physics calls timed; no bare run to drift against)"))
     slow = against_bare([override(phys_s, "physics.control_period", 2 * phys_s.physics.control_period)], 1)
-    rows.append(row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"],
-                     "ratio of steps per CPU s", "-"))
+    rows.append(row(f"mujoco engine / bare mj_step, {s.name}, control period x2", slow["ratio"], "ratio",
+                     note="steps per CPU s"))
     rows += batch_rows(s, quick)
     phys, phys_cpu = _with_cpu(run_mujoco, phys_s)
     other = "rigid" if phys_s.physics.tyre.model == "compliant" else "compliant"
@@ -146,11 +149,11 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     compliant, rigid = (phys, phys_other) if other == "rigid" else (phys_other, phys)
     rows.append(row(f"mujoco engine, compliant / rigid tyre, {s.name}",
                      (compliant.wall_time / compliant.t[-1]) / (rigid.wall_time / rigid.t[-1]),
-                     "ratio of wall s per simulated s", "<= 1.5"))
+                     "ratio", "<= 1.5", note="wall s per simulated s"))
     kin_same = kin if not quick else run_kinematic(phys_s)
     rows.append(row("kinematic engine speed-up over mujoco engine",
                      (kin_same.t[-1] / kin_same.wall_time) / (phys.t[-1] / phys.wall_time),
-                     "ratio of simulated s / wall s", "> 1"))
+                     "ratio", "> 1", note="simulated s per wall s"))
 
     from harness import recording
 
@@ -160,9 +163,10 @@ def run_bench(scenario: str = "paper-fig4", quick: bool = False, long: bool = Fa
     run_time = kin_same.wall_time + phys.wall_time  # warm runs, as the recordings after the first
     rows.append(row("recording cost / run time (both engines)",
                      100.0 * float(np.median([r.seconds for r in warm])) / run_time,
-                     "% of wall s (logging and writing run.rrd; median of 3, after the process's first)", "<= 5"))
+                     "% of wall s", "<= 5", note="logging and writing run.rrd; median of 3, after the process's first"))
     rows.append(row("recording cost / run time (both engines), the first recording in a process",
-                     100.0 * first.seconds / run_time, "% of wall s (rerun's and pyarrow's lazy imports included)"))
+                     100.0 * first.seconds / run_time, "% of wall s",
+                     note="rerun's and pyarrow's lazy imports included"))
     rows.append(row("recording size (both engines)", first.bytes / 1e6, "MB"))
     rows += requirement_rows(phys_s, kin_same, runs, phys_cpu)
     rows += [*ladder_rows(phys_s, kin_same, phys), *screening_rows(s, quick), exit_row(s)]
@@ -210,8 +214,9 @@ def exit_row(s, pairs: int = 2) -> dict:
                                       capture_output=True, text=True, check=True)
                 times.append(time.monotonic() - float(done.stdout.split()[-1]))
     plain, frozen = (float(np.median(exits[how])) for how in ("plain", "frozen"))
-    return row(f"process exit after run, {s.name} (5 s): collector as it is / frozen, as the console script exits",
-                plain / frozen, f"ratio of wall s ({plain:.2f} / {frozen:.2f} s; medians of {pairs} alternating processes)")
+    return row(f"process exit after a 5 s run of {s.name}: collector as it is / frozen", plain / frozen, "ratio",
+               note=f"wall s ({plain:.2f} / {frozen:.2f} s; medians of {pairs} alternating processes); frozen: as the "
+                    "console script exits")
 
 
 def batch_rows(s, quick: bool) -> list[dict]:
@@ -222,16 +227,17 @@ def batch_rows(s, quick: bool) -> list[dict]:
     # variant pays once, takes a quarter of a 15 s variant's time
     batch_s = override(s, "simulation.duration", 5.0 if quick else min(60.0, s.simulation.duration))
     eight = against_bare(variants_of(batch_s, 8), nthread=1, repeats=REPEATS)
-    out.append(row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"],
-                     f"ratio of steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; {_spread(eight)}; one "
-                     "MuJoCo thread, as each worker of a study with a chunk per core runs)", ">= 0.9"))
+    out.append(row(f"batched sweep per core / bare mj_step, 8 variants of {s.name}", eight["ratio"], "ratio", ">= 0.9",
+                   note=f"steps per CPU s ({eight['engine']:.0f} / {eight['bare']:.0f}; {_spread(eight)}; one "
+                        "MuJoCo thread, as each worker of a study with a chunk per core runs)",
+                   spread=eight["ratio_range"]))
     out.append(row(f"batched sweep: physics / the batch's CPU time, 8 variants of {s.name}", eight["physics_share"],
-                    "ratio of CPU s in the run, one MuJoCo thread (no bare run to drift against)"))
+                   "ratio", note="CPU s in the run, one MuJoCo thread (no bare run to drift against)"))
     cores = os.cpu_count() or 1
     threads = against_bare(variants_of(batch_s, 8), nthread=cores)
     out.append(row(f"batched sweep / bare mj_step, 8 variants of {s.name} in one process, {cores} threads",
-                     threads["ratio"], f"ratio of steps per CPU s ({threads['engine']:.0f} / {threads['bare']:.0f}; "
-                     "MuJoCo's threads cost CPU time to hand the work out)"))
+                   threads["ratio"], "ratio", note=f"steps per CPU s ({threads['engine']:.0f} / "
+                   f"{threads['bare']:.0f}; MuJoCo's threads cost CPU time to hand the work out)"))
     return out
 
 
@@ -244,7 +250,7 @@ def ladder_rows(s, kin, phys) -> list[dict]:
 
     runs = {"kinematic": kin, "bicycle": run_planar(s, "bicycle"), "single-track": run_planar(s, "single-track"),
             "mujoco": phys}
-    rows = [row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "simulated s / wall s")
+    rows = [row(f"ladder: {name} engine, {s.name}", run.t[-1] / run.wall_time, "sim s / wall s")
             for name, run in runs.items()]
     return rows + model_cost_rows(s)
 
@@ -277,7 +283,7 @@ def model_cost_rows(s, number: int = 200) -> list[dict]:
                             1e6 * cost / (batch * s.n_robots), "us"))
             if compiled.available():
                 out.append(row(f"{label} model per car: compiled, {batch} x {s.n_robots} cars in one RK4 step",
-                                kernel_rhs_cost(engine, x, car, number), "us per right-hand side"))
+                                kernel_rhs_cost(engine, x, car, number), "us", note="per right-hand side"))
     return out
 
 
@@ -298,13 +304,14 @@ def kernel_rhs_cost(engine: str, x, car, number: int) -> float:
 def long_rows(scenario: str = "paper-fig5", count: int = 8) -> list[dict]:
     """Full-length variants batched against one at a time and a process pool (wall time)."""
     fl = full_length(scenario, count)
-    unit = (f"ratio of wall s, medians of {fl['rounds']} ({count} full-length {scenario} variants, {fl['cores']} cores, "
-            f"workers by {fl['start_method']}, first pool {fl['first_pool_s']:.1f} s before")
+    how = (f"wall s, medians of {fl['rounds']} ({count} full-length {scenario} variants, {fl['cores']} cores, "
+           f"workers by {fl['start_method']}, first pool {fl['first_pool_s']:.1f} s before")
     return [
         row(f"sweep: batched / one-at-a-time, {count} full-length {scenario}", fl["single_s"] / fl["batched_s"],
-             f"{unit}: {fl['single_s']:.1f} / {fl['batched_s']:.1f} s; bitwise equal: {fl['bitwise']})", ">= 2.5"),
+            "ratio", ">= 2.5",
+            note=f"{how}: {fl['single_s']:.1f} / {fl['batched_s']:.1f} s; bitwise equal: {fl['bitwise']})"),
         row(f"sweep: batched / process pool one-at-a-time, {count} full-length {scenario}",
-             fl["pool_s"] / fl["batched_s"], f"{unit}: {fl['pool_s']:.1f} / {fl['batched_s']:.1f} s)", "-"),
+            fl["pool_s"] / fl["batched_s"], "ratio", note=f"{how}: {fl['pool_s']:.1f} / {fl['batched_s']:.1f} s)"),
     ]
 
 
@@ -313,11 +320,10 @@ def scaling_rows(duration: float) -> list[dict]:
     exponent of its growth with the number of robots."""
     table = scaling_table(duration)
     rows = [row(f"scaling: {e['engine']}, {e['robots']} robots, {e['obstacles']} obstacles", e["cpu_per_sim_s"],
-                 f"CPU s / simulated s beyond the start ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot; "
-                 f"the start {1e3 * e['start_up_cpu_s']:.0f} ms"
-                 + (f"; ended early: {e['failure']})" if e["failure"] else ")"))
+                "CPU s / sim s", note=f"beyond the start ({1e3 * e['cpu_per_sim_s_per_robot']:.1f} ms per robot; "
+                f"the start {1e3 * e['start_up_cpu_s']:.0f} ms" + (f"; ended early: {e['failure']})" if e["failure"] else ")"))
             for e in table]
     rows += [row(f"scaling exponent: {g['engine']}, {g['obstacles']} obstacles, robots {g['robots'][0]} -> "
-                  f"{g['robots'][1]}", g["exponent"], "d log cost / d log robots (1 linear, 2 quadratic)")
+                 f"{g['robots'][1]}", g["exponent"], "exponent", note="d log cost / d log robots (1 linear, 2 quadratic)")
              for g in growth(table)]
     return rows

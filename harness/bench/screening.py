@@ -76,7 +76,8 @@ def screening_rows(s, quick: bool = False) -> list[dict]:
     for engine in ratios["one"]:
         for case, label in where.items():
             values = ratios[case][engine]
-            rows.append(row(f"screening: {engine} / mujoco engine, {label}", float(np.median(values)),
-                             f"ratio of simulated s per CPU s (median of {len(values)} in turns, "
-                             f"{min(values):.1f}-{max(values):.1f}; MuJoCo on one thread)", ">= 5"))
+            rows.append(row(f"screening: {engine} / mujoco engine, {label}", float(np.median(values)), "ratio", ">= 5",
+                            note=f"simulated s per CPU s (median of {len(values)} in turns, "
+                                 f"{min(values):.1f}-{max(values):.1f}; MuJoCo on one thread)",
+                            spread=(min(values), max(values))))
     return rows

@@ -23,7 +23,6 @@ from harness import runfolder
 from harness.cli import args as cliargs
 from harness.cli.args import UsageError
 from harness.cli.parser import build_parser
-from harness.compare.tables import format_table
 from harness.engines.results import Outcome
 from harness.failures import OutputError
 from harness.progress import Display, RunProgress, SweepProgress, status_counts
@@ -290,6 +289,7 @@ def cmd_characterize(args) -> int:
 def cmd_bench(args) -> int:
     """``bench``: the speed rows, as a table or JSON."""
     from harness.bench.rows import run_bench
+    from harness.bench.table import format_rows, host_load, mark_loaded
 
     if args.profile:
         return _bench_profile(args)
@@ -299,11 +299,8 @@ def cmd_bench(args) -> int:
         rows = falsify_rows()
     else:
         rows = run_bench(args.scenario, quick=args.quick, long=args.long, scaling=args.scaling)
-    if args.json:
-        print(json.dumps(rows, indent=2))
-    else:
-        print(format_table(["measure", "value", "unit", "target", "result"],
-                           [[r["name"], f"{r['value']:.4g}", r["unit"], r["target"], r["result"]] for r in rows]))
+    rows = mark_loaded(rows, *host_load())
+    print(json.dumps(rows, indent=2) if args.json else format_rows(rows))
     missed = [r["name"] for r in rows if r["result"] == "miss"]
     if args.check and missed:
         print(f"lbcs-harness bench: {len(missed)} target(s) missed: {'; '.join(missed)}", file=sys.stderr)
