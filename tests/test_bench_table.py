@@ -58,7 +58,7 @@ def test_a_miss_on_a_loaded_host_says_so_beside_it():
     by_name = {r["name"]: r for r in rows}
     assert by_name["kinematic engine, paper-fig4"]["loaded"] == ""  # a pass is not marked
     mujoco = by_name["mujoco engine / bare mj_step, paper-fig4"]["loaded"]
-    assert "load average 3.40 above 2 cores" in mujoco and "spread 20 %" in mujoco
+    assert "load average 3.40 above 2 cores" in mujoco and "10 % of its value: 20 %" in mujoco
     text = format_rows(rows)
     lines = text.splitlines()
     assert max(len(line) for line in lines) <= 100
@@ -71,7 +71,7 @@ def test_a_miss_on_a_loaded_host_says_so_beside_it():
 @pytest.mark.parametrize(("load", "spread", "expected"), [
     (1.9, (0.80, 0.84), ""),  # neither: the miss is the code's
     (2.5, (0.80, 0.84), "load average 2.50 above 2 cores"),
-    (1.0, (0.75, 0.84), "its repeats spread 11 % (0.75-0.84), above 10 %"),
+    (1.0, (0.75, 0.84), "its repeats spread over 10 % of its value: 11 % (0.75-0.84)"),
 ])
 def test_loaded_means_load_above_the_cores_or_repeats_spread_above_ten_percent(load, spread, expected):
     r = row("m", 0.82, "ratio", ">= 0.85", spread=spread)

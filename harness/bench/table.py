@@ -60,8 +60,8 @@ def loaded_reason(r: dict, load: float, cores: int) -> str:
     if r.get("range") and r["value"]:
         low, high = r["range"]
         if (high - low) / abs(r["value"]) > SPREAD:
-            reasons.append(f"its repeats spread {100 * (high - low) / abs(r['value']):.0f} % "
-                           f"({low:.4g}-{high:.4g}), above {100 * SPREAD:.0f} %")
+            reasons.append(f"its repeats spread over {100 * SPREAD:.0f} % of its value: "
+                           f"{100 * (high - low) / abs(r['value']):.0f} % ({low:.4g}-{high:.4g})")
     return "; ".join(reasons)
 
 

@@ -1,4 +1,5 @@
-"""``paths.png``: both engines' paths over the workspace, every marker in the legend."""
+"""``paths.png``: each engine's paths over the workspace, the engines and their line
+styles in the title, every marker in the legend, the landmarks' numbers clear of both."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.compare.labels import label_boxes
 from harness.engines.results import EngineRun
 from harness.scenario import Scenario
 
@@ -22,8 +24,9 @@ DPI = 160
 #: valid) still draws into a bounded image; its equal axes then shrink inside the figure
 WIDTH, HEIGHTS = 10.2, (4.0, 14.0)
 GREY, OBSTACLE_GREY, WALL_GREY = "0.3", "0.65", "0.45"
-#: offsets (points) tried in turn for a landmark's number, so that numbers do not overlap
-LABEL_OFFSETS = [(4, 4), (4, -11), (-11, 4), (-11, -11), (6, -3), (-14, -3), (-3, 6), (-3, -13)]
+#: a marker's farthest point from its centre over its size (matplotlib's glyphs: the
+#: triangle's and the cross's corners at (0.5, 0.5), the circle's and the plus's at 0.5)
+MARKER_REACH = {"^": 0.71, "x": 0.71, "+": 0.5, "o": 0.5}
 
 
 def ellipse_polyline(center, semi_axes, angle: float, n: int = 64) -> np.ndarray:
@@ -43,46 +46,46 @@ def line_style(engine: str) -> tuple[str, str]:
 
 
 def title(s: Scenario, engines) -> str:
-    """Names the engines that ran and how each is drawn."""
-    return f"{s.name}: paths on " + " and ".join(f"{e} ({line_style(e)[1]})" for e in engines)
+    """Names the engines that ran, each once, and how each is drawn."""
+    named = [f"{e} ({line_style(e)[1]})" for e in engines]
+    listed = ", ".join(named[:-1]) + " and " + named[-1] if len(named) > 1 else "".join(named)
+    return f"{s.name}: paths on {listed}"
 
 
-def _overlap(a, b) -> float:
-    return max(min(a.x1, b.x1) - max(a.x0, b.x0), 0.0) * max(min(a.y1, b.y1) - max(a.y0, b.y0), 0.0)
+def marker_discs(ax) -> np.ndarray:
+    """(m, 3): a disc (x, y, radius; display pixels) over each marker on ``ax``'s lines."""
+    scale = ax.figure.dpi / 72.0
+    out = []
+    for line in ax.lines:
+        reach = MARKER_REACH.get(str(line.get_marker()))
+        if reach is not None:
+            r = (reach * line.get_markersize() + line.get_markeredgewidth() / 2) * scale
+            out += [(x, y, r) for x, y in ax.transData.transform(line.get_xydata())]
+    return np.array(out, dtype=float).reshape(-1, 3)
 
 
 def place_labels(ax, points: np.ndarray, texts: list[str], fontsize: float = 7) -> list:
-    """Annotate ``points`` (k, 2) with ``texts``, each at the first of ``LABEL_OFFSETS``
-    whose box overlaps no label placed before, else at the least overlapping one."""
+    """Annotate ``points`` (k, 2; data) with ``texts`` where ``labels.label_boxes`` puts
+    them: clear of each other, of every marker on ``ax`` and inside the axes. Needs the
+    final layout (the axes where they will be drawn)."""
     renderer = ax.figure.canvas.get_renderer()
-    placed, out = [], []
-    for p, text in zip(points, texts, strict=True):
-        best = None
-        for dx, dy in LABEL_OFFSETS:
-            ann = ax.annotate(text, p, textcoords="offset points", xytext=(dx, dy), fontsize=fontsize)
-            box = ann.get_window_extent(renderer)
-            cost = sum(_overlap(box, q) for q in placed)
-            if best is None or cost < best[0]:
-                if best is not None:
-                    best[1].remove()
-                best = (cost, ann, box)
-            else:
-                ann.remove()
-            if cost == 0.0:
-                break
-        assert best is not None  # LABEL_OFFSETS is not empty
-        placed.append(best[2])
-        out.append(best[1])
-    return out
+    xy = ax.transData.transform(points)
+    anns = [ax.annotate(t, p, textcoords="offset pixels", xytext=(0, 0), fontsize=fontsize) for p, t in
+            zip(points, texts, strict=True)]
+    drawn = [a.get_window_extent(renderer) for a in anns]  # each at its point, to measure it
+    boxes = label_boxes(xy, [(b.width, b.height) for b in drawn], marker_discs(ax),
+                        ax.get_window_extent(renderer).extents)
+    for ann, box, at in zip(anns, boxes, drawn, strict=True):
+        ann.xyann = (box[0] - at.x0, box[1] - at.y0)
+    return anns
 
 
-def _legend_handles(s: Scenario, engines):
+def _legend_handles(s: Scenario):
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     handles = [Line2D([], [], color=ROBOT_COLOURS[i % len(ROBOT_COLOURS)], lw=3, label=f"robot {i}")
                for i in range(s.n_robots)]
-    handles += [Line2D([], [], color=GREY, ls=line_style(e)[0], label=f"path on {e}") for e in engines]
     return handles + [
         Line2D([], [], color=GREY, marker="o", ls="none", label="start"),
         Line2D([], [], color=GREY, marker="+", ms=7, ls="none", label="target centre"),
@@ -154,7 +157,7 @@ def paths_figure(s: Scenario, runs: dict[str, EngineRun], routes=None, point_mas
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title(s, list(runs)), fontsize=10)
-    ax.legend(handles=_legend_handles(s, list(runs)), loc="upper left", bbox_to_anchor=(1.02, 1.0),
+    ax.legend(handles=_legend_handles(s), loc="upper left", bbox_to_anchor=(1.02, 1.0),
               borderaxespad=0.0, fontsize=7, frameon=False)
     fig.tight_layout()
     ax.apply_aspect()  # label boxes need the final layout: the equal aspect (a draw did it, 75 ms)
