@@ -3,6 +3,7 @@ explained, engines named, 150 dpi or more, landmark numbers apart."""
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -15,7 +16,7 @@ from harness.compare.report import comparison_text
 from harness.compare.tables import cell, format_table
 from harness.engines.kinematic import run_kinematic
 from harness.engines.navigation import Navigator
-from harness.scenario import parse
+from harness.scenario import load, parse
 
 
 def test_table_columns_are_aligned_under_a_rule():
@@ -84,6 +85,29 @@ def test_title_names_the_engines_that_ran(figure):
     s, runs, fig = figure
     assert fig.axes[0].get_title() == "tiny-plot: paths on kinematic (dashed)"
     assert plot.title(s, ["kinematic", "mujoco"]) == "tiny-plot: paths on kinematic (dashed) and mujoco (solid)"
+    assert plot.title(s, list(plot.ENGINE_LINES)) == ("tiny-plot: paths on kinematic (dashed), bicycle (dotted), "
+                                                      "single-track (dash-dot) and mujoco (solid)")
+
+
+def test_the_ladder_figure_names_each_engine_once_with_its_line_style():
+    """On a ladder run each engine is named once in the whole figure, in the title beside
+    its line style (the legend named them again), and its paths are drawn in that style."""
+    import matplotlib.pyplot as plt
+
+    s = parse({"name": "ladder-plot", "workspace": [20, 20], "robots": [{"start": [3, 3], "target": [16, 16]}],
+               "simulation": {"duration": 1, "engines": ["kinematic"]}})
+    run = run_kinematic(s)
+    runs = dict.fromkeys(plot.ENGINE_LINES, run)
+    fig = plot.paths_figure(s, runs)
+    ax = fig.axes[0]
+    words = [ax.get_title(), *(t.get_text() for t in ax.get_legend().get_texts()), *(t.get_text() for t in ax.texts)]
+    for engine, (_, word) in plot.ENGINE_LINES.items():
+        named = sum(len(re.findall(rf"(?<![\w-]){re.escape(engine)}(?![\w-])", w)) for w in words)
+        assert named == 1, (engine, words)
+        assert f"{engine} ({word})" in ax.get_title()
+    assert sorted(ln.get_linestyle() for ln in ax.lines if len(ln.get_xdata()) > 1) == sorted(
+        style for style, _ in plot.ENGINE_LINES.values())
+    plt.close(fig)
 
 
 def test_legend_is_outside_the_axes_and_explains_every_marker(figure):
@@ -91,22 +115,61 @@ def test_legend_is_outside_the_axes_and_explains_every_marker(figure):
     ax = fig.axes[0]
     legend = ax.get_legend()
     texts = [t.get_text() for t in legend.get_texts()]
-    assert texts == ["robot 0", "robot 1", "path on kinematic", "start", "target centre", "target radius",
+    assert texts == ["robot 0", "robot 1", "start", "target centre", "target radius",
                      "selected landmark", "point obstacle at t = 0\n(rejected landmark)", "landmark (its number)",
                      "obstacle", "wall (as the MuJoCo model)"]
     renderer = fig.canvas.get_renderer()
     assert legend.get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
 
 
-def test_landmark_numbers_do_not_overlap(figure):
-    _, _, fig = figure
+def _label_clashes(s, fig) -> list[str]:
+    """What the landmark numbers of ``fig`` overlap, as drawn: another number's box, or a
+    disc over a marker of any line (landmark, start, target, point obstacle), its radius
+    the farthest vertex of matplotlib's own glyph at the line's marker size plus half its
+    edge width."""
+    from matplotlib.markers import MarkerStyle
+
     ax = fig.axes[0]
     renderer = fig.canvas.get_renderer()
-    boxes = [t.get_window_extent(renderer) for t in ax.texts]
-    assert sorted(t.get_text() for t in ax.texts) == ["0", "1", "2", "3", "4"]
-    for a in range(len(boxes)):
-        for b in range(a + 1, len(boxes)):
-            assert plot._overlap(boxes[a], boxes[b]) == 0.0, (ax.texts[a].get_text(), ax.texts[b].get_text())
+    discs = []
+    for line in ax.lines:
+        if line.get_marker() in ("None", "", None):
+            continue
+        glyph = MarkerStyle(line.get_marker())
+        reach = np.hypot(*glyph.get_transform().transform(glyph.get_path().vertices).T).max()
+        r = (reach * line.get_markersize() + line.get_markeredgewidth() / 2) * fig.dpi / 72.0
+        discs += [(x, y, r) for x, y in ax.transData.transform(line.get_xydata())]
+    assert len(discs) >= len(s.landmarks) + 2 * len(s.robots)
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts]
+    assert sorted(text for text, _ in boxes) == sorted(str(k) for k in range(len(s.landmarks)))
+    clashes = []
+    for a, (text, box) in enumerate(boxes):
+        clashes += [f"{text} on {other}" for other, b in boxes[a + 1:]
+                    if min(box.x1, b.x1) > max(box.x0, b.x0) and min(box.y1, b.y1) > max(box.y0, b.y0)]
+        for x, y, r in discs:
+            if math.hypot(np.clip(x, box.x0, box.x1) - x, np.clip(y, box.y0, box.y1) - y) < r:
+                clashes.append(f"{text} on the marker at {x:.0f}, {y:.0f} px")
+    return clashes
+
+
+def test_landmark_numbers_overlap_no_number_and_no_marker(figure):
+    s, _, fig = figure
+    assert _label_clashes(s, fig) == []
+
+
+def test_paper_fig4_numbers_overlap_no_number_and_no_marker():
+    """paper-fig4's layout: "16" sat on landmark 2 (offsets that avoided numbers only)."""
+    import matplotlib.pyplot as plt
+
+    s = load("paper-fig4")
+    nav = Navigator(s)
+    fig = plot.paths_figure(s, {}, nav.routes, nav.point_mask)
+    assert _label_clashes(s, fig) == []
+    renderer = fig.canvas.get_renderer()
+    inside = fig.axes[0].get_window_extent(renderer)
+    assert all(inside.contains(*t.get_window_extent(renderer).p0) and inside.contains(*t.get_window_extent(
+        renderer).p1) for t in fig.axes[0].texts)
+    plt.close(fig)
 
 
 def test_landmark_numbers_are_placed_in_the_final_layout(figure):

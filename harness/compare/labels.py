@@ -17,15 +17,23 @@ RINGS = 16  # distances tried: up to about 50 px from the point's marker
 ANGLES = 45.0 + 22.5 * np.array([0, -1, 1, -2, 2, -3, 3, -4, 4, -5, 5, -6, 6, -7, 7, 8])
 
 
+def _away(c: np.ndarray) -> np.ndarray:
+    """Where a box starts from its anchor, in box widths: beyond it (0) for a positive
+    direction, before it (-1) for a negative one, centred on it (-0.5) for none."""
+    return np.where(np.abs(c) < 1e-9, -0.5, np.where(c > 0, 0.0, -1.0))
+
+
 def candidate_boxes(point, size, reach: float) -> np.ndarray:
     """(RINGS x len(ANGLES), 4) boxes of ``size`` (w, h) around ``point``, nearest first:
-    at distance ``reach`` + GAP + k RING_STEP from it, the box's near side towards it."""
+    anchored at distance ``reach`` + GAP + k RING_STEP from it in each direction and
+    extending away from it, so that the anchor is the box's point nearest to ``point``."""
     w, h = size
     a = np.radians(ANGLES)
+    c, sn = np.cos(a), np.sin(a)
     d = reach + GAP + RING_STEP * np.arange(RINGS)[:, None]
-    cx = point[0] + np.cos(a) * (d + w / 2)
-    cy = point[1] + np.sin(a) * (d + h / 2)
-    return np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=-1).reshape(-1, 4)
+    x0 = point[0] + c * d + _away(c) * w
+    y0 = point[1] + sn * d + _away(sn) * h
+    return np.stack([x0, y0, x0 + w, y0 + h], axis=-1).reshape(-1, 4)
 
 
 def _box_cost(boxes: np.ndarray, others: np.ndarray) -> np.ndarray:
@@ -72,7 +80,7 @@ def label_boxes(points, sizes, markers, bounds=None) -> np.ndarray:
         boxes = candidate_boxes(p, size, reach)
         cost = _box_cost(boxes, placed) + _disc_cost(boxes, discs)
         outside = _outside(boxes, bounds)
-        free = np.flatnonzero((cost == 0) & (outside == 0))
+        free = np.flatnonzero((cost < 1e-6) & (outside < 1e-6))  # round-off at the touching distance
         best = free[0] if len(free) else int(np.lexsort((cost, outside))[0])
         placed = np.vstack([placed, boxes[best]])
     return placed
