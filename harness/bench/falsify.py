@@ -80,8 +80,9 @@ def _search(problem: Problem, method: str, seed: int, folder: Path, screen: str 
 def _median_row(problem: Problem, label: str, results: list[dict]) -> dict:
     found = sum(r["found"] for r in results)
     median = statistics.median(r["runs"] for r in results)
-    return row(f"falsify {problem.name} ({len(problem.search)} keys), {label}: median MuJoCo runs to the first "
-                f"counterexample", median, f"runs ({found}/{len(results)} seeds falsified, budget {problem.budget})")
+    return row(f"falsify {problem.name} ({len(problem.search)} keys), {label}: MuJoCo runs to the first", median,
+               "runs", note=f"median of {len(results)} seeds ({found} falsified within the budget of "
+                            f"{problem.budget}; one that was not counts as the budget)")
 
 
 def falsify_rows(methods=("random", "sobol", "tpe", "cma"), seeds: int = SEEDS) -> list[dict]:
@@ -97,18 +98,21 @@ def falsify_rows(methods=("random", "sobol", "tpe", "cma"), seeds: int = SEEDS) 
                 medians[problem.name, method] = (statistics.median(r["runs"] for r in results),
                                                  sum(r["found"] for r in results))
                 if problem.name == "safe":
-                    rows.append(row(f"falsify safe box, {method}: false counterexamples", sum(r["found"] for r in results),
-                                     f"of {seeds} searches x {problem.budget} runs", "<= 0"))
+                    rows.append(row(f"falsify safe box, {method}: false counterexamples",
+                                    sum(r["found"] for r in results), "searches", "<= 0",
+                                    note=f"of {seeds} searches of {problem.budget} runs each"))
                 else:
                     rows.append(_median_row(problem, method, results))
         best = min((m for m in methods if m != "random"), key=lambda m: medians["small", m])
-        rows.append(row(f"falsify small: best method ({best}) / random, median runs to the first",
-                         medians["small", best][0] / medians["small", "random"][0], "ratio", "<= 0.333"))
+        rows.append(row(f"falsify small: best method ({best}) / random, runs to the first",
+                        medians["small", best][0] / medians["small", "random"][0], "ratio", "<= 0.333",
+                        note="medians of the seeds, at the same budget"))
         screened = [_search(PROBLEMS[1], best, seed, Path(tmp) / f"screen-{seed}", screen="single-track")
                     for seed in range(seeds)]
         rows.append(_median_row(PROBLEMS[1], f"{best} screened on single-track", screened))
         found = sum(r["found"] for r in screened)
-        rows.append(row(f"falsify small: {best} / {best} screened on single-track, median MuJoCo runs to the first",
-                         medians["small", best][0] / statistics.median(r["runs"] for r in screened),
-                         f"ratio (falsified {medians['small', best][1]}/{seeds} and {found}/{seeds})", ">= 2"))
+        rows.append(row(f"falsify small: {best} / {best} screened on single-track, MuJoCo runs to the first",
+                        medians["small", best][0] / statistics.median(r["runs"] for r in screened), "ratio", ">= 2",
+                        note=f"medians of the seeds; falsified {medians['small', best][1]}/{seeds} unscreened and "
+                             f"{found}/{seeds} screened"))
     return rows
