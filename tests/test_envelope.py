@@ -186,3 +186,26 @@ def test_a_wildcard_key_sets_every_robot(problem):
     assert [r.speed for r in s.robots] == [1.5, 1.5]
     with pytest.raises(ScenarioError, match=r"found \[\*\] after lbcs"):
         harness.override(problem, "lbcs[*].gains", 1.0)
+
+
+def test_a_jump_in_the_robustness_is_narrowed_by_bisection_in_few_runs():
+    """Where the robustness jumps (an early end: the arrival margin at once -60 m), the
+    false-position point sits at the bracket's end again and again; after a step that did
+    not halve the bracket the next is a bisection, so the bracket of 1 closes to 0.01 in
+    about log2(100) steps."""
+    from harness.search.space import SearchAxis
+    from harness.search.tracing import Bracket, refine
+
+    class Runner:
+        calls = 0
+
+        def run(self, points, phase):
+            self.calls += len(points)
+            return [1.0 if values[0] < 0.37 else -60.0 for _, _, values in points]
+
+    axis = SearchAxis("k", 0.0, 1.0)
+    b = Bracket("kinematic", 0, 0.0, 1.0, 1.0, -60.0)
+    runner = Runner()
+    refine(runner, [b], [axis], 0.01)  # type: ignore[arg-type]
+    assert b.ua < 0.37 <= b.ub and b.ub - b.ua <= 0.01
+    assert runner.calls <= 24  # measured 17; the false position alone needs hundreds

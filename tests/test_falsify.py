@@ -237,3 +237,34 @@ def test_a_mujoco_search_runs_its_batches_together(tmp_path):
     rows = pq.read_table(tmp_path / "m" / "trials.parquet").to_pylist()
     assert outcome.runs == 4 and all(r["engine"] == "mujoco" and r["robustness_safe"] > 0 for r in rows)
     assert not Path(tmp_path / "m" / "counterexamples").exists()
+
+
+def test_the_objective_is_the_smallest_robustness_and_a_counterexample_a_negative_one():
+    from types import SimpleNamespace
+
+    from harness.search.evaluate import objective
+    from harness.search.outputs import is_counterexample
+
+    assert objective({"safe": 0.4, "arrives": -2.5, "other": 9.0}, ["safe", "arrives"]) == -2.5
+    assert objective({"safe": 0.4}, ["safe", "arrives"]) is None  # a requirement not judged
+    assert objective({"safe": float("nan")}, ["safe"]) is None
+
+    def trial(value, target=True):
+        return SimpleNamespace(user_attrs={"target_run": target}, value=value)
+
+    assert is_counterexample(trial(-0.01)) and not is_counterexample(trial(0.0))
+    assert not is_counterexample(trial(-0.01, target=False))  # a screened candidate's value is the screen's
+    assert not is_counterexample(trial(None))
+
+
+def test_screening_promotes_the_lowest_screened_of_each_batch(problem, tmp_path):
+    s = parse({**PROBLEM, "simulation": {"duration": 0.5, "engines": ["kinematic"]}})
+    falsify(s, ["robots[0].start[0]=3:19"], requirements=["near"], engine="single-track", screen="bicycle",
+            out=tmp_path / "f", budget=6, batch=2, method="random", seed=7, jobs=1)
+    rows = pq.read_table(tmp_path / "f" / "trials.parquet").to_pylist()
+    for first in range(0, len(rows), 8):  # each batch asks 8 (2 / SCREEN_FRACTION) and promotes 2
+        batch = rows[first:first + 8]
+        promoted = [r["screen_robustness_near"] for r in batch if r["target_run"]]
+        dropped = [r["screen_robustness_near"] for r in batch if not r["target_run"]]
+        assert len(promoted) == 2 and len(dropped) == 6
+        assert max(promoted) <= min(dropped)
