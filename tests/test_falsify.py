@@ -171,12 +171,14 @@ def test_screening_runs_every_candidate_first_on_the_cheaper_engine(problem, tmp
     targets = [r for r in rows if r["target_run"]]
     screened = [r for r in rows if r["status"] == "screened"]
     assert outcome.runs == len(targets) == 4
-    assert len(rows) == 16 and len(screened) == 12  # 4 candidates per promoted one
+    assert len(rows) == 32 and len(screened) == 28  # 8 candidates per promoted one
     assert all(r["engine"] == "bicycle" and r["objective"] is None for r in screened)
     for r in targets:  # promoted: the lowest screen values of its batch; the same closed form on both
         assert r["screen_robustness_near"] == pytest.approx(r["robustness_near"], abs=1e-9)
     sc = outcome.summary["screening"]
-    assert (sc["promoted"], sc["target_runs_saved"], sc["both"], sc["agree"]) == (4, 12, 4, 4)
+    assert (sc["promoted"], sc["target_runs_saved"], sc["both"], sc["agree"]) == (4, 28, 4, 4)
+    study_states = {r["state"] for r in screened}
+    assert study_states == {"fail"}  # told as failed: the sampler learns from the target engine only
 
 
 def test_bad_input_is_refused_naming_the_option(problem, tmp_path, capsys):
@@ -262,9 +264,9 @@ def test_screening_promotes_the_lowest_screened_of_each_batch(problem, tmp_path)
     falsify(s, ["robots[0].start[0]=3:19"], requirements=["near"], engine="single-track", screen="bicycle",
             out=tmp_path / "f", budget=6, batch=2, method="random", seed=7, jobs=1)
     rows = pq.read_table(tmp_path / "f" / "trials.parquet").to_pylist()
-    for first in range(0, len(rows), 8):  # each batch asks 8 (2 / SCREEN_FRACTION) and promotes 2
-        batch = rows[first:first + 8]
+    for first in range(0, len(rows), 16):  # each batch asks 16 (2 / SCREEN_FRACTION) and promotes 2
+        batch = rows[first:first + 16]
         promoted = [r["screen_robustness_near"] for r in batch if r["target_run"]]
         dropped = [r["screen_robustness_near"] for r in batch if not r["target_run"]]
-        assert len(promoted) == 2 and len(dropped) == 6
+        assert len(promoted) == 2 and len(dropped) == 14
         assert max(promoted) <= min(dropped)

@@ -6,8 +6,10 @@ the target engine (``harness.compare.requirements``); a negative value is a
 counterexample. Optuna's ask/tell interface picks the candidates, a batch at a time, and
 the sweeps' executors run each batch together (batched engines, a process pool, Ray).
 With ``screen``, every candidate runs first on a cheaper engine of the ladder and only
-the promising ones go on to the target engine: those the screen finds violating, and the
-best ``SCREEN_FRACTION`` of each batch; the others are told the screen's robustness. The
+the promising ones go on to the target engine: the best ``SCREEN_FRACTION`` of each batch
+by the screen's robustness (its violations first); the others are told to the sampler as
+failed, so that it learns from the target engine alone and the screen filters its
+proposals. The
 budget counts runs of the target engine; a candidate the scenario's checks refuse is
 ``infeasible``, costs no run, and the search goes on.
 """
@@ -33,7 +35,10 @@ from harness.search.study import METHODS, open_study, recover_lost, study_folder
 __all__ = ["DEFAULT_METHOD", "FalsifyProgress", "Search", "run_search", "setup"]
 
 DEFAULT_METHOD = "cma"
-SCREEN_FRACTION = 0.25  # of each screened batch, the best go on to the target engine
+# Of each screened batch, the best 1 in 8 go on to the target engine: on the benchmark's small
+# problem (bench --falsify) a quarter gave TPE 1.55x fewer MuJoCo runs to the first
+# counterexample, an eighth 2.65x (median 8.5 against 22.5, 10 of 10 falsified against 8).
+SCREEN_FRACTION = 0.125
 MAX_ASKED_PER_RUN = 20  # candidates asked per target run at most: a box that is nearly all infeasible ends
 
 
@@ -195,8 +200,10 @@ def _screen(search: Search, study, feasible: dict, promote_at_most: int) -> dict
         trial.set_user_attr("status", "screened")
         trial.set_user_attr("engine", screen)
         trial.set_user_attr("wall_time", results[vid].wall_time)
-        value = values[vid]
-        _tell_value(study, trial, value)
+        # told as failed: the sampler learns from the target engine's values only, the screen
+        # filters its proposals (told the screen's values, TPE needed 31 MuJoCo runs, not 22.5:
+        # single-track ends some runs early by a yaw-rate limit, with a safe margin MuJoCo lacks)
+        _tell_value(study, trial, None)
     return {vid: feasible[vid] for vid in promoted}
 
 
