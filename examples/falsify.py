@@ -14,7 +14,7 @@ import harness
 def main(argv=None):
     ap = argparse.ArgumentParser(description="Falsify paper-fig4's safe requirement over friction and speed.")
     ap.add_argument("--budget", type=int, default=24, help="MuJoCo runs")
-    ap.add_argument("--method", default="cma", choices=("cma", "tpe", "random", "sobol"))
+    ap.add_argument("--method", default="tpe", choices=("cma", "tpe", "random", "sobol"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     ap.add_argument("--out", default="logs/example-falsify", help="search folder (a new one: remove it first)")

@@ -34,7 +34,7 @@ from harness.search.study import METHODS, open_study, recover_lost, study_folder
 
 __all__ = ["DEFAULT_METHOD", "FalsifyProgress", "Search", "run_search", "setup"]
 
-DEFAULT_METHOD = "cma"
+DEFAULT_METHOD = "tpe"  # the fewest runs to the first counterexample on the small problem (bench --falsify)
 # Of each screened batch, the best 1 in 8 go on to the target engine: on the benchmark's small
 # problem (bench --falsify) a quarter gave TPE 1.55x fewer MuJoCo runs to the first
 # counterexample, an eighth 2.65x (median 8.5 against 22.5, 10 of 10 falsified against 8).
