@@ -209,3 +209,20 @@ def test_a_jump_in_the_robustness_is_narrowed_by_bisection_in_few_runs():
     refine(runner, [b], [axis], 0.01)  # type: ignore[arg-type]
     assert b.ua < 0.37 <= b.ub and b.ub - b.ua <= 0.01
     assert runner.calls <= 24  # measured 17; the false position alone needs hundreds
+
+
+def test_the_grid_check_tool_finds_the_traced_circle_within_a_cell(problem, tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    harness.envelope(problem, ["robots[0].start[0]=2:18", "robots[0].start[1]=2:18"], requirements=["near"],
+                     engines=["kinematic"], tol=0.05, out=tmp_path / "e", jobs=1)
+    path = Path(__file__).resolve().parents[1] / "tools" / "envelope_grid.py"
+    spec = importlib.util.spec_from_file_location("envelope_grid", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert tool.main([str(tmp_path / "e"), "--engine", "kinematic", "--jobs", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    classified = int(out[0].split(": ")[1].split()[0])
+    assert classified <= 3  # of 441: a point beside the circle may fall either side of the interpolation
+    assert "farther than one cell: none" in out[1]
