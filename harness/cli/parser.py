@@ -127,6 +127,15 @@ def _add_sweep(sub, commands) -> None:
     p.set_defaults(func=commands["sweep"])
 
 
+def _search_execution(p: argparse.ArgumentParser, timeout_what: str) -> None:
+    """The options a search shares: where it runs, its display, --set and --timeout."""
+    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
+    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    cliargs.set_arg(p)
+    cliargs.timeout_arg(p, timeout_what)
+
+
 def _add_falsify(sub, commands) -> None:
     """The ``falsify`` sub-command."""
     from harness.search import DEFAULT_METHOD, METHODS
@@ -158,11 +167,7 @@ def _add_falsify(sub, commands) -> None:
     p.add_argument("--stop-at-first", action="store_true", help="stop at the first counterexample")
     p.add_argument("--record", type=cliargs.count(0), default=0, metavar="N",
                    help="afterwards, run the N worst candidates again with recording (DIR/recordings/)")
-    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
-    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
-    cliargs.set_arg(p)
-    cliargs.timeout_arg(p, "each candidate's runs; a candidate that takes longer is recorded as an error")
+    _search_execution(p, "each candidate's runs; a candidate that takes longer is recorded as an error")
     p.set_defaults(func=commands["falsify"])
 
 
@@ -185,11 +190,7 @@ def _add_envelope(sub, commands) -> None:
                    help="layouts or noise draws per point (seed, seed+1, ...): the boundary becomes a band")
     p.add_argument("--tol", type=float, default=0.01, help="resolution, a fraction of each axis's range (default 0.01)")
     p.add_argument("--resume", action="store_true", help="continue the envelope in --out, running no point twice")
-    p.add_argument("--jobs", type=cliargs.count(0), default=0, help="worker processes (default: all cores)")
-    p.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local' starts one)")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
-    cliargs.set_arg(p)
-    cliargs.timeout_arg(p, "each run; a run that takes longer is recorded as an error")
+    _search_execution(p, "each run; a run that takes longer is recorded as an error")
     p.set_defaults(func=commands["envelope"])
 
 
