@@ -156,7 +156,7 @@ def test_characterize_measures_the_set_car(monkeypatch, capsys):
     import harness.card
 
     class Seen(Exception):
-        pass
+        """What the stub of ``characterize`` raises, carrying its arguments."""
 
     def characterize(scenario, robot, frictions):  # the trials themselves are test_card's
         raise Seen(scenario, robot, frictions)

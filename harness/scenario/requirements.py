@@ -11,6 +11,7 @@ signals are computed from a run by ``harness.compare.requirements``.
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 from dataclasses import dataclass
 from typing import Any
@@ -69,8 +70,10 @@ def name_kind(name: str) -> stl.NameKind:
     return None
 
 
+@functools.lru_cache(maxsize=1024)
 def parse_formula(text: str) -> stl.Formula:
-    """``text`` parsed (``stl.FormulaError`` with its position when it cannot be)."""
+    """``text`` parsed (``stl.FormulaError`` with its position when it cannot be), once per
+    text: the scenario's check parses it, every evaluation after reuses the frozen tree."""
     return stl.parse(text, name_kind)
 
 
