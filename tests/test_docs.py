@@ -215,13 +215,38 @@ def test_screenshot_views_come_from_the_run_folder(tmp_path):
     assert set(shots.DEFAULT_VIEWS) - {"overview"} <= set(views)
 
 
-def test_screenshots_run_under_xvfb_without_a_display(tmp_path, monkeypatch):
+def test_screenshots_use_a_headless_viewer_of_their_own_on_the_loopback_interface(tmp_path):
     shots = _load_tool("screenshots")
-    monkeypatch.setattr(shots.shutil, "which", lambda name: "/usr/bin/" + name)
-    cmd = shots.command(tmp_path / "run.rrd", tmp_path / "map.rbl", tmp_path / "map.png", {})
-    # the pointer, at the screen's centre (3300, 2100), off the window (3200 x 2000 pixels at the top left)
-    assert cmd[:4] == ["xvfb-run", "-a", "-s", "-screen 0 6600x4200x24"]
-    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and int(cmd[cmd.index("--port") + 1]) != 9876
-    assert cmd[-2:] == ["--renderer", "vulkan"] and "--screenshot-to" in cmd and str(tmp_path / "map.rbl") in cmd
-    with_display = shots.command(tmp_path / "run.rrd", None, tmp_path / "o.png", {"DISPLAY": ":1"})
-    assert with_display[0].endswith("rerun") and "xvfb-run" not in with_display
+    cmd = shots.command(40123, [tmp_path / "run.rrd", tmp_path / "map.rbl"])
+    assert "--headless" in cmd and "--screenshot-to" not in cmd  # no window: no pointer over it
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and cmd[cmd.index("--port") + 1] == "40123"
+    assert cmd[-2:] == [str(tmp_path / "run.rrd"), str(tmp_path / "map.rbl")]
+
+
+def test_a_screenshot_waits_until_the_picture_stays_the_same():
+    """Pictures change while chunks arrive and a toast fades; the one kept is the first that
+    stayed unchanged for ``still`` seconds, taken at 1 s intervals on a fake clock."""
+    shots = _load_tool("screenshots")
+    now = [0.0]
+    frames = iter([b"loading", b"toast", b"toast", b"done", b"done", b"done", b"done", b"x"])
+    picture = shots.settled(lambda: next(frames), clock=lambda: now[0],
+                            sleep=lambda s: now.__setitem__(0, now[0] + s), still=3.0, timeout=60)
+    assert picture == b"done" and now[0] == 6.0  # "done" first seen at 3 s, still until 6 s
+    changing = iter(bytes([k]) for k in range(1000))
+    now[0] = 0.0
+    with pytest.raises(TimeoutError):
+        shots.settled(lambda: next(changing), clock=lambda: now[0],
+                      sleep=lambda s: now.__setitem__(0, now[0] + s), still=3.0, timeout=10)
+
+
+def test_a_screenshot_shows_the_last_instant_of_the_active_recordings_duration_timeline():
+    from types import SimpleNamespace as NS
+
+    shots = _load_tool("screenshots")
+    timelines = [NS(name="log_tick", time_type="sequence", end=900),
+                 NS(name="sim_time", time_type="duration", end=12_500_000_000)]
+    other = NS(store_id="b", timelines=[NS(name="sim_time", time_type="duration", end=1)], current_timeline=None)
+    state = NS(active_recording="a", recordings=[other, NS(store_id="a", timelines=timelines,
+                                                           current_timeline="log_tick")])
+    assert shots.last_instant(state) == ("sim_time", 12.5)
+    assert shots.last_instant(NS(active_recording=None, recordings=[other])) is None

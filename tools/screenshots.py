@@ -3,29 +3,33 @@
     python tools/screenshots.py [RUN_FOLDER] [--out DIR] [--views map,trails,...]
 
 For each view (``overview``: the stored layout as it opens; ``map``, ``trails``,
-``scene``, ``events`` and ``plots-<group>``: one view alone, at the end of the run) the
-viewer opens ``run.rrd`` with a one-view blueprint and saves a screenshot
-(``rerun FILE --screenshot-to PNG``), about 30 s each in software rendering. Without a
-display it runs under ``xvfb-run`` with Mesa's Vulkan driver (Debian: ``apt-get install
-xvfb mesa-vulkan-drivers``); the X screen is larger than the window, so that the mouse
-pointer, at the screen's centre, hovers over nothing. Each viewer listens on a free port
-of the loopback interface only.
+``scene``, ``events`` and ``plots-<group>``: one view alone) a headless viewer of its own
+(``rerun --headless``: no window, so no mouse pointer; a free port on the loopback
+interface only) opens ``run.rrd`` and the one-view blueprint, and is driven through its
+control API (``rerun.experimental.ViewerClient``): it waits until the recording has loaded,
+puts the time cursor on the run's last instant, paused (the plots show their whole time
+range), and takes the picture once the viewer has drawn the same picture for
+``STILL`` seconds: chunks the views fetch on demand have arrived and notification toasts
+have faded. A view that reports an error is named. Software rendering (Mesa's Vulkan
+driver: ``apt-get install mesa-vulkan-drivers``) is enough; no display is needed.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
-import os
-import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 WINDOW = (1600, 1000)
 DEFAULT_VIEWS = ("overview", "map", "trails", "scene", "plots-lyapunov")
-TIMEOUT = 300  # s per screenshot
+TIMEOUT = 180.0  # s per screenshot: start, load and settle
+STILL = 6.0  # s the picture must stay the same (a toast shows for about 4 s)
+POLL = 1.0  # s between pictures while waiting
 
 
 def run_views(run_folder: Path) -> dict:
@@ -50,27 +54,90 @@ def run_views(run_folder: Path) -> dict:
                          requirements=names)
 
 
-def command(rrd: Path, blueprint: Path | None, png: Path, environ) -> list[str]:
-    """The viewer's command line (under xvfb-run when there is no display)."""
+def command(port: int, files: list[Path]) -> list[str]:
+    """The headless viewer's command line: ``files`` (the recording, a blueprint) opened,
+    listening on ``port`` of the loopback interface."""
+    viewer = Path(sys.executable).parent / "rerun"
+    # rerun's default port listens on every interface, and whatever another process streams
+    # to the default URL would land in the picture
+    return [str(viewer if viewer.exists() else "rerun"), "--headless", "--bind", "127.0.0.1", "--port", str(port),
+            "--window-size", f"{WINDOW[0]}x{WINDOW[1]}", "--renderer", "vulkan", "--hide-welcome-screen", *map(str, files)]
+
+
+def settled(take, clock=time.monotonic, sleep=time.sleep, still: float = STILL, timeout: float = TIMEOUT) -> bytes:
+    """The picture ``take()`` returns once it has stayed the same for ``still`` seconds
+    (``TimeoutError`` after ``timeout`` seconds of change)."""
+    start = clock()
+    picture, digest, since = take(), None, start
+    while True:
+        now_digest = hashlib.sha256(picture).digest()
+        if now_digest != digest:
+            digest, since = now_digest, clock()
+        elif clock() - since >= still:
+            return picture
+        if clock() - start > timeout:
+            raise TimeoutError(f"the picture still changed after {timeout:.0f} s")
+        sleep(POLL)
+        picture = take()
+
+
+def last_instant(state) -> tuple[str, float] | None:
+    """(timeline, seconds) of the active recording's last instant: its duration timeline's end."""
+    recording = next((r for r in state.recordings if r.store_id == state.active_recording), None)
+    if recording is None:
+        return None
+    timelines = [t for t in recording.timelines if t.end is not None and t.time_type == "duration"]
+    wanted = next((t for t in timelines if t.name == recording.current_timeline), timelines[0] if timelines else None)
+    return None if wanted is None else (wanted.name, wanted.end / 1e9)
+
+
+def screenshot(rrd: Path, blueprint: Path | None, png: Path) -> list[str]:
+    """Render ``rrd`` (with ``blueprint``, if any) to ``png``; the problems its views report."""
+    from rerun.experimental import ViewerClient
+
     from harness.recording.viewer import free_loopback_port
 
-    viewer = Path(sys.executable).parent / "rerun"
-    args = [str(viewer if viewer.exists() else "rerun"), str(rrd)]
-    if blueprint is not None:
-        args.append(str(blueprint))
-    # a viewer of its own on the loopback interface: rerun's default port listens on every
-    # interface, and whatever another process streams to the default URL would land in it
     port = free_loopback_port()
-    args += ["--bind", "127.0.0.1", "--port", str(port), "--screenshot-to", str(png),
-             "--window-size", f"{WINDOW[0]}x{WINDOW[1]}"]
-    if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
-        return args
-    if shutil.which("xvfb-run") is None:
-        raise SystemExit("no display and no xvfb-run: apt-get install xvfb mesa-vulkan-drivers")
-    # the window opens at the screen's top left, drawn at twice its size in points (3200 x 2000
-    # pixels); the pointer starts at the screen's centre, which must lie outside it
-    screen = f"-screen 0 {4 * WINDOW[0] + 200}x{4 * WINDOW[1] + 200}x24"
-    return ["xvfb-run", "-a", "-s", screen, *args, "--renderer", "vulkan"]
+    with tempfile.TemporaryFile() as log:
+        # the files on the command line: a blueprint opened afterwards through
+        # ``ViewerClient.open`` was not applied to the recording (rerun 0.41)
+        files = [rrd] + ([blueprint] if blueprint is not None else [])
+        viewer = subprocess.Popen(command(port, files), stdout=subprocess.DEVNULL, stderr=log)
+        try:
+            client = _connect(ViewerClient, port, viewer, log)
+            deadline = time.monotonic() + TIMEOUT
+            while (state := client.get_state()).loading or last_instant(state) is None:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"{rrd}: still loading after {TIMEOUT:.0f} s")
+                time.sleep(POLL)
+            timeline, end = last_instant(state)
+            client.set_time(timeline, duration=end, play_state="paused")
+            png.write_bytes(settled(client.take_screenshot))
+            return [f"{v.name}: {r.severity}: {r.summary}" for v in client.get_state().views
+                    if v.visible for r in v.reports]
+        finally:
+            viewer.terminate()
+            try:
+                viewer.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                viewer.kill()
+
+
+def _connect(client_class, port: int, viewer: subprocess.Popen, log, timeout: float = 60.0):
+    deadline = time.monotonic() + timeout
+    while True:
+        if viewer.poll() is not None:
+            log.seek(0)
+            raise RuntimeError(f"the viewer exited with status {viewer.returncode}:\n"
+                               + log.read().decode(errors="replace")[-2000:])
+        try:
+            client = client_class.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+            client.get_state()
+            return client
+        except Exception:  # not listening yet
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.25)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,12 +169,13 @@ def main(argv: list[str] | None = None) -> int:
                 single_view_blueprint(views[name]).save(APPLICATION_ID, str(blueprint))
             png = out / f"{name}.png"
             png.unlink(missing_ok=True)
-            cmd = command(rrd, blueprint, png, os.environ)
             print(f"{name}: {png}", file=sys.stderr)
-            res = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=TIMEOUT)
-            if res.returncode != 0 or not png.exists():
+            try:
+                for problem in screenshot(rrd.resolve(), blueprint, png):
+                    print(f"{name}: the view reports {problem}", file=sys.stderr)
+            except (RuntimeError, TimeoutError, OSError) as err:
                 failed += 1
-                print(f"{name}: the viewer failed (status {res.returncode}):\n{res.stderr[-2000:]}", file=sys.stderr)
+                print(f"{name}: no screenshot: {err}", file=sys.stderr)
     return 1 if failed else 0
 
 
