@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import statistics
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -17,7 +18,9 @@ import harness
 from harness.cli import main
 from harness.engines.kinematic import run_kinematic
 from harness.scenario import ScenarioError, parse
-from harness.search.envelope_outputs import chain, percentiles
+from harness.search.envelope_outputs import percentiles
+from harness.search.space import SearchAxis
+from harness.search.tracing import Lattice, polylines
 from harness.sweeps.config import Engines
 
 EDGE = 20.0 - math.sqrt(119.0)  # on y = 5: holds for x < 9.0913 m
@@ -101,10 +104,27 @@ def test_two_axes_trace_the_circle_with_a_fifth_of_a_grid(problem, tmp_path):
         if x is not None and 2 <= x <= 18:
             assert min(math.hypot(x - bx, y - by) for bx, by in boundary) < cell
     assert result.data["grid_runs_per_engine"] == 51 * 51
-    assert part["runs"] <= 51 * 51 / 5  # 414 measured
+    assert part["runs"] <= 51 * 51 / 5  # 258 measured: the 121 coarse points and those beside the arc
     xs, ys = np.meshgrid(np.linspace(2, 18, 51), np.linspace(2, 18, 51), indexing="ij")
     exact_share = float(np.mean(np.hypot(xs - 20, ys - 10) >= 12))
-    assert part["holds_share"] == pytest.approx(exact_share, abs=0.02)
+    assert part["holds_share"] == pytest.approx(exact_share, abs=0.1 / 51 ** 2)  # every lattice point as the grid
+
+
+def test_two_axes_follow_each_part_of_a_boundary_of_two(problem, tmp_path):
+    """``ring`` fails between the circles of radius 11 and 13 around the target: two
+    boundaries, each followed from a coarse sign change of its own; every lattice point is
+    classified as the closed form says, from under a fifth of the grid's runs."""
+    result = harness.envelope(problem, ["robots[0].start[0]=2:18", "robots[0].start[1]=2:18"],
+                              requirements=["ring"], engines=["kinematic"], tol=0.02, out=tmp_path / "e", jobs=1)
+    part = result.engines["kinematic"]
+    pieces = part["seeds"][0]["boundary"]
+    radii = [[math.hypot(x - 20, y - 10) for x, y in piece] for piece in pieces]
+    assert sorted(round(statistics.median(r)) for r in radii) == [11, 13]  # both arcs, one piece each
+    assert all(max(abs(d - round(statistics.median(r))) for d in r) < 16 * 0.02 for r in radii)
+    xs, ys = np.meshgrid(np.linspace(2, 18, 51), np.linspace(2, 18, 51), indexing="ij")
+    exact = np.abs(np.hypot(xs - 20, ys - 10) - 12) >= 1
+    assert part["holds_share"] == pytest.approx(float(exact.mean()), abs=0.1 / 51 ** 2)
+    assert part["runs"] <= 51 * 51 / 5
 
 
 def test_the_gap_where_kinematic_holds_and_the_other_engine_does_not(problem, tmp_path):
@@ -144,9 +164,24 @@ def test_percentiles_and_the_polyline_by_hand():
     # numpy's linear interpolation: p10 at rank 0.4 (1 + 0.4), p90 at rank 3.6 (4 + 0.6 x 6); to round-off
     assert [p["median"], p["p10"], p["p90"], p["n"]] == pytest.approx([3.0, 1.4, 7.6, 5], abs=1e-12)
     assert percentiles([]) is None
-    # from the point nearest an edge, the nearest next each time
-    assert chain([(0.5, 0.5), (0.0, 0.2), (0.3, 0.4), (0.9, 0.9)]) == [[0.0, 0.2], [0.3, 0.4], [0.5, 0.5],
-                                                                        [0.9, 0.9]]
+    axes = [SearchAxis("a", 0.0, 1.0), SearchAxis("b", 0.0, 1.0)]
+    # 2 x 2 cells (u = 0, 0.5, 1), value i1 - 0.5: the boundary is the line u1 = 0.25 (the
+    # false position between -0.5 and 0.5), one polyline through the three rows
+    lat = Lattice("kinematic", 0, axes, 2)
+    lat.values = {(i, j): i - 0.5 for i in range(3) for j in range(3)}
+    (line,) = polylines(lat)
+    assert np.ravel(sorted(line)) == pytest.approx([0.25, 0.0, 0.25, 0.5, 0.25, 1.0], abs=1e-12)
+    assert line[1] == pytest.approx((0.25, 0.5)) and {line[0][1], line[-1][1]} == {0.0, 1.0}
+    # a saddle: corners (0,0) and (1,1) hold, (1,0) and (0,1) fail; their mean 0.125 holds, so
+    # the holding corners join through the centre and the two failing ones are cut off
+    lat = Lattice("kinematic", 0, axes, 1)
+    lat.values = {(0, 0): 1.0, (1, 0): -1.0, (1, 1): 2.0, (0, 1): -1.5}
+    got = sorted(tuple(sorted(line)) for line in polylines(lat))
+    # crossings: (0.5, 0) and (1, 1/3) beside (1, 0); (3/7, 1) and (0, 0.4) beside (0, 1)
+    assert np.ravel(got) == pytest.approx([0.0, 0.4, 3 / 7, 1.0, 0.5, 0.0, 1.0, 1 / 3], abs=1e-12)
+    lat.values[0, 1] = -3.0  # mean -0.25 fails: now the holding corners are the ones cut off
+    got = sorted(tuple(sorted(line)) for line in polylines(lat))
+    assert np.ravel(got) == pytest.approx([0.0, 0.25, 0.5, 0.0, 0.6, 1.0, 1.0, 1 / 3], abs=1e-12)
 
 
 def test_resume_runs_nothing_twice_and_a_changed_study_is_refused(problem, tmp_path):
@@ -224,5 +259,5 @@ def test_the_grid_check_tool_finds_the_traced_circle_within_a_cell(problem, tmp_
     assert tool.main([str(tmp_path / "e"), "--engine", "kinematic", "--jobs", "1"]) == 0
     out = capsys.readouterr().out.splitlines()
     classified = int(out[0].split(": ")[1].split()[0])
-    assert classified <= 3  # of 441: a point beside the circle may fall either side of the interpolation
+    assert classified == 0  # of 441: every point beside the circle is run, the others lie inside a side
     assert "farther than one cell: none" in out[1]

@@ -5,7 +5,6 @@ the kinematic engine holds and another does not, as an area."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -14,7 +13,7 @@ import numpy as np
 from harness.runfolder import atomic_write, write_json
 from harness.search.tracing import COARSE, Bracket, fine_coordinates, to_value
 
-__all__ = ["chain", "percentiles", "summarise", "write_outputs"]
+__all__ = ["percentiles", "summarise", "write_outputs"]
 
 # each engine's colour in envelope.png; the line styles are the paths' (harness.compare.plot)
 ENGINE_COLOURS = {"kinematic": "#505050", "bicycle": "#2a9d8f", "single-track": "#d08c00", "mujoco": "#c03030"}
@@ -39,46 +38,6 @@ def percentiles(values: Sequence[float]) -> dict | None:
 def _crossing(b: Bracket, axis) -> dict:
     return {"value": to_value(axis, b.root), "bracket": [to_value(axis, b.ua), to_value(axis, b.ub)],
             "holds": "below" if b.holds_below else "above", "resolved": not b.failed}
-
-
-def chain(points: list[tuple[float, float]]) -> list[list[float]]:
-    """``points`` ordered into a polyline: from the point nearest the box's edge, each next
-    point the nearest one not yet taken (in coordinates)."""
-    if not points:
-        return []
-    left = list(points)
-    edge = min(left, key=lambda p: min(p[0], 1 - p[0], p[1], 1 - p[1]))
-    line = [edge]
-    left.remove(edge)
-    while left:
-        last = line[-1]
-        nxt = min(left, key=lambda p: (p[0] - last[0]) ** 2 + (p[1] - last[1]) ** 2)
-        line.append(nxt)
-        left.remove(nxt)
-    return [list(p) for p in line]
-
-
-def _boundary(brackets: list[Bracket], axes, tol: float) -> list[list[list[float]]]:
-    """The crossings of both families (the same point found twice kept once), chained and
-    cut into pieces where two neighbours are more than ``PIECE_GAP`` resolutions apart (a
-    boundary of several parts): the pieces as polylines of key values."""
-    uv: list[tuple[float, float]] = []
-    for b in brackets:
-        fixed = float(b.fixed if b.fixed is not None else 0.0)  # two axes: every bracket has one
-        coords = [fixed, fixed]
-        coords[b.along] = b.root
-        if all(abs(coords[0] - u1) + abs(coords[1] - u2) > 1e-9 for u1, u2 in uv):
-            uv.append((coords[0], coords[1]))
-    pieces: list[list[list[float]]] = []
-    line = chain(uv)
-    for k, (u1, u2) in enumerate(line):
-        if k == 0 or math.dist((u1, u2), line[k - 1]) > PIECE_GAP * tol:
-            pieces.append([])
-        pieces[-1].append([to_value(axes[0], u1), to_value(axes[1], u2)])
-    return pieces
-
-
-PIECE_GAP = 3.0  # resolutions: neighbours of a chained boundary farther apart belong to different parts
 
 
 def _box_area(axes) -> float | None:
@@ -108,7 +67,8 @@ def summarise(result: dict, axes, requirements, engines, seeds: int, tol: float,
                               for i in range(max(counts))]
         else:
             holds = np.mean([result[e][k]["holds"] for k in range(seeds)], axis=0)
-            part["seeds"] = [{"seed": k, "boundary": _boundary(result[e][k]["brackets"], axes, tol)}
+            part["seeds"] = [{"seed": k, "boundary": [[[to_value(axes[0], u1), to_value(axes[1], u2)]
+                                                        for u1, u2 in line] for line in result[e][k]["boundary"]]}
                              for k in range(seeds)]
             part["holds_share"] = float(np.mean(holds >= 0.5))
             part["band_share"] = float(np.mean((holds > 0.1) & (holds < 0.9)))  # the seeds disagree there

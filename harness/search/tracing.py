@@ -13,13 +13,16 @@ closes the bracket in one step where the robustness is nearly linear, and a bise
 after a step that did not halve the bracket. The critical value is that root in the last
 bracket.
 
-Two axes: a coarse ``COARSE`` x ``COARSE`` grid, then lines at the resolution ``tol``
-in both directions (u1 fixed, then u2 fixed). On each line, the coarse values
-interpolated to it say between which coarse points the sign changes; the two ends of
-each such interval are run on the line, and where they differ the crossing is narrowed
-as on one axis. The boundary is every crossing of both families, chained into a
-polyline. Whether a fine point holds (for the area) comes from the line through it of
-the first family: its runs, and the coarse values interpolated between them.
+Two axes: the lattice of the resolution (the points 0, tol, ..., 1 on each axis, the
+grid a grid study of the same resolution would run), of which only the points next to
+the boundary are run. A coarse ``COARSE`` x ``COARSE`` scan of lattice points shows
+between which coarse neighbours the sign changes; from one such segment, bisected on the
+lattice to two neighbours that differ, the boundary is followed through the cells it
+crosses (marching squares: run a cell's corners, go on across each edge whose corners
+differ), then from the next sign change it has not met. Every other lattice point takes
+the value of the run points around its region. The boundary is the crossings on the
+lattice edges whose ends differ (the false-position point between them), chained into a
+polyline.
 """
 
 from __future__ import annotations
@@ -139,91 +142,235 @@ def one_axis(runner: PointRunner, engines, seeds: int, axis: SearchAxis, tol: fl
 
 
 def fine_coordinates(tol: float) -> np.ndarray:
-    """The lines' coordinates: 0, tol, 2 tol, ..., 1."""
+    """The lattice's coordinates on each axis: 0, tol, 2 tol, ..., 1."""
     n = max(1, math.ceil(1.0 / tol - 1e-9))
     return np.linspace(0.0, 1.0, n + 1)
 
 
-def _line_brackets(runner: PointRunner, grid: dict, axes, tol: float) -> list[Bracket]:
-    """Both families of lines on every engine and seed of the coarse ``grid`` ((engine,
-    seed) -> (COARSE, COARSE) values, [i1, i2]): the interval ends the coarse values point
-    to, run on the line, and the brackets where their signs differ."""
-    us, fine = np.linspace(0.0, 1.0, COARSE), fine_coordinates(tol)
-    wanted: list[tuple[str, int, int, float, float, float]] = []  # engine, seed, along, fixed, ua, ub
-    for (e, k), g in grid.items():
-        for along in (0, 1):
-            field = g.T if along == 0 else g  # field[i_fixed, i_along]
-            for f in fine:
-                i = min(int(f * (COARSE - 1)), COARSE - 2)
-                w = f * (COARSE - 1) - i
-                row = [None if field[i, j] is None or field[i + 1, j] is None
-                       else (1 - w) * field[i, j] + w * field[i + 1, j] for j in range(COARSE)]
-                wanted += [(e, k, along, f, us[a], us[b]) for a, b in _sign_changes(us, row)]
-    ends = []
-    for e, k, along, f, ua, ub in wanted:
-        b = Bracket(e, k, ua, 0.0, ub, 0.0, fixed=f, along=along)
-        ends += [_point(b, ua, axes), _point(b, ub, axes)]
-    values = runner.run(ends, "lines")
-    brackets = []
-    for n, (e, k, along, f, ua, ub) in enumerate(wanted):
-        va, vb = values[2 * n], values[2 * n + 1]
-        if va is not None and vb is not None and (va >= 0) != (vb >= 0):
-            brackets.append(Bracket(e, k, ua, va, ub, vb, fixed=f, along=along))
-    return brackets
+def coarse_indices(n: int) -> list[int]:
+    """The lattice indices (of 0..n) of the coarse scan's ``COARSE`` points per axis."""
+    return sorted({round(k * n / (COARSE - 1)) for k in range(COARSE)})
+
+
+Cell = tuple[int, int]  # a lattice cell by its lower corner (i1, i2)
+_CORNERS = ((0, 0), (1, 0), (1, 1), (0, 1))  # counter-clockwise: edge k joins corners k and k + 1
+
+
+class Lattice:
+    """The runs of one engine and layout on the lattice of the resolution: index (i1, i2)
+    -> the smallest robustness (None: not judged). A point holds when it is >= 0; one not
+    judged counts as not holding."""
+
+    def __init__(self, engine: str, seed: int, axes, n: int):
+        self.engine, self.seed, self.axes, self.n = engine, seed, axes, n
+        self.u = np.linspace(0.0, 1.0, n + 1)
+        self.values: dict[tuple[int, int], float | None] = {}
+
+    def point(self, ij: tuple[int, int]) -> Point:
+        return self.engine, self.seed, tuple(to_value(a, self.u[i]) for a, i in zip(self.axes, ij, strict=True))
+
+    def holds(self, ij: tuple[int, int]) -> bool:
+        v = self.values[ij]
+        return v is not None and v >= 0.0
+
+    def differ(self, p: tuple[int, int], q: tuple[int, int]) -> bool:
+        return p in self.values and q in self.values and self.holds(p) != self.holds(q)
+
+
+def _run(runner: PointRunner, wanted: dict[Lattice, set], phase: str) -> None:
+    """Run the lattice points ``wanted`` (lattice -> indices) not known yet, all in one batch."""
+    todo = [(lat, ij) for lat, ijs in wanted.items() for ij in sorted(ijs) if ij not in lat.values]
+    values = runner.run([lat.point(ij) for lat, ij in todo], phase)
+    for (lat, ij), v in zip(todo, values, strict=True):
+        lat.values[ij] = v
+
+
+def _seed_edge(lat: Lattice, a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Whether the lattice segment from ``a`` to ``b`` (one axis varies) already holds two
+    neighbours known to differ: a crossing found there."""
+    axis = 0 if a[1] == b[1] else 1
+    lo, hi = sorted((a[axis], b[axis]))
+    line = [(k, a[1]) if axis == 0 else (a[0], k) for k in range(lo, hi + 1)]
+    return any(lat.differ(p, q) for p, q in zip(line, line[1:]))
+
+
+def _narrow(runner: PointRunner, segments: list[tuple[Lattice, tuple, tuple]]) -> list[tuple[Lattice, tuple, tuple]]:
+    """Bisect each lattice segment whose ends differ to two neighbours that differ (all
+    segments' steps in one batch); the neighbours."""
+    open_ = [list(s) for s in segments]
+    while True:
+        steps = {}
+        for s in open_:
+            lat, a, b = s
+            axis = 0 if a[1] == b[1] else 1
+            if abs(b[axis] - a[axis]) > 1:
+                m = list(a)
+                m[axis] = (a[axis] + b[axis]) // 2
+                steps[id(s)] = tuple(m)
+        if not steps:
+            return [tuple(s) for s in open_]
+        wanted: dict[Lattice, set] = {}
+        for s in open_:
+            if id(s) in steps:
+                wanted.setdefault(s[0], set()).add(steps[id(s)])
+        _run(runner, wanted, "seed")
+        for s in open_:
+            if id(s) in steps:
+                lat, a, b = s
+                m = steps[id(s)]
+                if lat.holds(m) == lat.holds(a):
+                    s[1] = m
+                else:
+                    s[2] = m
+
+
+def _follow(runner: PointRunner, starts: dict[Lattice, set[Cell]], visited: dict[Lattice, set[Cell]]) -> None:
+    """Follow the boundary through the lattice's cells from the cells ``starts``: run each
+    cell's corners, and go on into the neighbour across every edge whose corners differ
+    (marching squares), front by front, every front of every lattice in one batch."""
+    front = {lat: {c for c in cells if c not in visited[lat]} for lat, cells in starts.items()}
+    while any(front.values()):
+        _run(runner, {lat: {(c[0] + d1, c[1] + d2) for c in cells for d1, d2 in _CORNERS}
+                      for lat, cells in front.items()}, "follow")
+        nxt: dict[Lattice, set[Cell]] = {}
+        for lat, cells in front.items():
+            visited[lat] |= cells
+            for c in cells:
+                corners = [(c[0] + d1, c[1] + d2) for d1, d2 in _CORNERS]
+                for k, (dc1, dc2) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0))):
+                    across = (c[0] + dc1, c[1] + dc2)
+                    if (lat.differ(corners[k], corners[(k + 1) % 4]) and 0 <= min(across)
+                            and max(across) < lat.n and across not in visited[lat]):
+                        nxt.setdefault(lat, set()).add(across)
+        front = nxt
+
+
+def _cells_beside(lat: Lattice, p: tuple[int, int], q: tuple[int, int]) -> set[Cell]:
+    """The (one or two) cells that share the lattice edge from ``p`` to its neighbour ``q``."""
+    lo = min(p, q)
+    if p[1] == q[1]:  # along axis 0
+        cells = {(lo[0], lo[1] - 1), lo}
+    else:
+        cells = {(lo[0] - 1, lo[1]), lo}
+    return {c for c in cells if 0 <= min(c) and max(c) < lat.n}
 
 
 def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict:
-    """Per engine and seed: the coarse grid, the crossings of both families of lines
-    narrowed to ``tol``, and whether each fine point holds: engine -> seed ->
-    {"coarse": (COARSE, COARSE) values, "brackets": [Bracket], "holds": (F, F) bool}."""
-    us = np.linspace(0.0, 1.0, COARSE)
-    jobs = [(e, k) for e in engines for k in range(seeds)]
-    pts = [(e, k, (to_value(axes[0], u1), to_value(axes[1], u2))) for e, k in jobs for u1 in us for u2 in us]
-    values = runner.run(pts, "coarse")
-    grid = {}
-    for j, (e, k) in enumerate(jobs):
-        flat = values[j * COARSE * COARSE:(j + 1) * COARSE * COARSE]
-        grid[e, k] = np.array(flat, dtype=object).reshape(COARSE, COARSE)
-    brackets = _line_brackets(runner, grid, axes, tol)
-    refine(runner, brackets, axes, tol)
+    """Per engine and seed: the coarse scan's values, the boundary as the lattice edges whose
+    ends differ (each a ``Bracket`` one resolution wide), and whether each lattice point
+    holds: engine -> seed -> {"coarse": (C, C) values, "brackets": [Bracket], "holds": (F, F) bool}.
+
+    The coarse scan (``COARSE`` x ``COARSE`` lattice points) finds the sign changes between
+    coarse neighbours; one such segment is bisected on the lattice down to two neighbours
+    that differ, and the boundary is followed from there through the cells it crosses
+    (marching squares: a cell's four corners run, then the cells across its edges whose
+    corners differ); then the next coarse sign change the following has not met, until
+    none is left. So every lattice point the boundary passes is run, as on a full grid, and
+    the other points take the value of their side: each region of points not run is
+    enclosed by run points of one sign. What the coarse scan does not see (a region that
+    lies between coarse neighbours of one sign) is not found."""
+    n = len(fine_coordinates(tol)) - 1
+    idx = coarse_indices(n)
+    lattices = [Lattice(e, k, axes, n) for e in engines for k in range(seeds)]
+    _run(runner, {lat: {(i, j) for i in idx for j in idx} for lat in lattices}, "coarse")
+    pairs = [((i, j), (idx[a + 1], j)) for a, i in enumerate(idx[:-1]) for j in idx]
+    pairs += [((i, j), (i, idx[b + 1])) for i in idx for b, j in enumerate(idx[:-1])]
+    visited: dict[Lattice, set[Cell]] = {lat: set() for lat in lattices}
+    while True:
+        segments = []
+        for lat in lattices:  # the first coarse sign change not met yet, on every lattice
+            left = (s for s in pairs if lat.differ(*s) and not _seed_edge(lat, *s))
+            first = next(left, None)
+            if first is not None:
+                segments.append((lat, *first))
+        if not segments:
+            break
+        starts: dict[Lattice, set[Cell]] = {}
+        for lat, a, b in _narrow(runner, segments):
+            starts.setdefault(lat, set()).update(_cells_beside(lat, a, b))
+        _follow(runner, starts, visited)
     out: dict = {e: {} for e in engines}
-    for e, k in jobs:
-        mine = [b for b in brackets if b.engine == e and b.seed == k]
-        out[e][k] = {"coarse": grid[e, k], "brackets": mine, "holds": _holds(runner, grid[e, k], e, k, axes, tol)}
+    for lat in lattices:
+        coarse = np.array([[lat.values[i, j] for j in idx] for i in idx], dtype=object)
+        out[lat.engine][lat.seed] = {"coarse": coarse, "brackets": _edges(lat), "holds": _classify(lat),
+                                     "boundary": polylines(lat)}
     return out
 
 
-def _holds(runner: PointRunner, coarse, engine: str, seed: int, axes, tol: float) -> np.ndarray:
-    """(F, F) whether each fine point holds [i1, i2]: on each line of u1 fixed, its own runs
-    (every point of that line already run) and the coarse values interpolated to it between
-    them, linearly; a point with nothing known beside it counts as not holding."""
-    us, fine = np.linspace(0.0, 1.0, COARSE), fine_coordinates(tol)
-    run_on_line: dict[float, list[tuple[float, float]]] = {}
-    for (e, k, values), v in _known_runs(runner):
-        if e == engine and k == seed and v is not None:
-            run_on_line.setdefault(values[0], []).append((values[1], v))
-    out = np.zeros((len(fine), len(fine)), dtype=bool)
-    for n, f in enumerate(fine):
-        i = min(int(f * (COARSE - 1)), COARSE - 2)
-        w = f * (COARSE - 1) - i
-        knots = {u2: (1 - w) * coarse[i, j] + w * coarse[i + 1, j] for j, u2 in enumerate(us)
-                 if coarse[i, j] is not None and coarse[i + 1, j] is not None}
-        x1 = to_value(axes[0], f)
-        for x2, v in run_on_line.get(x1, []):
-            knots[_coordinate(axes[1], x2)] = v
-        if knots:
-            pos = np.array(sorted(knots))
-            out[n] = np.interp(fine, pos, np.array([knots[p] for p in pos])) >= 0.0
-    return out
+def _edges(lat: Lattice) -> list[Bracket]:
+    """The lattice edges whose ends are both judged and differ, as brackets one resolution wide."""
+    found = []
+    for (i, j), v in lat.values.items():
+        for along, q in ((0, (i + 1, j)), (1, (i, j + 1))):
+            w = lat.values.get(q)
+            if v is not None and w is not None and (v >= 0) != (w >= 0):
+                fixed = lat.u[j] if along == 0 else lat.u[i]
+                found.append(Bracket(lat.engine, lat.seed, lat.u[(i, j)[along]], v, lat.u[q[along]], w,
+                                     fixed=fixed, along=along))
+    return found
 
 
-def _known_runs(runner: PointRunner):
-    for row in runner.rows:
-        values = tuple(row[a.key] for a in runner.axes)
-        yield (row["engine"], row["seed"], values), row["objective"]
+def _crossing(lat: Lattice, edge: frozenset) -> tuple[float, float]:
+    """Where the boundary crosses the lattice edge ``edge`` (its two ends differ): the
+    false-position point between their values, in coordinates."""
+    p, q = sorted(edge)
+    vp, vq = lat.values[p], lat.values[q]
+    t = vp / (vp - vq)
+    return tuple(float(lat.u[a] + t * (lat.u[b] - lat.u[a])) for a, b in zip(p, q, strict=True))
 
 
-def _coordinate(axis: SearchAxis, x: float) -> float:
-    if axis.log:
-        return math.log(x / axis.lo) / math.log(axis.hi / axis.lo)
-    return (x - axis.lo) / (axis.hi - axis.lo)
+def polylines(lat: Lattice) -> list[list[tuple[float, float]]]:
+    """The boundary as polylines in coordinates, by marching squares: in each cell whose
+    four corners are known, a segment joins the crossings of the two edges whose ends differ
+    (a saddle, all four differing, is split as the mean of the corners says); segments that
+    share a crossing are joined, from the ends on the box's edge first, then the loops."""
+    segments: list[tuple[frozenset, frozenset]] = []
+    for c in {ij for ij in lat.values if max(ij) < lat.n}:
+        corners = [(c[0] + d1, c[1] + d2) for d1, d2 in _CORNERS]
+        if any(k not in lat.values or lat.values[k] is None for k in corners):
+            continue
+        edges = [frozenset((corners[k], corners[(k + 1) % 4])) for k in range(4)]
+        cut = [k for k in range(4) if lat.differ(corners[k], corners[(k + 1) % 4])]
+        if len(cut) == 2:
+            segments.append((edges[cut[0]], edges[cut[1]]))
+        elif len(cut) == 4:
+            centre = sum(lat.values[k] for k in corners) / 4.0 >= 0.0
+            pairs = ((0, 1), (2, 3)) if centre == lat.holds(corners[0]) else ((3, 0), (1, 2))
+            segments += [(edges[a], edges[b]) for a, b in pairs]
+    ends: dict[frozenset, list[int]] = {}
+    for n, (a, b) in enumerate(segments):
+        ends.setdefault(a, []).append(n)
+        ends.setdefault(b, []).append(n)
+    used: set[int] = set()
+    lines = []
+    for start in [k for k, v in ends.items() if len(v) == 1] + list(ends):
+        while (n := next((s for s in ends[start] if s not in used), None)) is not None:
+            line, key = [start], start
+            while n is not None:
+                used.add(n)
+                a, b = segments[n]
+                key = b if a == key else a
+                line.append(key)
+                n = next((s for s in ends[key] if s not in used), None)
+            lines.append([_crossing(lat, k) for k in line])
+    return lines
+
+
+def _classify(lat: Lattice) -> np.ndarray:
+    """(F, F) whether each lattice point holds [i1, i2]: a run point by its run; each region
+    of points not run (4-neighbours) by the run points beside it (the majority, which is
+    all of them unless the coarse scan missed a feature)."""
+    from scipy import ndimage
+
+    size = lat.n + 1
+    known = np.zeros((size, size), dtype=bool)
+    holds = np.zeros((size, size), dtype=bool)
+    for ij in lat.values:
+        known[ij] = True
+        holds[ij] = lat.holds(ij)
+    regions, count = ndimage.label(~known)
+    for r in range(1, count + 1):
+        inside = regions == r
+        beside = ndimage.binary_dilation(inside) & known
+        holds[inside] = holds[beside].mean() >= 0.5 if beside.any() else False
+    return holds
