@@ -72,6 +72,47 @@ def _body_flow(x, held, car):
     return out
 
 
+def _steer_cos_flow(x, held, car):
+    """Only the front force's arm at the steering angle: psi'' = (l_f F_yf cos delta - l_r F_yr) / I
+    and beta' from F_yf cos delta + F_yr (the rest as ``single_track.flow``)."""
+    out = _FLOW(x, held, car)
+    v, r, delta = x[..., st.SPEED], x[..., st.YAW_RATE], x[..., st.STEER]
+    f_yf, f_yr = st.lateral_forces(x, held, car)
+    slow = np.abs(v) < car.kinematic_below
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yaw_acc = (car.front * f_yf * np.cos(delta) - car.rear * f_yr) / car.yaw_inertia
+        slip_rate = (f_yf * np.cos(delta) + f_yr) / (car.mass * v) - r
+    out[..., st.YAW_RATE] = np.where(slow, out[..., st.YAW_RATE], yaw_acc)
+    out[..., st.SLIP] = np.where(slow, out[..., st.SLIP], slip_rate)
+    return out
+
+
+def _speed_flow(x, held, car):
+    """Only the speed's projections: v' = (u_a - F_yf sin delta / m) cos beta + (F_yr + F_yf cos delta) sin beta / m
+    (a sliding car slows down, the front force at lock brakes), the rest as ``single_track.flow``."""
+    out = _FLOW(x, held, car)
+    v, beta, delta = x[..., st.SPEED], x[..., st.SLIP], x[..., st.STEER]
+    f_yf, f_yr = st.lateral_forces(x, held, car)
+    slow = np.abs(v) < car.kinematic_below
+    rate = (held.u_a - f_yf * np.sin(delta) / car.mass) * np.cos(beta) + (f_yr + f_yf * np.cos(delta)) * np.sin(beta) / car.mass
+    out[..., st.SPEED] = np.where(slow, out[..., st.SPEED], rate)
+    return out
+
+
+def _wrapped_flow(x, held, car):
+    """``single_track.flow`` with a car that moves backwards against its heading (|beta| > pi/2)
+    written as reversing, (-v, beta -+ pi): the drive pushes along the heading, the slip
+    angles are measured against the rolling direction."""
+    beta = np.angle(np.exp(1j * x[..., st.SLIP]))
+    flip = np.abs(beta) > 0.5 * np.pi
+    y = x.copy()
+    y[..., st.SPEED] = np.where(flip, -x[..., st.SPEED], x[..., st.SPEED])
+    y[..., st.SLIP] = np.where(flip, beta - np.sign(beta) * np.pi, beta)
+    out = _FLOW(y, held, car)
+    out[..., st.SPEED] = np.where(flip, -out[..., st.SPEED], out[..., st.SPEED])
+    return out
+
+
 def _exact_slip_angles(x, car):
     """Slip angles from the contact points' velocities, -atan2(lateral, |rolling|) in each
     wheel's frame: the linearised ones for small angles, bounded by pi/2 when the car
@@ -118,6 +159,11 @@ VARIANTS = {
                    lambda: patched(st, flow=_body_flow)),
     "rigid-body+exact-slip": ("both of the above",
                               lambda: _both(patched(st, flow=_body_flow), patched(st, slip_angles=_exact_slip_angles))),
+    "steer-cos": ("only the front force's arm and share at the steering angle (cos delta)",
+                  lambda: patched(st, flow=_steer_cos_flow)),
+    "speed-projection": ("only the speed's projections (sliding and the front force at lock slow the car)",
+                         lambda: patched(st, flow=_speed_flow)),
+    "wrap-beta": ("a car moving against its heading as reversing", lambda: patched(st, flow=_wrapped_flow)),
     "rk4-steps-x10": ("ten times the RK4 steps (RK4_REACH 0.25)", lambda: patched(planar_loop, RK4_REACH=0.25)),
     "switch-x4": ("kinematic switch at 4 x the speed (SETTLE_TIME x 4: 1.9 m/s at mu 1)",
                   lambda: patched(car_module, SETTLE_TIME=4 * car_module.SETTLE_TIME)),
