@@ -164,6 +164,52 @@ def test_single_track_reversing_is_stable():
     assert traj[-1, single_track.YAW_RATE] == pytest.approx(-0.0625, rel=1e-6)
 
 
+def _single_track_rates(x, u_a, c):
+    """The single track's dx/dt at one car's state ``x`` under acceleration ``u_a``, numpy
+    and the compiled kernel."""
+    from harness.compiled import planar as kernels
+
+    held = single_track.hold(x, 0.0, u_a, c)
+    p = kernels.pack(kernels.SINGLE_TRACK, held, c)
+    out = np.empty(single_track.DIM)
+    kernels._flow(kernels.SINGLE_TRACK, np.ascontiguousarray(x, dtype=float), p, out)
+    return single_track.flow(x, held, c), out
+
+
+@pytest.mark.parametrize("beta", [math.pi, -math.pi, 3.0 * math.pi])
+def test_single_track_moving_against_its_heading_brakes_under_forward_drive(beta):
+    """Rolling straight backwards written as v = +3 m/s, beta = pi (the form a spin leaves):
+    a forward drive of 1 m/s^2 slows it, v' = -1 (by hand: the velocity is -3 m/s along
+    the heading, the force +1 m/s^2 along it), not +1; x' = v cos(psi + beta) = -3 at
+    psi = 0. Before the car was written as reversing, v' was +1: braking sped it up."""
+    c = one_car(0.8, 1.0)
+    x = np.zeros(single_track.DIM)
+    x[single_track.SPEED], x[single_track.SLIP] = 3.0, beta
+    for rates in _single_track_rates(x, 1.0, c):
+        assert rates[single_track.SPEED] == pytest.approx(-1.0)
+        assert rates[single_track.X_C] == pytest.approx(-3.0)
+        assert rates[single_track.SLIP] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_single_track_against_its_heading_is_the_same_car_reversing():
+    """(v, beta) = (3, pi - 0.1) and (-3, -0.1) are one velocity: the same rates, the
+    speed's with the opposite sign, on numpy and the kernel (rear slip by hand:
+    alpha_r = -s beta + l_r psi' / |v| = -(-1)(-0.1) + 0.8 * 0.5 / 3 = 0.0333)."""
+    c = one_car(0.8, 1.0)
+    a, b = np.zeros(single_track.DIM), np.zeros(single_track.DIM)
+    a[single_track.SPEED], a[single_track.SLIP] = 3.0, math.pi - 0.1
+    b[single_track.SPEED], b[single_track.SLIP] = -3.0, -0.1
+    for x in (a, b):
+        x[single_track.STEER], x[single_track.YAW_RATE] = 0.2, 0.5
+    assert single_track.slip_angles(b, c)[1] == pytest.approx(-0.1 + 0.8 * 0.5 / 3.0)
+    (ra, ka), (rb, kb) = _single_track_rates(a, 0.7, c), _single_track_rates(b, 0.7, c)
+    sign = np.ones(single_track.DIM)
+    sign[single_track.SPEED] = -1.0
+    np.testing.assert_allclose(ra, sign * rb, atol=1e-12)
+    np.testing.assert_allclose(ka, ra, atol=1e-12)
+    np.testing.assert_allclose(kb, rb, atol=1e-12)
+
+
 def test_bicycle_straight_is_the_kinematic_model():
     """Wheels straight: the reference point moves as model (1) with omega = 0, heading
     fixed, speed integrating the acceleration (v = 1 + 0.5 t over 2 s: 1 * 2 + 0.25 * 4

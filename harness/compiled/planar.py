@@ -73,12 +73,18 @@ def _bicycle_flow(x, p, out):
 
 @njit
 def _single_track_flow(x, p, out):
-    """``single_track.flow`` of one car: the kinematic model below its switch speed."""
+    """``single_track.flow`` of one car (in ``single_track.facing``'s form, |beta| <= pi/2):
+    the kinematic model below its switch speed."""
     u_delta, u_a, stiff_f, stiff_r, grip_f, cap_r = p[0], p[1], p[2], p[3], p[4], p[5]
     front, rear, below, inertia, mass, wheelbase = p[6], p[7], p[8], p[9], p[10], p[11]
     v, psi, r, beta, delta = x[S_SPEED], x[S_YAW], x[S_YAW_RATE], x[S_SLIP], x[S_STEER]
+    if abs(beta) > math.pi:  # single_track.facing: wrapped into [-pi, pi], then |beta| <= pi/2
+        beta = (beta + math.pi) % (2.0 * math.pi) - math.pi
+    ahead = 1.0
+    if abs(beta) > 0.5 * math.pi:  # moving against the heading: written as reversing
+        v, beta, ahead = -v, beta - math.copysign(math.pi, beta), -1.0
     out[S_STEER] = u_delta
-    out[S_SPEED] = u_a
+    out[S_SPEED] = ahead * u_a
     if abs(v) < below:  # single_track._kinematic_rhs
         tan_d = math.tan(delta)
         beta_k = math.atan(tan_d * rear / wheelbase)

@@ -28,7 +28,13 @@ mu C_S F_z alpha, C_S = -p_ky1 / p_dy1, mu = p_dy1). The changes:
 2. **Reversing.** With v < 0 the package's slip angles -beta + l_r psi' / v turn the
    lateral force into positive feedback (the slip grows at mu g C_S / |v|, hundreds
    per second); the slip angle of a tyre is measured against its rolling direction,
-   which the sign s and |v| above express. The controller reverses at times.
+   which the sign s and |v| above express. The controller reverses at times. A car
+   whose velocity points more than pi/2 away from its heading moves backwards too
+   (a spin turns beta past pi/2 with v > 0): the flow writes it as reversing,
+   (-v, beta -+ pi), first (``facing``), so its drive pushes along the heading and its
+   slip angles measure against the way it rolls. Without that, on paper-fig4 the
+   mapping's braking of robot 0 in a spin sped it up, the single track held only from
+   friction 0.98 (``docs/grip-limit.md``).
 
 Below |v| = ``car.kinematic_below`` the model is the package's kinematic single-track about
 the centre of mass: the package switches at 0.1 m/s; the engine at ``car.switch_speed``.
@@ -106,7 +112,34 @@ def rhs(x, u_delta, u_a, car: PlanarCar) -> np.ndarray:
 
 
 def flow(x, held: Held, car: PlanarCar) -> np.ndarray:
-    """dx/dt for states ``x`` (..., 7) under ``held`` inputs."""
+    """dx/dt for states ``x`` (..., 7) under ``held`` inputs, each state written with
+    |beta| <= pi/2 first (``facing``)."""
+    y, flipped = facing(x)
+    out = _flow(y, held, car)
+    if flipped.any():
+        out[..., SPEED] = np.where(flipped, -out[..., SPEED], out[..., SPEED])
+    return out
+
+
+def facing(x) -> tuple[np.ndarray, np.ndarray]:
+    """(states, whether each was rewritten): a state whose velocity points more than
+    pi/2 away from its heading, (v, beta), as the same motion reversing, (-v, beta -+ pi),
+    beta wrapped into [-pi/2, pi/2]. The same car: the same velocity vector; only in this
+    form does the drive push along the heading and the slip angles measure against the
+    rolling direction (a spinning car's beta passes pi/2 while v stays positive)."""
+    beta = x[..., SLIP]
+    beta = np.where(np.abs(beta) <= np.pi, beta, np.remainder(beta + np.pi, 2.0 * np.pi) - np.pi)  # [-pi, pi]
+    flipped = np.abs(beta) > 0.5 * np.pi
+    if not flipped.any() and np.array_equal(beta, x[..., SLIP]):
+        return x, flipped
+    y = x.copy()
+    y[..., SPEED] = np.where(flipped, -x[..., SPEED], x[..., SPEED])
+    y[..., SLIP] = np.where(flipped, beta - np.copysign(np.pi, beta), beta)
+    return y, flipped
+
+
+def _flow(x, held: Held, car: PlanarCar) -> np.ndarray:
+    """``flow`` of states with |beta| <= pi/2."""
     out = np.empty_like(x)
     v, psi, r, beta = x[..., SPEED], x[..., YAW], x[..., YAW_RATE], x[..., SLIP]
     f_yf, f_yr = lateral_forces(x, held, car)
