@@ -629,8 +629,9 @@ def test_planar_loop_equals_the_numpy_loop_on_the_whole_of_paper_fig4(engine, mo
 
 # variants of one layout that differ in every way a batch allows: per-robot cars and
 # speeds, gains, friction and torque, noise (each its own seed) and delay (each its own),
-# the tyre, and durations; on single-track variants 1, 3, 4, 6 and 7 leave the domain
-# (at 4.74, 0.78, 4.0, 0.66, 0.42 s), on the bicycle variant 7 (0.46 s), beside the rest
+# the tyre, and durations; on single-track variants 3, 6 and 7 leave the domain (at 0.78,
+# 0.66, 0.42 s; 1 and 4 did at 4.74 and 4.0 s in spins, before a car moving against its
+# heading was written as reversing), on the bicycle variant 7 (0.46 s), beside the rest
 UNLIKE = (
     {"robots[0].vehicle.wheelbase": 1.3, "robots[1].vehicle.max_steer": 0.7, "robots[2].vehicle.clearance": [0.45, 0.25],
      "robots[0].speed": 3.0, "robots[2].speed": 6.0},
@@ -654,7 +655,7 @@ def test_planar_loop_equals_the_numpy_loop_on_a_batch_of_unlike_variants(engine,
     for a, b in zip(numpy_runs, kernel_runs, strict=True):
         assert_runs_agree(a, b)
     failed = [b for b, run in enumerate(kernel_runs) if run.failure is not None]
-    assert failed == ([1, 3, 4, 6, 7] if engine == "single-track" else [7])
+    assert failed == ([3, 6, 7] if engine == "single-track" else [7])
     assert all(kernel_runs[b].t[-1] < 5.0 for b in failed)
     assert kernel_runs[0].t[-1] == kernel_runs[2].t[-1] == pytest.approx(8.0)
     assert kernel_runs[5].t[-1] == pytest.approx(3.02, abs=1e-12)
