@@ -13,7 +13,9 @@ measures the friction from which every run holds:
 
 The boundary: a scan of friction 0.10 to 1.00 in steps of 0.05, then a bisection to 0.01
 between the highest failing point and the passing point above it. Each variant prints
-``name  boundary  runs  what ends the run just below it``.
+``name  boundary  runs  what ends the run just below it``. docs/grip-limit.md has the
+table as measured before single_track.facing (the fix); since it, ``base`` is what
+``wrap-beta`` was.
 """
 
 from __future__ import annotations
