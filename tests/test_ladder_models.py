@@ -210,6 +210,27 @@ def test_single_track_against_its_heading_is_the_same_car_reversing():
     np.testing.assert_allclose(kb, rb, atol=1e-12)
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_single_track_against_its_heading_is_damped_as_the_wheels_roll(compiled):
+    """Rolling straight backwards at 3 m/s written as v = +3, beta = pi, no torque: the
+    drive's damping acts on the wheels' speed along the heading, -3 m/s, so it slows the
+    car: force 2 (0 - 1.0 * (-3) / 0.3) / 0.3 = 66.67 N forwards, against the motion, and
+    after one 20 ms period v = 3 - 66.67 / m_eff * 0.02 (by hand; no lateral force with the
+    wheels straight). Taken at the stored +3 the damping sped the car up."""
+    import dataclasses
+
+    from harness.engines.planar import PLANTS
+
+    c = car()
+    plant = dataclasses.replace(PLANTS["single-track"], compiled=compiled)
+    x = np.zeros((2, 3, single_track.DIM))
+    x[..., single_track.SPEED], x[..., single_track.SLIP] = 3.0, math.pi
+    after, _ = plant.step(x, np.zeros((2, 3)), np.zeros((2, 3)), c, 0.02)
+    expected = 3.0 - 2.0 * (1.0 * 3.0 / 0.3) / 0.3 / c.effective_mass * 0.02
+    np.testing.assert_allclose(after[..., single_track.SPEED], expected, rtol=0, atol=1e-12)
+    assert expected[0, 0] == pytest.approx(2.996190476, abs=1e-9)
+
+
 def test_bicycle_straight_is_the_kinematic_model():
     """Wheels straight: the reference point moves as model (1) with omega = 0, heading
     fixed, speed integrating the acceleration (v = 1 + 0.5 t over 2 s: 1 * 2 + 0.25 * 4

@@ -171,6 +171,20 @@ def drive(torque, speed, c):
 
 
 @njit
+def rolling_speed(kind, x):
+    """The model's ``rolling_speed`` of one car: the speed along the heading (the single
+    track's in ``single_track.facing``'s form)."""
+    v = x[K_SPEED]
+    if kind == SINGLE_TRACK:
+        beta = x[S_SLIP]
+        if abs(beta) > math.pi:
+            beta = (beta + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(beta) > 0.5 * math.pi:
+            return -v
+    return v
+
+
+@njit
 def hold(kind, x, u_delta, u_a, c, p):
     """The model's ``hold`` of one car into ``p`` (``FIELDS[kind]``): the steering rate
     within ``bicycle.steering_rate``'s limits, the acceleration, and for the single track
@@ -211,7 +225,7 @@ def step_variant(kind, x, c, applied, dt, limited, p, scratch):
     (n, k) and ``scratch`` (5, dim): room for the held inputs and the RK4 stages."""
     rate = 0.0
     for i in range(x.shape[0]):
-        u_a, limited[i] = drive(applied[i, 1], x[i, K_SPEED], c[i])
+        u_a, limited[i] = drive(applied[i, 1], rolling_speed(kind, x[i]), c[i])
         hold(kind, x[i], (applied[i, 0] - x[i, K_STEER]) / dt, u_a, c[i], p[i])
         rate = maximum(rate, _rate(kind, x[i], u_a, dt, c[i]))
     steps = math.ceil(dt * rate / RK4_REACH)

@@ -52,6 +52,11 @@ class Held:
     u_a: np.ndarray
 
 
+def rolling_speed(x) -> np.ndarray:
+    """The speed along the heading, as the wheels roll: the state's (no slip)."""
+    return x[..., SPEED]
+
+
 def hold(x, u_delta, u_a, car: PlanarCar) -> Held:
     """The inputs held over one period: the steering rate (rad/s, within the limits) and
     the acceleration ``u_a`` (m/s^2); states ``x`` (B, n, DIM), inputs (B, n)."""

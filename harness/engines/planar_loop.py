@@ -27,7 +27,7 @@ class Plant:
     """A planar model as the loop uses it (``bicycle`` or ``single_track``)."""
 
     engine: str
-    model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, STEER, SPEED
+    model: ModuleType  # hold, flow, start, observe, lateral_slip, slip_ratio, stiffness, rolling_speed, STEER, SPEED
     compiled: bool = False  # the period in harness.compiled.planar.step, else numpy's (the reference)
 
     def step(self, x, steer_to, torque, car: PlanarCar, dt: float):
@@ -38,7 +38,7 @@ class Plant:
             return self._kernel_step(x, steer_to, torque, car, dt)
         m = self.model
         u_delta = (steer_to - x[..., m.STEER]) / dt
-        u_a, limited = drive_acceleration(torque, x[..., m.SPEED], car)
+        u_a, limited = drive_acceleration(torque, m.rolling_speed(x), car)
         counts = np.maximum(1, np.ceil(dt * m.stiffness(x, u_a, dt, car) / RK4_REACH)).astype(np.int64)
         if (counts == counts[0]).all():
             return self._advance(x, u_delta, u_a, car, dt, int(counts[0])), limited

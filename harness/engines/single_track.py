@@ -138,6 +138,12 @@ def facing(x) -> tuple[np.ndarray, np.ndarray]:
     return y, flipped
 
 
+def rolling_speed(x) -> np.ndarray:
+    """The speed along the heading, as the wheels roll (negative reversing): ``facing``'s
+    speed, what the drive's damping acts on."""
+    return facing(x)[0][..., SPEED]
+
+
 def _flow(x, held: Held, car: PlanarCar) -> np.ndarray:
     """``flow`` of states with |beta| <= pi/2."""
     out = np.empty_like(x)
