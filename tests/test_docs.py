@@ -223,6 +223,32 @@ def test_screenshots_use_a_headless_viewer_of_their_own_on_the_loopback_interfac
     assert cmd[-2:] == [str(tmp_path / "run.rrd"), str(tmp_path / "map.rbl")]
 
 
+def test_a_screenshots_viewer_is_stopped_with_what_it_started(tmp_path):
+    """``rerun`` in a virtual environment is a launcher with the viewer as its child: both
+    must stop (a left viewer draws on at 15 % of a core)."""
+    import subprocess
+    import time
+
+    shots = _load_tool("screenshots")
+    pid_file = tmp_path / "child"
+    launcher = subprocess.Popen(["sh", "-c", f"sleep 60 & echo $! > {pid_file}; wait"], start_new_session=True)
+    while not pid_file.exists() or not pid_file.read_text().strip():
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    shots._stop(launcher)
+    assert launcher.returncode is not None
+    status = Path(f"/proc/{child}/status")
+    for _ in range(100):  # gone, or a zombie its new parent has not reaped yet
+        try:
+            if "State:\tZ" in status.read_text():
+                break
+        except FileNotFoundError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError(f"the viewer's child {child} is still running")
+
+
 def test_a_screenshot_waits_until_the_picture_stays_the_same():
     """Pictures change while chunks arrive and a toast fades; the one kept is the first that
     stayed unchanged for ``still`` seconds, taken at 1 s intervals on a fake clock."""

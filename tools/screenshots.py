@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -102,7 +104,10 @@ def screenshot(rrd: Path, blueprint: Path | None, png: Path) -> list[str]:
         # the files on the command line: a blueprint opened afterwards through
         # ``ViewerClient.open`` was not applied to the recording (rerun 0.41)
         files = [rrd] + ([blueprint] if blueprint is not None else [])
-        viewer = subprocess.Popen(command(port, files), stdout=subprocess.DEVNULL, stderr=log)
+        # a session of its own: ``rerun`` in a virtual environment is a launcher whose child
+        # is the viewer, and stopping the launcher alone leaves the viewer drawing on
+        viewer = subprocess.Popen(command(port, files), stdout=subprocess.DEVNULL, stderr=log,
+                                  start_new_session=True)
         try:
             client = _connect(ViewerClient, port, viewer, log)
             deadline = time.monotonic() + TIMEOUT
@@ -116,11 +121,21 @@ def screenshot(rrd: Path, blueprint: Path | None, png: Path) -> list[str]:
             return [f"{v.name}: {r.severity}: {r.summary}" for v in client.get_state().views
                     if v.visible for r in v.reports]
         finally:
-            viewer.terminate()
-            try:
-                viewer.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                viewer.kill()
+            _stop(viewer)
+
+
+def _stop(viewer: subprocess.Popen) -> None:
+    """Stop the viewer and everything it started (its session's process group)."""
+    try:
+        os.killpg(viewer.pid, signal.SIGTERM)
+        viewer.wait(timeout=10)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        pass
+    try:  # whatever of the group is left, the viewer under its launcher included
+        os.killpg(viewer.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    viewer.wait()
 
 
 def _connect(client_class, port: int, viewer: subprocess.Popen, log, timeout: float = 60.0):
