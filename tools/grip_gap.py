@@ -32,7 +32,8 @@ import numpy as np  # noqa: E402
 
 import harness  # noqa: E402
 from harness.engines import car as car_module  # noqa: E402
-from harness.engines import planar_loop, single_track as st  # noqa: E402
+from harness.engines import planar_loop  # noqa: E402
+from harness.engines import single_track as st  # noqa: E402
 
 PRESET = "paper-fig4"
 _AXLE_LOADS, _HOLD, _FLOW = st.axle_loads, st.hold, st.flow  # the model's own
