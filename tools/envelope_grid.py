@@ -5,7 +5,8 @@
 Reads the folder's definition (scenario, two axes, requirements, resolution), runs every
 point of the grid of that resolution on the engine (the costly part: (1/tol + 1)^2 runs;
 the points the envelope ran are not run again), and prints how many grid points the
-envelope classifies otherwise than the grid, and how far each edge of the grid's boundary
+envelope classifies otherwise than the grid (a stopped check goes on where it stopped:
+the runs are kept in the folder's runs.parquet), and how far each edge of the grid's boundary
 (between neighbours that differ) lies from the envelope's boundary, in grid cells (both axes
 linear).
 """
@@ -15,9 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
+
+CHUNK = 100  # grid points per batch
 
 
 def _segment_distance(a, b, seg) -> float:
@@ -49,7 +53,11 @@ def main(argv=None) -> int:
     result = tracing.two_axes(runner, [args.engine], 1, axes, d["tol"])  # the envelope again, from its runs
     fine = tracing.fine_coordinates(d["tol"])
     grid = [(args.engine, 0, (tracing.to_value(axes[0], u1), tracing.to_value(axes[1], u2))) for u1 in fine for u2 in fine]
-    values = np.array([np.nan if v is None else v for v in runner.run(grid, "grid")]).reshape(len(fine), len(fine))
+    found = []
+    for start in range(0, len(grid), CHUNK):  # runs.parquet written after each chunk: a rerun goes on
+        found += runner.run(grid[start:start + CHUNK], "grid")
+        print(f"grid: {min(start + CHUNK, len(grid))} of {len(grid)} points", file=sys.stderr, flush=True)
+    values = np.array([np.nan if v is None else v for v in found]).reshape(len(fine), len(fine))
     truth, holds = values >= 0, result[args.engine][0]["holds"]
     print(f"{args.engine}: {int((truth != holds).sum())} of {truth.size} grid points classified otherwise")
     n = len(fine) - 1
