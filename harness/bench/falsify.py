@@ -47,12 +47,16 @@ PROBLEMS = (
             "a 19 x 11 grid (friction 0.1 to 1 by 0.05, speed 0 to 5 m/s by 0.5): 46 of 209 points violate, "
             "the corner of low friction and high speed (friction <= 0.6 at 5 m/s, <= 0.1 at 2 m/s)"),
     Problem("small", ("physics.friction[0]=0.58:1", "robots[*].speed=0:5", "physics.max_torque=100:300",
-                      "physics.steer_rate_limit=1:3", "physics.actuation_delay=0:0.06"), 100, 6 / 717,
+                      "physics.steer_rate_limit=1:3", "physics.actuation_delay=0:0.06"), 300, 6 / 717,
             "a scrambled Sobol sample (seed 7) of 1024 points over friction 0.4 to 1 and the other four "
             "ranges: 717 fall in this box, 6 violate (0.84 %), all at friction 0.59-0.68 and speed above 4.79 m/s"),
     Problem("safe", ("physics.friction[0]=0.8:1", "robots[*].speed=0:2"), 30, 0.0,
             "an 11 x 11 grid: every point holds, the smallest robustness 2.54 m (friction 0.8, 2 m/s)"),
 )
+# the small problem's budget: random search, hitting 0.84 % per run, needs 119 runs on
+# average and finds one within 300 with probability 1 - (1 - 0.0084)^300 = 0.92; at a budget
+# of 100 (0.57) the searches that found nothing, counted as the budget, made random's median
+# a censored 61.5 and the ratio to it meaningless
 SEEDS = 10
 BATCH = 4
 

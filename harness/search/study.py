@@ -29,7 +29,8 @@ DB_NAME = "search.db"
 
 def sampler(method: str, seed: int, batch: int):
     """The Optuna sampler of ``method``: CMA-ES (a population of ``batch`` per generation),
-    TPE (multivariate, with a constant liar for the trials of a batch still running),
+    TPE (multivariate, its kernels reaching the box's edges, with a constant liar for the
+    trials of a batch still running),
     uniform random, or scrambled Sobol points; each seeded with ``seed``."""
     import optuna
 
@@ -39,7 +40,11 @@ def sampler(method: str, seed: int, batch: int):
                                             warn_independent_sampling=False,
                                             independent_sampler=optuna.samplers.RandomSampler(seed=seed))
     if method == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True)
+        # consider_endpoints: the Parzen estimators' kernels reach the box's edges, where the
+        # violations of a falsification problem tend to lie (the lowest friction, the highest
+        # speed); on the benchmark's small problem it took TPE's median from 22.5 runs to 17.5
+        return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True,
+                                          consider_endpoints=True)
     if method == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if method == "sobol":

@@ -276,12 +276,14 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
     pairs = [((i, j), (idx[a + 1], j)) for a, i in enumerate(idx[:-1]) for j in idx]
     pairs += [((i, j), (i, idx[b + 1])) for i in idx for b, j in enumerate(idx[:-1])]
     visited: dict[Lattice, set[Cell]] = {lat: set() for lat in lattices}
+    seeded: set[tuple] = set()  # each pair seeds at most once
     while True:
         segments = []
         for lat in lattices:  # the first coarse sign change not met yet, on every lattice
-            left = (s for s in pairs if lat.differ(*s) and not _seed_edge(lat, *s))
+            left = (s for s in pairs if lat.differ(*s) and not _seed_edge(lat, *s) and (id(lat), *s) not in seeded)
             first = next(left, None)
             if first is not None:
+                seeded.add((id(lat), *first))
                 segments.append((lat, *first))
         if not segments:
             break
