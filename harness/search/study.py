@@ -42,7 +42,9 @@ def sampler(method: str, seed: int, batch: int):
     if method == "tpe":
         # consider_endpoints: the Parzen estimators' kernels reach the box's edges, where the
         # violations of a falsification problem tend to lie (the lowest friction, the highest
-        # speed); on the benchmark's small problem it took TPE's median from 22.5 runs to 17.5
+        # speed); on the benchmark's small problem it took TPE's median from 22.5 runs to 17.5.
+        # Optuna deprecates it from 4.9 and removes it in 6.0, which the dependency pin excludes.
+        warnings.filterwarnings("ignore", message=".*consider_endpoints", category=FutureWarning)
         return optuna.samplers.TPESampler(seed=seed, n_startup_trials=10, multivariate=True, constant_liar=True,
                                           consider_endpoints=True)
     if method == "random":
