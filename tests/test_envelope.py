@@ -104,7 +104,7 @@ def test_two_axes_trace_the_circle_with_a_fifth_of_a_grid(problem, tmp_path):
         if x is not None and 2 <= x <= 18:
             assert min(math.hypot(x - bx, y - by) for bx, by in boundary) < cell
     assert result.data["grid_runs_per_engine"] == 51 * 51
-    assert part["runs"] <= 51 * 51 / 5  # 258 measured: the 121 coarse points and those beside the arc
+    assert part["runs"] <= 51 * 51 / 5  # 354 measured: the 121 coarse points, those beside the arc and one beyond
     xs, ys = np.meshgrid(np.linspace(2, 18, 51), np.linspace(2, 18, 51), indexing="ij")
     exact_share = float(np.mean(np.hypot(xs - 20, ys - 10) >= 12))
     assert part["holds_share"] == pytest.approx(exact_share, abs=0.1 / 51 ** 2)  # every lattice point as the grid
@@ -113,7 +113,7 @@ def test_two_axes_trace_the_circle_with_a_fifth_of_a_grid(problem, tmp_path):
 def test_two_axes_follow_each_part_of_a_boundary_of_two(problem, tmp_path):
     """``ring`` fails between the circles of radius 11 and 13 around the target: two
     boundaries, each followed from a coarse sign change of its own; every lattice point is
-    classified as the closed form says, from under a fifth of the grid's runs."""
+    classified as the closed form says."""
     result = harness.envelope(problem, ["robots[0].start[0]=2:18", "robots[0].start[1]=2:18"],
                               requirements=["ring"], engines=["kinematic"], tol=0.02, out=tmp_path / "e", jobs=1)
     part = result.engines["kinematic"]
@@ -124,7 +124,8 @@ def test_two_axes_follow_each_part_of_a_boundary_of_two(problem, tmp_path):
     xs, ys = np.meshgrid(np.linspace(2, 18, 51), np.linspace(2, 18, 51), indexing="ij")
     exact = np.abs(np.hypot(xs - 20, ys - 10) - 12) >= 1
     assert part["holds_share"] == pytest.approx(float(exact.mean()), abs=0.1 / 51 ** 2)
-    assert part["runs"] <= 51 * 51 / 5
+    # 589 measured (23 %): two boundaries 6 cells apart, each with the points one step beyond it
+    assert part["runs"] <= 0.25 * 51 * 51
 
 
 def test_the_gap_where_kinematic_holds_and_the_other_engine_does_not(problem, tmp_path):
@@ -244,6 +245,32 @@ def test_a_jump_in_the_robustness_is_narrowed_by_bisection_in_few_runs():
     refine(runner, [b], [axis], 0.01)  # type: ignore[arg-type]
     assert b.ua < 0.37 <= b.ub and b.ub - b.ua <= 0.01
     assert runner.calls <= 24  # measured 17; the false position alone needs hundreds
+
+
+def test_two_axes_look_one_point_beyond_the_boundary():
+    """On the lattice of 0.02 the boundary x = 0.49 (value x - 0.49) is followed; a failing
+    point one step beyond its cells' corners, (0.52, 0.5), is found by the look beyond and
+    followed round, while one far from the boundary, (0.84, 0.34), is not (between coarse
+    points of one sign: below what the method promises). Each point is run once."""
+    from harness.search import tracing
+
+    islands = {(26, 25), (42, 17)}  # lattice indices of (0.52, 0.5) and (0.84, 0.34), not a coarse point
+
+    class Runner:
+        asked: list = []
+
+        def run(self, points, phase):
+            self.asked += [values for _, _, values in points]
+            return [-1.0 if (round(x * 50), round(y * 50)) in islands else x - 0.49 for _, _, (x, y) in points]
+
+    runner = Runner()
+    axes = [SearchAxis("a", 0.0, 1.0), SearchAxis("b", 0.0, 1.0)]
+    part = tracing.two_axes(runner, ["mujoco"], 1, axes, 0.02)["mujoco"][0]  # type: ignore[arg-type]
+    expected = np.array([[i >= 25 and (i, j) != (26, 25) for j in range(51)] for i in range(51)])
+    expected[42, 17] = True  # the far island is not seen
+    np.testing.assert_array_equal(part["holds"], expected)
+    assert len(runner.asked) == len(set(runner.asked)) <= 51 * 51 / 5
+    assert len(part["boundary"]) == 2  # the line, and the loop round the island next to it
 
 
 def test_the_grid_check_tool_finds_the_traced_circle_within_a_cell(problem, tmp_path, capsys):

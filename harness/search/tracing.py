@@ -245,6 +245,33 @@ def _follow(runner: PointRunner, starts: dict[Lattice, set[Cell]], visited: dict
         front = nxt
 
 
+def _halo(runner: PointRunner, lattices: list[Lattice], visited: dict[Lattice, set[Cell]],
+          haloed: dict[Lattice, set[Cell]]) -> dict[Lattice, set[Cell]]:
+    """The lattice points one step beyond the corners of the boundary's cells not looked
+    around yet, run in one batch; the cells beside each edge from one of them to a known
+    neighbour of the other sign (a region one point across beside the boundary, which
+    the coarse scan cannot see), to follow from."""
+    steps = ((1, 0), (-1, 0), (0, 1), (0, -1))
+    wanted: dict[Lattice, set] = {}
+    for lat in lattices:
+        for c in visited[lat] - haloed[lat]:
+            for d1, d2 in _CORNERS:
+                for e1, e2 in steps:
+                    q = (c[0] + d1 + e1, c[1] + d2 + e2)
+                    if 0 <= min(q) and max(q) <= lat.n and q not in lat.values:
+                        wanted.setdefault(lat, set()).add(q)
+        haloed[lat] |= visited[lat]
+    _run(runner, wanted, "halo")
+    starts: dict[Lattice, set[Cell]] = {}
+    for lat, points in wanted.items():
+        for p in points:
+            for e1, e2 in steps:
+                q = (p[0] + e1, p[1] + e2)
+                if lat.differ(p, q):
+                    starts.setdefault(lat, set()).update(_cells_beside(lat, p, q) - visited[lat])
+    return starts
+
+
 def _cells_beside(lat: Lattice, p: tuple[int, int], q: tuple[int, int]) -> set[Cell]:
     """The (one or two) cells that share the lattice edge from ``p`` to its neighbour ``q``."""
     lo = min(p, q)
@@ -277,6 +304,7 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
     pairs += [((i, j), (i, idx[b + 1])) for i in idx for b, j in enumerate(idx[:-1])]
     visited: dict[Lattice, set[Cell]] = {lat: set() for lat in lattices}
     seeded: set[tuple] = set()  # each pair seeds at most once
+    haloed: dict[Lattice, set[Cell]] = {lat: set() for lat in lattices}
     while True:
         segments = []
         for lat in lattices:  # the first coarse sign change not met yet, on every lattice
@@ -285,8 +313,12 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
             if first is not None:
                 seeded.add((id(lat), *first))
                 segments.append((lat, *first))
-        if not segments:
-            break
+        if not segments:  # every coarse sign change met: look one point beyond the boundary
+            starts = _halo(runner, lattices, visited, haloed)
+            if not any(starts.values()):
+                break
+            _follow(runner, starts, visited)
+            continue
         starts: dict[Lattice, set[Cell]] = {}
         for lat, a, b in _narrow(runner, segments):
             starts.setdefault(lat, set()).update(_cells_beside(lat, a, b))
