@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -169,6 +170,13 @@ class Lattice:
     def point(self, ij: tuple[int, int]) -> Point:
         return self.engine, self.seed, tuple(to_value(a, self.u[i]) for a, i in zip(self.axes, ij, strict=True))
 
+    def number(self, ij: tuple[int, int]) -> float:
+        """The value of a point known to be judged."""
+        v = self.values[ij]
+        if v is None:
+            raise ValueError(f"lattice point {ij} was not judged")
+        return v
+
     def holds(self, ij: tuple[int, int]) -> bool:
         v = self.values[ij]
         return v is not None and v >= 0.0
@@ -194,34 +202,40 @@ def _seed_edge(lat: Lattice, a: tuple[int, int], b: tuple[int, int]) -> bool:
     return any(lat.differ(p, q) for p, q in zip(line, line[1:]))
 
 
-def _narrow(runner: PointRunner, segments: list[tuple[Lattice, tuple, tuple]]) -> list[tuple[Lattice, tuple, tuple]]:
+@dataclass
+class _Segment:
+    """A lattice segment from ``a`` to ``b`` (one axis varies) whose ends differ."""
+
+    lat: Lattice
+    a: tuple[int, int]
+    b: tuple[int, int]
+
+    def middle(self) -> tuple[int, int] | None:
+        """The lattice point halfway (None: the ends are neighbours)."""
+        axis = 0 if self.a[1] == self.b[1] else 1
+        if abs(self.b[axis] - self.a[axis]) <= 1:
+            return None
+        m = list(self.a)
+        m[axis] = (self.a[axis] + self.b[axis]) // 2
+        return m[0], m[1]
+
+
+def _narrow(runner: PointRunner, segments: list[_Segment]) -> list[_Segment]:
     """Bisect each lattice segment whose ends differ to two neighbours that differ (all
     segments' steps in one batch); the neighbours."""
-    open_ = [list(s) for s in segments]
     while True:
-        steps = {}
-        for s in open_:
-            lat, a, b = s
-            axis = 0 if a[1] == b[1] else 1
-            if abs(b[axis] - a[axis]) > 1:
-                m = list(a)
-                m[axis] = (a[axis] + b[axis]) // 2
-                steps[id(s)] = tuple(m)
+        steps = [(s, m) for s in segments if (m := s.middle()) is not None]
         if not steps:
-            return [tuple(s) for s in open_]
+            return segments
         wanted: dict[Lattice, set] = {}
-        for s in open_:
-            if id(s) in steps:
-                wanted.setdefault(s[0], set()).add(steps[id(s)])
+        for s, m in steps:
+            wanted.setdefault(s.lat, set()).add(m)
         _run(runner, wanted, "seed")
-        for s in open_:
-            if id(s) in steps:
-                lat, a, b = s
-                m = steps[id(s)]
-                if lat.holds(m) == lat.holds(a):
-                    s[1] = m
-                else:
-                    s[2] = m
+        for s, m in steps:
+            if s.lat.holds(m) == s.lat.holds(s.a):
+                s.a = m
+            else:
+                s.b = m
 
 
 def _follow(runner: PointRunner, starts: dict[Lattice, set[Cell]], visited: dict[Lattice, set[Cell]]) -> None:
@@ -306,13 +320,13 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
     seeded: set[tuple] = set()  # each pair seeds at most once
     haloed: dict[Lattice, set[Cell]] = {lat: set() for lat in lattices}
     while True:
-        segments = []
+        segments: list[_Segment] = []
         for lat in lattices:  # the first coarse sign change not met yet, on every lattice
             left = (s for s in pairs if lat.differ(*s) and not _seed_edge(lat, *s) and (id(lat), *s) not in seeded)
             first = next(left, None)
             if first is not None:
                 seeded.add((id(lat), *first))
-                segments.append((lat, *first))
+                segments.append(_Segment(lat, *first))
         if not segments:  # every coarse sign change met: look one point beyond the boundary
             starts = _halo(runner, lattices, visited, haloed)
             if not any(starts.values()):
@@ -320,8 +334,8 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
             _follow(runner, starts, visited)
             continue
         starts: dict[Lattice, set[Cell]] = {}
-        for lat, a, b in _narrow(runner, segments):
-            starts.setdefault(lat, set()).update(_cells_beside(lat, a, b))
+        for seg in _narrow(runner, segments):
+            starts.setdefault(seg.lat, set()).update(_cells_beside(seg.lat, seg.a, seg.b))
         _follow(runner, starts, visited)
     out: dict = {e: {} for e in engines}
     for lat in lattices:
@@ -348,9 +362,9 @@ def _crossing(lat: Lattice, edge: frozenset) -> tuple[float, float]:
     """Where the boundary crosses the lattice edge ``edge`` (its two ends differ): the
     false-position point between their values, in coordinates."""
     p, q = sorted(edge)
-    vp, vq = lat.values[p], lat.values[q]
+    vp, vq = lat.number(p), lat.number(q)
     t = vp / (vp - vq)
-    return tuple(float(lat.u[a] + t * (lat.u[b] - lat.u[a])) for a, b in zip(p, q, strict=True))
+    return float(lat.u[p[0]] + t * (lat.u[q[0]] - lat.u[p[0]])), float(lat.u[p[1]] + t * (lat.u[q[1]] - lat.u[p[1]]))
 
 
 def polylines(lat: Lattice) -> list[list[tuple[float, float]]]:
@@ -368,7 +382,7 @@ def polylines(lat: Lattice) -> list[list[tuple[float, float]]]:
         if len(cut) == 2:
             segments.append((edges[cut[0]], edges[cut[1]]))
         elif len(cut) == 4:
-            centre = sum(lat.values[k] for k in corners) / 4.0 >= 0.0
+            centre = sum(lat.number(k) for k in corners) / 4.0 >= 0.0
             pairs = ((0, 1), (2, 3)) if centre == lat.holds(corners[0]) else ((3, 0), (1, 2))
             segments += [(edges[a], edges[b]) for a, b in pairs]
     ends: dict[frozenset, list[int]] = {}
@@ -402,7 +416,7 @@ def _classify(lat: Lattice) -> np.ndarray:
     for ij in lat.values:
         known[ij] = True
         holds[ij] = lat.holds(ij)
-    regions, count = ndimage.label(~known)
+    regions, count = cast("tuple[np.ndarray, int]", ndimage.label(~known))
     for r in range(1, count + 1):
         inside = regions == r
         beside = ndimage.binary_dilation(inside) & known
