@@ -19,8 +19,8 @@ from harness.cli import main
 from harness.engines.kinematic import run_kinematic
 from harness.scenario import ScenarioError, parse
 from harness.search.envelope_outputs import percentiles
+from harness.search.lattice import Lattice, polylines
 from harness.search.space import SearchAxis
-from harness.search.tracing import Lattice, polylines
 from harness.sweeps.config import Engines
 
 EDGE = 20.0 - math.sqrt(119.0)  # on y = 5: holds for x < 9.0913 m
@@ -252,7 +252,7 @@ def test_two_axes_look_one_point_beyond_the_boundary():
     point one step beyond its cells' corners, (0.52, 0.5), is found by the look beyond and
     followed round, while one far from the boundary, (0.84, 0.34), is not (between coarse
     points of one sign: below what the method promises). Each point is run once."""
-    from harness.search import tracing
+    from harness.search import lattice
 
     islands = {(26, 25), (42, 17)}  # lattice indices of (0.52, 0.5) and (0.84, 0.34), not a coarse point
 
@@ -265,7 +265,7 @@ def test_two_axes_look_one_point_beyond_the_boundary():
 
     runner = Runner()
     axes = [SearchAxis("a", 0.0, 1.0), SearchAxis("b", 0.0, 1.0)]
-    part = tracing.two_axes(runner, ["mujoco"], 1, axes, 0.02)["mujoco"][0]  # type: ignore[arg-type]
+    part = lattice.two_axes(runner, ["mujoco"], 1, axes, 0.02)["mujoco"][0]  # type: ignore[arg-type]
     expected = np.array([[i >= 25 and (i, j) != (26, 25) for j in range(51)] for i in range(51)])
     expected[42, 17] = True  # the far island is not seen
     np.testing.assert_array_equal(part["holds"], expected)

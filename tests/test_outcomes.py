@@ -229,23 +229,35 @@ def test_continue_stops_the_robot_that_entered_a_margin_and_the_others_go_on(fri
     assert isinstance(first.contact, bool)  # says whether the car then touched anything
 
 
-@pytest.fixture(scope="module")
-def spin_095():
-    """paper-fig4 at friction 0.95, 8 s, on single-track, ended and continued."""
-    s = override(override(load("paper-fig4"), "simulation.duration", 8.0), "physics.friction[0]", 0.95)
-    return {mode: planar.run_planar(override(s, "simulation.on_leaving_domain", mode), "single-track")
-            for mode in ("end", "continue")}
+def test_a_limit_exit_is_recorded_timed_and_projected_by_hand():
+    """(b) at the controller's state, by hand: variant 0 continues, its robot 1 at
+    omega = -5 rad/s past omega_max = 4 leaves by limits[1] with the term
+    0.5 (4^2 - 5^2) = -4.5, is projected to -4 sqrt(1 - 0.01) = -3.97995 (its sign kept)
+    and timed one 20 ms period; robot 0 inside, and variant 1 (ending there), untouched.
+    (This case came from a single-track spin at friction 0.95, which the engine's reversing
+    fix removed: no run of the presets leaves by a limit now.)"""
+    from harness.engines.leaving import PROJECTION_MARGIN, Leaving
+    from harness.engines.results import ExitKind
+    from lbcs.model import OMEGA, V
 
-
-def test_a_limit_exit_ends_the_run_or_is_projected_and_timed(spin_095):
-    ended, run = spin_095["end"], spin_095["continue"]
-    assert (ended.end.reason, ended.end.exit.robot, ended.end.exit.constraint) == ("left_limits", 0, "limits[1]")
-    assert ended.end.time == pytest.approx(4.9, abs=0.05) and ended.status == "violated"
-    limit = next(e for e in run.end.exits if e.kind == "limit")
-    assert (limit.robot, limit.constraint, limit.time) == (0, "limits[1]", ended.end.time)
-    # counted per control period (20 ms) evaluated outside, the run's last period included
-    assert 0.02 <= limit.time_outside <= run.t[-1] - limit.time + 0.02 + 1e-9
-    assert run.t[-1] > ended.t[-1]
+    leaving = Leaving.__new__(Leaving)  # the state Leaving.__init__ derives from the problems
+    leaving.dt, leaving.keep_on = 0.02, np.array([True, False])
+    leaving.v_max, leaving.omega_max = np.full((2, 2), 10.0), np.full((2, 2), 4.0)
+    leaving.stopped, leaving.time_outside = np.zeros((2, 2), dtype=bool), np.zeros((2, 2))
+    leaving.exits = [{}, {}]
+    state = np.zeros((2, 2, 5))
+    state[0, 0, V], state[0, 1, OMEGA], state[1, 0, OMEGA] = 3.0, -5.0, 6.0
+    leaving.project(1.5, state, np.array([True, True]))
+    (key, exit_), = leaving.exits[0].items()
+    assert key == (1, ExitKind.LIMIT) and leaving.exits[1] == {}
+    assert (exit_.robot, exit_.time, exit_.constraint) == (1, 1.5, "limits[1]")
+    assert exit_.value == pytest.approx(-4.5, abs=1e-12)
+    assert PROJECTION_MARGIN == 0.01 and state[0, 1, OMEGA] == pytest.approx(-3.979949748, abs=1e-9)
+    assert state[0, 0, V] == 3.0 and state[1, 0, OMEGA] == 6.0
+    np.testing.assert_allclose(leaving.time_outside, [[0.0, 0.02], [0.0, 0.0]], atol=1e-15)
+    state[0, 1, OMEGA] = 4.5  # out again the next period: timed again, the first exit kept
+    leaving.project(1.52, state, np.array([True, True]))
+    assert leaving.exits[0][1, ExitKind.LIMIT].time == 1.5 and leaving.time_outside[0, 1] == pytest.approx(0.04)
 
 
 # ------------------------------------------------------------------ sweep rows and statistics

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from harness.scenario import parse
-    from harness.search import tracing
+    from harness.search import lattice, tracing
     from harness.search.points import PointRunner
     from harness.search.space import parse_search
 
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     axes = parse_search(base, [f"{k}={spec}" for k, spec in d["axes"]], "--axis")
     runner = PointRunner([base], axes, d["requirements"], [], folder, args.jobs)
     runner.load()
-    result = tracing.two_axes(runner, [args.engine], 1, axes, d["tol"])  # the envelope again, from its runs
+    result = lattice.two_axes(runner, [args.engine], 1, axes, d["tol"])  # the envelope again, from its runs
     fine = tracing.fine_coordinates(d["tol"])
     grid = [(args.engine, 0, (tracing.to_value(axes[0], u1), tracing.to_value(axes[1], u2))) for u1 in fine for u2 in fine]
     found = []

@@ -16,7 +16,7 @@ from pathlib import Path
 from harness.runfolder import write_json
 from harness.scenario import ScenarioError, parse
 from harness.scenario.requirements import applies_to, parse_formula
-from harness.search import tracing as algo
+from harness.search import lattice, tracing
 from harness.search.envelope_outputs import summarise, write_outputs
 from harness.search.points import PointRunner
 from harness.search.space import SearchAxis, parse_search
@@ -119,9 +119,9 @@ def envelope(scenario, axes: Sequence[str], *, requirements: Sequence[str] = DEF
         points.load()
     before = len(points.rows)
     if len(parsed) == 1:
-        result = algo.one_axis(points, engines, seeds, parsed[0], tol)
+        result = tracing.one_axis(points, engines, seeds, parsed[0], tol)
     else:
-        result = algo.two_axes(points, engines, seeds, parsed, tol)
+        result = lattice.two_axes(points, engines, seeds, parsed, tol)
     data = summarise(result, parsed, list(requirements), list(engines), seeds, tol, points, base.name)
     write_outputs(out, data, result, parsed, points)
     return EnvelopeResult(data, len(points.rows) - before, out)
