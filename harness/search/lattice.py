@@ -21,7 +21,7 @@ from typing import cast
 import numpy as np
 
 from harness.search.points import Point, PointRunner
-from harness.search.tracing import COARSE, Bracket, fine_coordinates, to_value
+from harness.search.tracing import COARSE, fine_coordinates, to_value
 
 __all__ = ["Lattice", "polylines", "two_axes"]
 
@@ -178,16 +178,17 @@ def _cells_beside(lat: Lattice, p: tuple[int, int], q: tuple[int, int]) -> set[C
 
 
 def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict:
-    """Per engine and seed: the coarse scan's values, the boundary as the lattice edges whose
-    ends differ (each a ``Bracket`` one resolution wide), and whether each lattice point
-    holds: engine -> seed -> {"coarse": (C, C) values, "brackets": [Bracket], "holds": (F, F) bool}.
+    """Per engine and seed: the coarse scan's values, whether each lattice point holds, and
+    the boundary as polylines in coordinates: engine -> seed -> {"coarse": (C, C) values,
+    "holds": (F, F) bool, "boundary": [[(u1, u2)]]}.
 
     The coarse scan (``COARSE`` x ``COARSE`` lattice points) finds the sign changes between
     coarse neighbours; one such segment is bisected on the lattice down to two neighbours
     that differ, and the boundary is followed from there through the cells it crosses
     (marching squares: a cell's four corners run, then the cells across its edges whose
     corners differ); then the next coarse sign change the following has not met, until
-    none is left. So every lattice point the boundary passes is run, as on a full grid, and
+    none is left; then the points one step beyond (``_halo``), followed from where one
+    differs. So every lattice point the boundary passes is run, as on a full grid, and
     the other points take the value of their side: each region of points not run is
     enclosed by run points of one sign. What the coarse scan does not see (a region that
     lies between coarse neighbours of one sign) is not found."""
@@ -221,22 +222,9 @@ def two_axes(runner: PointRunner, engines, seeds: int, axes, tol: float) -> dict
     out: dict = {e: {} for e in engines}
     for lat in lattices:
         coarse = np.array([[lat.values[i, j] for j in idx] for i in idx], dtype=object)
-        out[lat.engine][lat.seed] = {"coarse": coarse, "brackets": _edges(lat), "holds": _classify(lat),
+        out[lat.engine][lat.seed] = {"coarse": coarse, "holds": _classify(lat),
                                      "boundary": polylines(lat)}
     return out
-
-
-def _edges(lat: Lattice) -> list[Bracket]:
-    """The lattice edges whose ends are both judged and differ, as brackets one resolution wide."""
-    found = []
-    for (i, j), v in lat.values.items():
-        for along, q in ((0, (i + 1, j)), (1, (i, j + 1))):
-            w = lat.values.get(q)
-            if v is not None and w is not None and (v >= 0) != (w >= 0):
-                fixed = lat.u[j] if along == 0 else lat.u[i]
-                found.append(Bracket(lat.engine, lat.seed, lat.u[(i, j)[along]], v, lat.u[q[along]], w,
-                                     fixed=fixed, along=along))
-    return found
 
 
 def _crossing(lat: Lattice, edge: frozenset) -> tuple[float, float]:

@@ -40,9 +40,8 @@ def to_value(axis: SearchAxis, u: float) -> float:
 
 @dataclass
 class Bracket:
-    """A sign change of the robustness on one line: between coordinates ``ua`` and ``ub``
-    (values ``va``, ``vb`` of opposite signs) on ``engine``, layout ``seed``; ``fixed``
-    the other axis's coordinate (two axes: ``along`` 0 or 1 is the axis that varies)."""
+    """A sign change of the robustness on the axis: between coordinates ``ua`` and ``ub``
+    (values ``va``, ``vb`` of opposite signs) on ``engine``, layout ``seed``."""
 
     engine: str
     seed: int
@@ -50,8 +49,6 @@ class Bracket:
     va: float
     ub: float
     vb: float
-    fixed: float | None = None
-    along: int = 0
     bisect: bool = False
     failed: bool = False  # a run in it was not judged: it stays as it is
 
@@ -68,11 +65,7 @@ class Bracket:
 
 def _point(b: Bracket, u: float, axes) -> Point:
     """The run of bracket ``b`` at coordinate ``u`` along it."""
-    if b.fixed is None:
-        return b.engine, b.seed, (to_value(axes[0], u),)
-    coords = [b.fixed, b.fixed]
-    coords[b.along] = u
-    return b.engine, b.seed, tuple(to_value(a, c) for a, c in zip(axes, coords, strict=True))
+    return b.engine, b.seed, (to_value(axes[0], u),)
 
 
 def _probes(b: Bracket, tol: float) -> list[float]:
